@@ -36,6 +36,87 @@ def normals4(seed, index, step, stream):
             r1 * math.cos(2 * math.pi * u[3]), r1 * math.sin(2 * math.pi * u[3])]
 
 
+
+def ziggurat_tables(r=3.6541528853610088):
+    """The 256-layer ziggurat of Marsaglia & Tsang (2000), built from its definition.
+
+    Edges 0 = x_0 < ... < x_255 = r with equal areas v: the base is [0, r] x [0, f(r)] plus
+    the tail of f(x) = exp(-x^2/2) past r; layer i >= 1 is [0, x_i] x [f(x_i), f(x_{i-1})].
+    Returns (ki, wi, fi) as lists: Python ints and floats.
+    """
+    f = lambda x: math.exp(-x * x / 2)      # noqa: E731
+    v = r * f(r) + math.sqrt(math.pi / 2) * math.erfc(r / math.sqrt(2))
+    x = {255: r}
+    for i in range(255, 1, -1):           # f(x_{i-1}) = f(x_i) + v / x_i
+        x[i - 1] = math.sqrt(-2 * math.log(f(x[i]) + v / x[i]))
+    x[0] = 0.0
+    q = v / f(r)                          # base rectangle of area v and height f(r)
+    ki = [int(r / q * 2 ** 52), 0] + [int(x[i - 1] / x[i] * 2 ** 52) for i in range(2, 256)]
+    wi = [q / 2 ** 52] + [x[i] / 2 ** 52 for i in range(1, 256)]
+    fi = [1.0] + [f(x[i]) for i in range(1, 256)]
+    return ki, wi, fi
+
+
+def gauss_words(seed, index, step, stream, k):
+    """The 64-bit words normal k = 0..3 may consume, in order (a generator).
+
+    Philox block m has counter (index, step lo, step hi, stream + 256 m); a word is
+    w_even | w_odd << 32. The primary word of normal k is word k of blocks 0, 1; after
+    that, the two words of blocks 2 + k + 4 j, j = 0, 1, ...
+    """
+    def block(m):
+        w = philox4x32_10([index & MASK, step & MASK, step >> 32, (stream + 256 * m) & MASK],
+                          [seed & MASK, seed >> 32])
+        return [w[0] | (w[1] << 32), w[2] | (w[3] << 32)]
+    yield block(k // 2)[k % 2]
+    j = 0
+    while True:
+        yield from block(2 + k + 4 * j)
+        j += 1
+
+
+def ziggurat(words, tables, r=3.6541528853610088, max_attempts=64, max_tail=128):
+    """One standard normal from an iterator of 64-bit words, the loop of numpy's
+    random_standard_normal written out; returns (z, path) with path the branches taken
+    ("fast", "wedge-accept", "wedge-reject", "tail-accept", "tail-reject")."""
+    ki, wi, fi = tables
+    u53 = lambda w: (w >> 11) * 2.0 ** -53     # noqa: E731
+    path = []
+    x = 0.0
+    for _ in range(max_attempts):
+        w = next(words)
+        idx = w & 0xFF
+        sign = (w >> 8) & 1
+        rabs = (w >> 9) & (2 ** 52 - 1)
+        x = float(rabs) * float(wi[idx])
+        if sign:
+            x = -x
+        if rabs < int(ki[idx]):
+            path.append("fast")
+            return x, path
+        if idx == 0:
+            for _ in range(max_tail):
+                xx = -(1.0 / r) * math.log1p(-u53(next(words)))
+                yy = -math.log1p(-u53(next(words)))
+                if yy + yy > xx * xx:
+                    path.append("tail-accept")
+                    break
+                path.append("tail-reject")
+            return (-(r + xx) if (rabs >> 8) & 1 else r + xx), path
+        if (float(fi[idx - 1]) - float(fi[idx])) * u53(next(words)) + float(fi[idx]) < math.exp(-0.5 * x * x):
+            path.append("wedge-accept")
+            return x, path
+        path.append("wedge-reject")
+    return x, path
+
+
+def gauss4(seed, index, step, stream, tables=None):
+    """Four ziggurat normals keyed as particles/_rng.py's _gauss4 (tables: theirs by default)."""
+    if tables is None:
+        from particles._rng import _ZIG_FI, _ZIG_KI, _ZIG_WI
+        tables = (_ZIG_KI, _ZIG_WI, _ZIG_FI)
+    return [ziggurat(gauss_words(seed, index, step, stream, k), tables)[0] for k in range(4)]
+
 def eval_flow(knots, coef, y):
     """(M, 7) table values: searchsorted for the interval, the power sum written out."""
     y = np.atleast_1d(y)

@@ -1,0 +1,82 @@
+"""Cost of the per-particle normals: Box-Muller `_normals3` against the ziggurat `_gauss3`.
+
+Run:  .venv/bin/python benchmarks/bench_rng.py [--particles 8000] [--steps 300] [--repeat 5]
+
+Each kernel draws three N(0, 1) deviates for every (particle, step) of the grid, keyed on
+(seed, particle, step, stream 0) exactly as the kick does, and sums them so that nothing is
+optimised away; `_gauss3_rows` fills an (N, 3) array per step instead (the same bits).
+Prints ns per call or row (best of --repeat, one thread) and the ratios. The machine
+is shared: timings are noisy, take the best of several runs.
+"""
+import argparse
+import time
+
+from numba import njit
+
+import numpy as np
+
+from particles._rng import _gauss3, _gauss3_rows, _normals3
+
+
+@njit(cache=True)
+def _sum_normals3(seed, n, steps):
+    acc = 0.0
+    for s in range(steps):
+        for i in range(n):
+            a, b, c = _normals3(seed, i, s, 0)
+            acc += a + b + c
+    return acc
+
+
+@njit(cache=True)
+def _sum_gauss3(seed, n, steps):
+    acc = 0.0
+    for s in range(steps):
+        for i in range(n):
+            a, b, c = _gauss3(seed, i, s, 0)
+            acc += a + b + c
+    return acc
+
+
+@njit(cache=True)
+def _sum_gauss3_rows(seed, n, steps):
+    ids = np.arange(n)
+    out = np.empty((n, 3))
+    acc = 0.0
+    for s in range(steps):
+        _gauss3_rows(seed, ids, s, 0, out)
+        for i in range(n):
+            acc += out[i, 0] + out[i, 1] + out[i, 2]
+    return acc
+
+
+def ns_per_call(kernel, n, steps, repeat):
+    kernel(1, 10, 2)                                   # compile (or load the cache)
+    best = float("inf")
+    for r in range(repeat):
+        t = time.perf_counter()
+        total = kernel(1 + r, n, steps)
+        best = min(best, time.perf_counter() - t)
+    return best / (n * steps) * 1e9, total
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--particles", type=int, default=8000)
+    ap.add_argument("--steps", type=int, default=300)
+    ap.add_argument("--repeat", type=int, default=5)
+    a = ap.parse_args(argv)
+    bm, sbm = ns_per_call(_sum_normals3, a.particles, a.steps, a.repeat)
+    zg, szg = ns_per_call(_sum_gauss3, a.particles, a.steps, a.repeat)
+    rows, srows = ns_per_call(_sum_gauss3_rows, a.particles, a.steps, a.repeat)
+    assert srows == szg, "_gauss3_rows must give the bits of _gauss3"
+    m = 3 * a.particles * a.steps
+    print(f"{a.particles} particles x {a.steps} steps, 3 normals per call, best of {a.repeat}")
+    print(f"_normals3 (Box-Muller): {bm:6.2f} ns/call   (mean of the sums / m: {sbm / m:+.1e})")
+    print(f"_gauss3   (ziggurat)  : {zg:6.2f} ns/call   (mean of the sums / m: {szg / m:+.1e})")
+    print(f"_gauss3_rows (64-row chunks): {rows:6.2f} ns/row")
+    print(f"ratio Box-Muller / ziggurat: {bm / zg:.2f} per call, {bm / rows:.2f} by rows")
+
+
+if __name__ == "__main__":
+    main()
