@@ -15,7 +15,7 @@ from numba import njit
 
 import numpy as np
 
-from particles._rng import _gauss3, _gauss3_rows, _normals3
+from particles._rng import _B9, _gauss3, _gauss3_rows, _normals3, _word_pair
 
 
 @njit(cache=True)
@@ -35,6 +35,19 @@ def _sum_gauss3(seed, n, steps):
         for i in range(n):
             a, b, c = _gauss3(seed, i, s, 0)
             acc += a + b + c
+    return acc
+
+
+@njit(cache=True)
+def _sum_philox2(seed, n, steps):
+    """The floor of `_gauss3`: its two Philox blocks, three words to floats, no ziggurat."""
+    acc = 0.0
+    for s in range(steps):
+        for i in range(n):
+            a, b = _word_pair(seed, i, s, 0, 0)
+            c, _ = _word_pair(seed, i, s, 0, 1)
+            acc += np.float64(np.int64(a >> _B9)) + np.float64(np.int64(b >> _B9)) \
+                + np.float64(np.int64(c >> _B9))
     return acc
 
 
@@ -68,6 +81,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     bm, sbm = ns_per_call(_sum_normals3, a.particles, a.steps, a.repeat)
     zg, szg = ns_per_call(_sum_gauss3, a.particles, a.steps, a.repeat)
+    ph, _ = ns_per_call(_sum_philox2, a.particles, a.steps, a.repeat)
     rows, srows = ns_per_call(_sum_gauss3_rows, a.particles, a.steps, a.repeat)
     assert srows == szg, "_gauss3_rows must give the bits of _gauss3"
     m = 3 * a.particles * a.steps
@@ -75,6 +89,7 @@ def main(argv=None):
     print(f"_normals3 (Box-Muller): {bm:6.2f} ns/call   (mean of the sums / m: {sbm / m:+.1e})")
     print(f"_gauss3   (ziggurat)  : {zg:6.2f} ns/call   (mean of the sums / m: {szg / m:+.1e})")
     print(f"_gauss3_rows (64-row chunks): {rows:6.2f} ns/row")
+    print(f"two Philox blocks alone (the floor of _gauss3): {ph:6.2f} ns/call")
     print(f"ratio Box-Muller / ziggurat: {bm / zg:.2f} per call, {bm / rows:.2f} by rows")
 
 

@@ -1,4 +1,5 @@
-"""Counter-based random numbers: Philox4x32-10 (Salmon et al. 2011, Random123) in numba.
+"""Counter-based random numbers: Philox4x32-10 (Salmon et al. 2011, Random123) in numba,
+with Box-Muller and ziggurat normals.
 
 Every random number of the simulator is a pure function of (seed, particle index, step,
 stream), so results do not depend on the number of threads, on the order in which
@@ -13,6 +14,32 @@ normal magnitude is sqrt(-2 ln 2**-33) = 7.6 (probability of a deviate beyond th
 
 Streams in use: 0 the per-step kick of eqs. (2.10)/(2.11) or the exact OU step,
 1 initial velocities, 2 initial positions.
+
+Ziggurat normals (`_gauss4`, `_gauss3`, `_gauss_block`, `_gauss3_rows`): the 256-layer
+ziggurat of Marsaglia & Tsang (2000) in the 64-bit form of numpy's random_standard_normal.
+
+* Words. Philox block m = 0, 1, ... has counter (particle, step mod 2**32, step // 2**32,
+  stream + 256 m) and the key above, so block 0 is the Box-Muller counter; streams must be
+  in 0..255. A 64-bit word is w_even | w_odd << 32 of a block. The primary word of normal
+  k = 0..3 is word k of blocks 0 and 1; if it is rejected, normal k draws its further words
+  only from its own blocks 2 + k + 4 j, j = 0, 1, ..., so no normal depends on another's
+  rejection and `_gauss3` is the first three of `_gauss4` bit for bit.
+* Method. From a word r: layer i = r & 0xff, sign = bit 8, rabs = the next 52 bits,
+  x = rabs wi[i]; accept at once if rabs < ki[i] (probability 0.9933 in all). Layer 0
+  beyond r = 3.6541528853610088: exponential tail method (Marsaglia 1964),
+  x = -ln(1 - U1)/r, y = -ln(1 - U2) until 2 y > x^2, then +-(r + x), the sign from
+  bit 8 of rabs. Layers 1..255: accept x if fi[i] + (fi[i-1] - fi[i]) U < exp(-x^2/2),
+  else start again with a fresh word. Uniforms U = (w >> 11) 2**-53 in [0, 1 - 2**-53].
+* Tables (`ziggurat_tables`): built at import, with v = r f(r) + sqrt(pi/2) erfc(r/sqrt 2)
+  the equal area of every layer (f(x) = exp(-x^2/2)); the recursion closes to 1e-15. They
+  are frozen module arrays that numba compiles in as constants.
+* Exactness: the accepted points are uniform under f, so the output is exactly N(0, 1) up
+  to the 52-bit resolution of rabs within a layer (a lattice of spacing x_i 2**-52) and
+  table round-off (1e-16 relative). Since U <= 1 - 2**-53 the largest possible |z| is
+  r + 53 ln(2)/r = 13.7 (a normal exceeds it with probability 1e-42).
+* Bounds: at most 64 outer attempts (each rejects with probability 0.0067: all fail with
+  probability 6e-140) and 128 tail attempts (each rejects with probability 0.062: 5e-155);
+  then the last candidate is returned, so there is no infinite loop and never a NaN.
 """
 import math
 

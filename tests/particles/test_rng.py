@@ -1,5 +1,7 @@
 """Philox4x32-10, the Box-Muller normals and the ziggurat normals of particles/_rng.py."""
+import ctypes
 import math
+import threading
 
 import numpy as np
 import pytest
@@ -285,3 +287,52 @@ def test_gauss_tail_method_gives_the_normal_tail():
     # (sample standard deviation / sqrt(n)); an untested exponential excess is 1/r, 8 % more
     excess = stats.norm.pdf(R) / stats.norm.sf(R) - R
     assert abs(np.mean(t - R) - excess) < 5 * np.std(t) / math.sqrt(len(t))
+
+
+class _WordFeed:
+    """A bit generator for numpy.random.Generator (the capsule protocol of numpy's
+    bitgen_t) that hands out the 64-bit words of an iterator, counting them: numpy's own
+    C ziggurat (random_standard_normal) then runs on our words."""
+    _u64 = ctypes.CFUNCTYPE(ctypes.c_uint64, ctypes.c_void_p)
+    _u32 = ctypes.CFUNCTYPE(ctypes.c_uint32, ctypes.c_void_p)
+    _dbl = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_void_p)
+
+    class _Bitgen(ctypes.Structure):
+        _fields_ = [("state", ctypes.c_void_p), ("next_uint64", ctypes.c_void_p),
+                    ("next_uint32", ctypes.c_void_p), ("next_double", ctypes.c_void_p),
+                    ("next_raw", ctypes.c_void_p)]
+
+    _NAME = b"BitGenerator"
+
+    def __init__(self):
+        self.words, self.used = iter(()), 0
+
+        def u64(_):
+            self.used += 1
+            return next(self.words)
+        self._funcs = (self._u64(u64), self._u32(lambda s: u64(s) >> 32),
+                       self._dbl(lambda s: (u64(s) >> 11) * 2.0 ** -53))
+        ptr = [ctypes.cast(f, ctypes.c_void_p).value for f in self._funcs]
+        self._bitgen = self._Bitgen(None, ptr[0], ptr[1], ptr[2], ptr[0])
+        new = ctypes.pythonapi.PyCapsule_New
+        new.restype, new.argtypes = ctypes.py_object, [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_void_p]
+        self.capsule = new(ctypes.addressof(self._bitgen), self._NAME, None)
+        self.lock = threading.Lock()
+
+
+def test_gauss_agrees_with_numpys_ziggurat_on_the_same_words(rejected_rows):
+    feed = _WordFeed()
+    gen = np.random.Generator(feed)
+    idx = np.array(sorted(rejected_rows)[:400] + list(range(100)), dtype=np.int64)
+    ours = rng._gauss_block(SEED_BIG, idx, STEP_BIG, 2)
+    tables = (rng._ZIG_KI, rng._ZIG_WI, rng._ZIG_FI)
+    for row, i in enumerate(idx):
+        for k in range(4):
+            feed.words, feed.used = naive.gauss_words(SEED_BIG, int(i), STEP_BIG, 2, k), 0
+            theirs = gen.standard_normal()
+            _, path = naive.ziggurat(naive.gauss_words(SEED_BIG, int(i), STEP_BIG, 2, k), tables)
+            # same branches, so the same number of words (tail: 1 + 2 per attempt)
+            words = sum(1 if p == "fast" else 2 for p in path) + any(p.startswith("tail") for p in path)
+            assert feed.used == words
+            # numpy's tables differ from ours by construction round-off (< 4e-14 relative)
+            assert ours[row, k] == pytest.approx(theirs, rel=1e-13, abs=0)
