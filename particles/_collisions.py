@@ -34,6 +34,10 @@ WALLS = 0
 PERIODIC = 1
 LEES_EDWARDS = 2
 
+# the cell itself, then the 13 neighbour offsets (x, y, z) of a half shell
+_HS = np.array([(0, 0, 0)] + [(1, b, c) for b in (-1, 0, 1) for c in (-1, 0, 1)]
+               + [(0, 1, c) for c in (-1, 0, 1)] + [(0, 0, 1)], dtype=np.int64)
+
 
 @njit(cache=True, inline="always")
 def _wrap(x, length):
@@ -105,15 +109,26 @@ def _fly_alone(i, pos, vel, dt, ylo, yhi, ybc, e_wall):
     return hits
 
 
+@njit(cache=True, inline="always")
+def _image(k, kj, n):
+    """Periods m with kj + m n == k, for k and kj congruent mod n (no division when m == 0)."""
+    if k == kj:
+        return 0
+    return (k - kj) // n
+
+
 @njit(cache=True)
-def _query(i, s, t0, jmin, ids, pos, vel, tref, cnt, klo, cstart, ent, head, nodes, grid, dt, lx, ly,
+def _query(i, s, t0, jmin, ids, pos, vel, tref, cnt, cstart, ent, ek, head, nodes, grid, dt, lx, ly,
            lz, infl, jump, offset0, d2, ev, evt, ht, hi, meta):
     """Predict collisions of the image s of particle i (from time t0) with the lattice entries.
 
     The image s of i sits s*ly higher, s*offset(t) further in x and moves s*jump faster.
-    Each (pair, image) is predicted once: at the cell holding the lower corner of the
-    intersection of the two k-ranges (i's query box, j's recorded box shifted by whole
-    periods). Entries j < jmin and j == i are skipped.
+    Entries sit in the cell of their box's lower corner and span at most 2 cells per axis,
+    so a query box with k-range [qlo, qhi] meets the entries with lower corners in
+    [qlo - 1, qhi]; each (entry, image) is visited once, at its unwrapped lower corner.
+    Overflow nodes hang from every cell their box touches and are scanned in [qlo, qhi]
+    (a pair may be predicted twice there: the events are identical). Entries j < jmin and
+    j == i are skipped.
     """
     nx = int(grid[0]); ny = int(grid[1]); nz = int(grid[2])
     cx = grid[3]; cy = grid[4]; cz = grid[5]; y0 = grid[6]  # inverse cell sizes
@@ -133,29 +148,30 @@ def _query(i, s, t0, jmin, ids, pos, vel, tref, cnt, klo, cstart, ent, head, nod
     qhi_x = _floor_div(max(px, px + wx * h) + infl, cx)
     qlo_z = _floor_div(min(pz, pz + wz * h) - infl, cz)
     qhi_z = _floor_div(max(pz, pz + wz * h) + infl, cz)
-    for kx in range(qlo_x, qhi_x + 1):
+    for kx in range(qlo_x - 1, qhi_x + 1):
         cxm = kx % nx
-        for ky in range(max(qlo_y, 0), min(qhi_y, ny - 1) + 1):
-            for kz in range(qlo_z, qhi_z + 1):
+        for ky in range(max(qlo_y - 1, 0), min(qhi_y, ny - 1) + 1):
+            for kz in range(qlo_z - 1, qhi_z + 1):
                 cell = (cxm * ny + ky) * nz + kz % nz
                 for p in range(cstart[cell], cstart[cell + 1]):
                     j = ent[p]
                     if j < jmin or j == i:
                         continue
-                    mx = (kx - (klo[j, 0] + (kx - klo[j, 0]) % nx)) // nx
-                    if max(qlo_x, klo[j, 0] + mx * nx) != kx:
+                    # the entry's k-range [k, k + w] must reach qlo on every axis
+                    w = ek[p, 3]
+                    if ((kx < qlo_x and not (w & 1)) or (ky < qlo_y and not (w & 2))
+                            or (kz < qlo_z and not (w & 4))):
                         continue
-                    if max(qlo_y, klo[j, 1]) != ky:
-                        continue
-                    mz = (kz - (klo[j, 2] + (kz - klo[j, 2]) % nz)) // nz
-                    if max(qlo_z, klo[j, 2] + mz * nz) != kz:
-                        continue
+                    mx = _image(kx, ek[p, 0], nx)
+                    mz = _image(kz, ek[p, 2], nz)
                     a, b, sa, ma, na = _canonical(ids, i, j, s, mx, mz)
                     t = _pair_time_t(_rel(a, b, sa, ma, na, t0, pos, vel, tref, lx, ly, lz, jump,
                                          offset0), d2)
                     if t0 + t <= dt:
                         ev, evt, ht, hi = _push(ev, evt, ht, hi, meta, t0 + t, a, b, sa, ma, na,
                                                 cnt[a], cnt[b], _key(ids, a, b))
+                if kx < qlo_x or ky < qlo_y or kz < qlo_z:
+                    continue
                 q = head[cell]
                 while q >= 0:
                     j = nodes[q, 0]
@@ -214,7 +230,7 @@ def _query_overflow(i, t0, smax, ovf_list, novf, ids, pos, vel, tref, cnt, dt, l
 
 
 @njit(cache=True)
-def _requery(a, t0, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, head, nodes, orng, touched,
+def _requery(a, t0, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, head, nodes, orng, touched,
              grid, ovf_flag, ovf_list, meta_ovf, dt, lx, ly, lz, ylo, yhi, ybc, infl, jump, offset0,
              d2, ev, evt, ht, hi, meta):
     """All predictions for particle a after its velocity changed at time t0.
@@ -230,7 +246,7 @@ def _requery(a, t0, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, head,
             ev, evt, ht, hi = _push(ev, evt, ht, hi, meta, t0 + tw, a, -1, 0, 0, 0, cnt[a], 0,
                                     _key(ids, a, -1))
     for s in range(-smax, smax + 1):
-        ev, evt, ht, hi = _query(a, s, t0, 0, ids, pos, vel, tref, cnt, klo, cstart, ent, head, nodes,
+        ev, evt, ht, hi = _query(a, s, t0, 0, ids, pos, vel, tref, cnt, cstart, ent, ek, head, nodes,
                                  grid, dt, lx, ly, lz, infl, jump, offset0, d2, ev, evt, ht, hi,
                                  meta)
     if not ovf_flag[a]:
@@ -277,7 +293,7 @@ def _requery(a, t0, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, head,
 
 
 @njit(cache=True)
-def _flight_events(ids, pos, vel, tref, cnt, klo, khi, cstart, ent, head, nodes, orng, touched,
+def _flight_events(ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, ep, head, nodes, orng, touched,
                    touched_count, ovf_flag, ovf_list, vbound, ev, evt, ht, hi, dt, lx, ly, lz,
                    diameter, ybc, jump, offset0, e_pair, e_wall, max_events):
     """Ballistic flight of all particles over dt with exact, time-ordered collisions.
@@ -374,10 +390,7 @@ def _flight_events(ids, pos, vel, tref, cnt, klo, khi, cstart, ent, head, nodes,
             khi[i, 1] = min(_floor_div(yb + infl - y0, cy), ny - 1)
             klo[i, 2] = _floor_div(min(z, z + vz * dt) - infl, cz)
             khi[i, 2] = _floor_div(max(z, z + vz * dt) + infl, cz)
-            for kx in range(klo[i, 0], khi[i, 0] + 1):
-                for ky in range(klo[i, 1], khi[i, 1] + 1):
-                    for kz in range(klo[i, 2], khi[i, 2] + 1):
-                        cstart[(_wrapk(kx, nx) * ny + ky) * nz + _wrapk(kz, nz) + 1] += 1
+            cstart[(_wrapk(klo[i, 0], nx) * ny + klo[i, 1]) * nz + _wrapk(klo[i, 2], nz) + 1] += 1
             if smax == 0:
                 tw = _wall_time(y, vy, ylo, yhi)
                 if tw <= dt:
@@ -389,81 +402,93 @@ def _flight_events(ids, pos, vel, tref, cnt, klo, khi, cstart, ent, head, nodes,
             break
     grid = np.array([nx, ny, nz, cx, cy, cz, y0])
     ncell = nx * ny * nz
-    npairs = 0
     for c in range(ncell):
-        m = cstart[c + 1]
-        npairs += m * (m - 1) // 2
         cstart[c + 1] += cstart[c]
-    total = cstart[ncell]
-    # room for every first prediction (pairs sharing a cell, walls) without reallocation
-    need = npairs + meta[0] + 16
-    if ev.shape[0] < need:
-        ev2 = np.empty((2 * need, 8), dtype=np.int64)
-        ev2[:meta[0]] = ev[:meta[0]]
-        ev = ev2
-        evt2 = np.empty(2 * need)
-        evt2[:meta[0]] = evt[:meta[0]]
-        evt = evt2
-    if ht.shape[0] < need:
-        ht2 = np.empty(2 * need)
-        ht2[:meta[1]] = ht[:meta[1]]
-        ht = ht2
-        hi2 = np.empty(2 * need, dtype=np.int64)
-        hi2[:meta[1]] = hi[:meta[1]]
-        hi = hi2
-    if total > ent.shape[0]:
-        ent = np.empty(2 * total, dtype=np.int64)
+    # fill (descending i, so a cell lists its entries in ascending order), with each entry's
+    # unwrapped lower corner, its widths (bit 0, 1, 2: the box spans 2 cells in x, y, z), its
+    # id, position and velocity (the scan below then reads the entries in order only)
     for i in range(n - 1, -1, -1):
-        for kx in range(klo[i, 0], khi[i, 0] + 1):
-            for ky in range(klo[i, 1], khi[i, 1] + 1):
-                for kz in range(klo[i, 2], khi[i, 2] + 1):
-                    c = (_wrapk(kx, nx) * ny + ky) * nz + _wrapk(kz, nz)
-                    cstart[c + 1] -= 1
-                    ent[cstart[c + 1]] = i
+        c = (_wrapk(klo[i, 0], nx) * ny + klo[i, 1]) * nz + _wrapk(klo[i, 2], nz)
+        cstart[c + 1] -= 1
+        p = cstart[c + 1]
+        ent[p] = i
+        ek[p, 0] = klo[i, 0]
+        ek[p, 1] = klo[i, 1]
+        ek[p, 2] = klo[i, 2]
+        ek[p, 3] = (khi[i, 0] - klo[i, 0]) | ((khi[i, 1] - klo[i, 1]) << 1) | ((khi[i, 2] - klo[i, 2]) << 2)
+        ek[p, 4] = ids[i]
+        for ax in range(3):
+            ep[p, ax] = pos[i, ax]
+            ep[p, 3 + ax] = vel[i, ax]
     for c in range(ncell):
         cstart[c] = cstart[c + 1]
-    cstart[ncell] = total
-    # --- first predictions: pairs sharing a cell (each pair and image once, at the cell of
-    # the lower corner of the intersection of their k-ranges), images across y, walls
-    nyz = ny * nz
-    for c in range(ncell):
-        p0 = cstart[c]
-        p1 = cstart[c + 1]
-        if p1 - p0 < 2:
-            continue
-        cxm = c // nyz
-        cym = (c - cxm * nyz) // nz
-        czm = c - cxm * nyz - cym * nz
-        for p in range(p0, p1 - 1):
-            i = ent[p]
-            kiy = klo[i, 1]
-            # unwrapped k of i in this cell (k-ranges span at most 2 cells, klo in [-1, n-1])
-            kix = klo[i, 0] + _wrapk(cxm - klo[i, 0], nx)
-            kiz = klo[i, 2] + _wrapk(czm - klo[i, 2], nz)
-            for q in range(p + 1, p1):
-                j = ent[q]
-                if max(kiy, klo[j, 1]) != cym:
+    cstart[ncell] = n
+    # --- first predictions: boxes overlap only if their lower corners are neighbour cells;
+    # each (pair, image) once: the same cell (later entries), or the 13 offsets of a half shell
+    # (an offset o needs the box behind to span 2 cells: o = +1 the first, o = -1 the second)
+    cap = ev.shape[0]
+    while True:
+        full = False
+        for p in range(n):
+            kix = ek[p, 0]; kiy = ek[p, 1]; kiz = ek[p, 2]; wi = ek[p, 3]
+            for ox in range(2):
+                if ox == 1 and not (wi & 1):
                     continue
-                kjx = klo[j, 0] + _wrapk(cxm - klo[j, 0], nx)
-                mx = 0 if kix == kjx else (1 if kix > kjx else -1)
-                if max(klo[i, 0], klo[j, 0] + mx * nx) != kix:
-                    continue
-                kjz = klo[j, 2] + _wrapk(czm - klo[j, 2], nz)
-                mz = 0 if kiz == kjz else (1 if kiz > kjz else -1)
-                if max(klo[i, 2], klo[j, 2] + mz * nz) != kiz:
-                    continue
-                a, b, sa, ma, na = _canonical(ids, i, j, 0, mx, mz)
-                t = _pair_time_t(_rel(a, b, sa, ma, na, 0.0, pos, vel, tref, lx, ly, lz, jump,
-                                     offset0), d2)
-                if t <= dt:
-                    _push_fixed(ev, evt, ht, hi, meta, t, a, b, sa, ma, na, cnt[a], cnt[b],
-                                _key(ids, a, b))
+                kx = kix + ox
+                cx_ = _wrapk(kx, nx)
+                for oy in range(-1 if ox == 1 else 0, 2 if wi & 2 else 1):
+                    ky = kiy + oy
+                    if ky < 0 or ky >= ny:
+                        continue
+                    for oz in range(-1 if ox == 1 or oy == 1 else 0, 2 if wi & 4 else 1):
+                        kz = kiz + oz
+                        # the widths an entry needs to be reached behind i (o = -1)
+                        need = (2 if oy < 0 else 0) | (4 if oz < 0 else 0)
+                        cell = (cx_ * ny + ky) * nz + _wrapk(kz, nz)
+                        if ox == 0 and oy == 0 and oz == 0:
+                            q0 = p + 1
+                        else:
+                            q0 = cstart[cell]
+                        for q in range(q0, cstart[cell + 1]):
+                            if ek[q, 3] & need != need:
+                                continue
+                            mx = _image(kx, ek[q, 0], nx)
+                            mz = _image(kz, ek[q, 2], nz)
+                            # _rel at t = 0 (tref = 0) of the pair with the smaller id first
+                            pa = p; pb = q
+                            if ek[p, 4] > ek[q, 4]:
+                                pa = q; pb = p; mx = -mx; mz = -mz
+                            t = _pair_time(ep[pa, 0] - ep[pb, 0] - mx * lx, ep[pa, 1] - ep[pb, 1],
+                                           ep[pa, 2] - ep[pb, 2] - mz * lz, ep[pa, 3] - ep[pb, 3],
+                                           ep[pa, 4] - ep[pb, 4], ep[pa, 5] - ep[pb, 5], d2)
+                            if t <= dt:
+                                if meta[0] < cap:
+                                    a = ent[pa]; b = ent[pb]
+                                    _push_fixed(ev, evt, ht, hi, meta, t, a, b, 0, mx, mz, cnt[a],
+                                                cnt[b], _key(ids, a, b))
+                                else:
+                                    full = True
+        if not full:
+            break
+        # not enough room: enlarge, queue the wall events again and redo the scan
+        cap = 2 * cap
+        ev = np.empty((cap, 8), dtype=np.int64)
+        evt = np.empty(cap)
+        ht = np.empty(cap)
+        hi = np.empty(cap, dtype=np.int64)
+        meta[0] = 0
+        meta[1] = 0
+        if smax == 0:
+            for i in range(n):
+                tw = _wall_time(pos[i, 1], vel[i, 1], ylo, yhi)
+                if tw <= dt:
+                    _push_fixed(ev, evt, ht, hi, meta, tw, i, -1, 0, 0, 0, cnt[i], 0, _key(ids, i, -1))
     if smax == 1:
         for i in range(n):
             # images of i across y (only near the y boundaries do they reach the lattice)
             if pos[i, 1] < 2.0 * e1 or pos[i, 1] > ly - 2.0 * e1:
                 for s in (-1, 1):
-                    ev, evt, ht, hi = _query(i, s, 0.0, i + 1, ids, pos, vel, tref, cnt, klo, cstart, ent,
+                    ev, evt, ht, hi = _query(i, s, 0.0, i + 1, ids, pos, vel, tref, cnt, cstart, ent, ek,
                                              head, nodes, grid, dt, lx, ly, lz, infl, jump, offset0, d2, ev, evt,
                                              ht, hi, meta)
     # --- events in time order
@@ -508,13 +533,13 @@ def _flight_events(ids, pos, vel, tref, cnt, klo, khi, cstart, ent, head, nodes,
             cnt[a] += 1
             cnt[b] += 1
             npp += 1
-        ev, evt, ht, hi = _requery(a, t, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, head,
+        ev, evt, ht, hi = _requery(a, t, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, head,
                                    nodes, orng, touched, grid, ovf_flag, ovf_list, meta_ovf, dt,
                                    lx, ly, lz, ylo, yhi, ybc, infl, jump, offset0, d2, ev, evt,
                                    ht, hi, meta)
         touched_count[0] = meta_ovf[2]
         if b >= 0:
-            ev, evt, ht, hi = _requery(b, t, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, head,
+            ev, evt, ht, hi = _requery(b, t, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, head,
                                        nodes, orng, touched, grid, ovf_flag, ovf_list, meta_ovf,
                                        dt, lx, ly, lz, ylo, yhi, ybc, infl, jump, offset0, d2, ev,
                                        evt, ht, hi, meta)

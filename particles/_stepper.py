@@ -124,7 +124,9 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
     klo = np.zeros((m, 3), dtype=np.int64)
     khi = np.zeros((m, 3), dtype=np.int64)
     cstart = np.zeros(max(64, MAX_CELLS_PER_PARTICLE * m) + 1, dtype=np.int64)
-    ent = np.zeros(8 * m, dtype=np.int64)
+    ent = np.zeros(m, dtype=np.int64)
+    ek = np.zeros((m, 5), dtype=np.int64)
+    ep = np.zeros((m, 6))
     ovf_flag = np.zeros(m, dtype=np.bool_)
     ovf_list = np.zeros(m, dtype=np.int64)
     vbound = np.zeros(3)
@@ -154,7 +156,7 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
             if not kicked:
                 _kick_pass(ids, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step)
             status, npp, nw, ev, evt, ht, hi = _flight_events(
-                ids, pos, vel, tref, cnt, klo, khi, cstart, ent, head, nodes, orng, touched, touched_count,
+                ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, ep, head, nodes, orng, touched, touched_count,
                 ovf_flag, ovf_list, vbound, ev, evt, ht, hi,
                 dt, lx, ly, lz, diameter, ybc, jump, offset, e_pair, e_wall, max_events)
             if status != 0:
