@@ -1,4 +1,4 @@
-"""Cost of the per-particle normals: Box-Muller `_normals3` against the ziggurat `_gauss3`.
+"""Cost of the per-particle normals: the ziggurat `_gauss3` against Box-Muller on the same words.
 
 Run:  .venv/bin/python benchmarks/bench_rng.py [--particles 8000] [--steps 300] [--repeat 5]
 
@@ -9,13 +9,28 @@ Prints ns per call or row (best of --repeat, one thread) and the ratios. The mac
 is shared: timings are noisy, take the best of several runs.
 """
 import argparse
+import math
 import time
 
 from numba import njit
 
 import numpy as np
 
-from particles._rng import _B9, _gauss3, _gauss3_rows, _normals3, _word_pair
+from particles._rng import _B9, _MASK, _S32, _gauss3, _gauss3_rows, _philox4x32, _word_pair
+
+
+@njit(cache=True, inline="always")
+def _normals3(seed, index, step, stream):
+    """Box-Muller on one Philox block (the generator the engine used before the ziggurat)."""
+    s = np.uint64(seed)
+    st = np.uint64(step)
+    w0, w1, w2, w3 = _philox4x32(np.uint64(index) & _MASK, st & _MASK, st >> _S32, np.uint64(stream),
+                                s & _MASK, s >> _S32)
+    r0 = math.sqrt(-2.0 * math.log((np.float64(w0) + 0.5) * 2.3283064365386963e-10))
+    a0 = 6.283185307179586 * (np.float64(w1) + 0.5) * 2.3283064365386963e-10
+    r1 = math.sqrt(-2.0 * math.log((np.float64(w2) + 0.5) * 2.3283064365386963e-10))
+    a1 = 6.283185307179586 * (np.float64(w3) + 0.5) * 2.3283064365386963e-10
+    return r0 * math.cos(a0), r0 * math.sin(a0), r1 * math.cos(a1)
 
 
 @njit(cache=True)

@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit, prange
 
 from ._flowkernel import _eval_flow
-from ._rng import STREAM_KICK, _normals3
+from ._rng import STREAM_KICK, _gauss3
 
 
 @njit(cache=True, inline="always")
@@ -52,7 +52,7 @@ def _kick_one(i, rid, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, s
     rid being the particle's index in the State (rows may be reordered in space)."""
     u, dxx, dyy, dzz, dxy, dxz, dyz = _eval_flow(knots, coef, lut, inv, pos[i, 1])
     l00, l10, l11, l20, l21, l22 = _chol3_psd(dxx, dyy, dzz, dxy, dxz, dyz)
-    z0, z1, z2 = _normals3(seed, rid, step, STREAM_KICK)
+    z0, z1, z2 = _gauss3(seed, rid, step, STREAM_KICK)
     vel[i, 0] = u + c_decay * (vel[i, 0] - u) + c_noise * (l00 * z0)
     vel[i, 1] = c_decay * vel[i, 1] + c_noise * (l10 * z0 + l11 * z1)
     vel[i, 2] = c_decay * vel[i, 2] + c_noise * (l20 * z0 + l21 * z1 + l22 * z2)

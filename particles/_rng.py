@@ -1,16 +1,13 @@
 """Counter-based random numbers: Philox4x32-10 (Salmon et al. 2011, Random123) in numba,
-with Box-Muller and ziggurat normals.
+and ziggurat normals.
 
 Every random number of the simulator is a pure function of (seed, particle index, step,
 stream), so results do not depend on the number of threads, on the order in which
 particles are processed, or on where a run was stopped and resumed.
 
 Layout: key = (seed mod 2**32, seed // 2**32); counter = (particle, step mod 2**32,
-step // 2**32, stream). One Philox call gives four 32-bit words; Box-Muller turns them
-into four independent standard normals (radius from the first word of a pair, angle
-from the second). Uniforms are (w + 1/2) 2**-32, strictly inside (0, 1), so the largest
-normal magnitude is sqrt(-2 ln 2**-33) = 7.6 (probability of a deviate beyond that:
-3e-14, negligible).
+step // 2**32, stream + 256 m) for block m = 0, 1, ...; one Philox call gives four 32-bit
+words. Uniforms for the initial positions are (w + 1/2) 2**-32, strictly inside (0, 1).
 
 Streams in use: 0 the per-step kick of eqs. (2.10)/(2.11) or the exact OU step,
 1 initial velocities, 2 initial positions.
@@ -19,7 +16,7 @@ Ziggurat normals (`_gauss4`, `_gauss3`, `_gauss_block`, `_gauss3_rows`): the 256
 ziggurat of Marsaglia & Tsang (2000) in the 64-bit form of numpy's random_standard_normal.
 
 * Words. Philox block m = 0, 1, ... has counter (particle, step mod 2**32, step // 2**32,
-  stream + 256 m) and the key above, so block 0 is the Box-Muller counter; streams must be
+  stream + 256 m) and the key above, so block 0 is the plain counter; streams must be
   in 0..255. A 64-bit word is w_even | w_odd << 32 of a block. The primary word of normal
   k = 0..3 is word k of blocks 0 and 1; if it is rejected, normal k draws its further words
   only from its own blocks 2 + k + 4 j, j = 0, 1, ..., so no normal depends on another's
@@ -79,29 +76,8 @@ def _philox4x32(c0, c1, c2, c3, k0, k1):
 
 @njit(cache=True, inline="always")
 def _uniform(w):
-    """A 32-bit word to a uniform deviate in the open interval (0, 1)."""
+    """A 32-bit word to a uniform deviate in the open interval (0, 1) (initial positions)."""
     return (np.float64(w) + 0.5) * 2.3283064365386963e-10
-
-
-@njit(cache=True, inline="always")
-def _normals4(seed, index, step, stream):
-    """Four independent N(0, 1) deviates for (seed, particle index, step, stream)."""
-    s = np.uint64(seed)
-    st = np.uint64(step)
-    w0, w1, w2, w3 = _philox4x32(np.uint64(index) & _MASK, st & _MASK, st >> _S32,
-                                 np.uint64(stream), s & _MASK, s >> _S32)
-    r0 = math.sqrt(-2.0 * math.log(_uniform(w0)))
-    a0 = 6.283185307179586 * _uniform(w1)
-    r1 = math.sqrt(-2.0 * math.log(_uniform(w2)))
-    a1 = 6.283185307179586 * _uniform(w3)
-    return r0 * math.cos(a0), r0 * math.sin(a0), r1 * math.cos(a1), r1 * math.sin(a1)
-
-
-@njit(cache=True, inline="always")
-def _normals3(seed, index, step, stream):
-    """The first three of :func:`_normals4` (inlined, so the unused sine is dropped)."""
-    n0, n1, n2, _ = _normals4(seed, index, step, stream)
-    return n0, n1, n2
 
 
 @njit(cache=True)
@@ -111,16 +87,6 @@ def _philox_block(counters, key):
     for i in range(counters.shape[0]):
         a, b, c, d = _philox4x32(counters[i, 0], counters[i, 1], counters[i, 2], counters[i, 3],
                                  key[0], key[1])
-        out[i, 0] = a; out[i, 1] = b; out[i, 2] = c; out[i, 3] = d
-    return out
-
-
-@njit(cache=True)
-def _normal_block(seed, indices, step, stream):
-    """(M, 4) standard normals for the particle ``indices`` at ``step`` (for tests)."""
-    out = np.empty((indices.shape[0], 4))
-    for i in range(indices.shape[0]):
-        a, b, c, d = _normals4(seed, indices[i], step, stream)
         out[i, 0] = a; out[i, 1] = b; out[i, 2] = c; out[i, 3] = d
     return out
 

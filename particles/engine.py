@@ -34,7 +34,7 @@ import numpy as np
 from ._cells import _min_dist_brute, _min_dist_cells, _place_random
 from ._flowkernel import _eval_flow_many, make_lut
 from ._kicks import _chol3_psd, scheme_constants
-from ._rng import STREAM_VELOCITY, _normal_block
+from ._rng import STREAM_VELOCITY, _gauss_block
 from ._stepper import SORT_EVERY, SORT_MIN, _run_steps_parallel, _run_steps_serial
 
 Y_BOUNDARIES = {"walls": 0, "periodic": 1, "lees-edwards": 2}
@@ -253,7 +253,7 @@ def initial_state(params, tables, n):
         raise ValueError(f"n = {n} (volume_fraction = {phi:.3g}) cannot be placed without overlap: "
                          f"only {placed} spheres fitted")
     vals = _eval_flow_many(knots, coef, *make_lut(knots), pos[:, 1].copy())
-    z = _normal_block(params.seed, np.arange(n, dtype=np.int64), 0, STREAM_VELOCITY)
+    z = _gauss_block(params.seed, np.arange(n, dtype=np.int64), 0, STREAM_VELOCITY)
     vel = np.empty((n, 3))
     sq = math.sqrt(params.tau_v)
     for i in range(n):

@@ -26,17 +26,6 @@ def philox4x32_10(ctr, key):
     return c
 
 
-def normals4(seed, index, step, stream):
-    """Box-Muller normals from one Philox block keyed as in particles/_rng.py."""
-    w = philox4x32_10([index & MASK, step & MASK, step >> 32, stream], [seed & MASK, seed >> 32])
-    u = [(x + 0.5) / 2.0 ** 32 for x in w]
-    r0 = math.sqrt(-2 * math.log(u[0]))
-    r1 = math.sqrt(-2 * math.log(u[2]))
-    return [r0 * math.cos(2 * math.pi * u[1]), r0 * math.sin(2 * math.pi * u[1]),
-            r1 * math.cos(2 * math.pi * u[3]), r1 * math.sin(2 * math.pi * u[3])]
-
-
-
 def ziggurat_tables(r=3.6541528853610088):
     """The 256-layer ziggurat of Marsaglia & Tsang (2000), built from its definition.
 
@@ -144,7 +133,7 @@ def kick(pos, vel, knots, coef, c_decay, c_noise, seed, step):
         u, dxx, dyy, dzz, dxy, dxz, dyz = vals[i]
         D = np.array([[dxx, dxy, dxz], [dxy, dyy, dyz], [dxz, dyz, dzz]])
         L = np.linalg.cholesky(D)
-        z = np.array(normals4(seed, i, step, 0)[:3])
+        z = np.array(gauss4(seed, i, step, 0)[:3])
         U = np.array([u, 0.0, 0.0])
         out[i] = U + c_decay * (vel[i] - U) + c_noise * (L @ z)
     return out
