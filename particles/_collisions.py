@@ -26,17 +26,13 @@ import math
 import numpy as np
 from numba import njit
 
-from ._cells import _grid_dims
 from ._events import (_canonical, _collide, _floor_div, _heap_pop, _heap_push, _key,  # noqa: F401
-                      _pair_time, _pair_time_t, _push, _push_fixed, _rel, _wrapk)
+                      _pair_time, _pair_time_t, _push, _push_fixed, _rel)
 
 WALLS = 0
 PERIODIC = 1
 LEES_EDWARDS = 2
 
-# the cell itself, then the 13 neighbour offsets (x, y, z) of a half shell
-_HS = np.array([(0, 0, 0)] + [(1, b, c) for b in (-1, 0, 1) for c in (-1, 0, 1)]
-               + [(0, 1, c) for c in (-1, 0, 1)] + [(0, 0, 1)], dtype=np.int64)
 
 
 @njit(cache=True, inline="always")
@@ -118,7 +114,7 @@ def _image(k, kj, n):
 
 
 @njit(cache=True)
-def _query(i, s, t0, jmin, ids, pos, vel, tref, cnt, cstart, ent, ek, head, nodes, grid, dt, lx, ly,
+def _query(i, s, t0, jmin, ids, pos, vel, tref, cnt, cstart, ent, ek, nw, head, nodes, grid, dt, lx, ly,
            lz, infl, jump, offset0, d2, ev, evt, ht, hi, meta):
     """Predict collisions of the image s of particle i (from time t0) with the lattice entries.
 
@@ -126,7 +122,8 @@ def _query(i, s, t0, jmin, ids, pos, vel, tref, cnt, cstart, ent, ek, head, node
     Entries sit in the cell of their box's lower corner and span at most 2 cells per axis,
     so a query box with k-range [qlo, qhi] meets the entries with lower corners in
     [qlo - 1, qhi]; each (entry, image) is visited once, at its unwrapped lower corner.
-    Overflow nodes hang from every cell their box touches and are scanned in [qlo, qhi]
+    Entries are those of the window's start (see _window.py; ``nw`` counts the periodic
+    wraps since). Overflow nodes hang from every cell their box touches and are scanned in [qlo, qhi]
     (a pair may be predicted twice there: the events are identical). Entries j < jmin and
     j == i are skipped.
     """
@@ -162,8 +159,10 @@ def _query(i, s, t0, jmin, ids, pos, vel, tref, cnt, cstart, ent, ek, head, node
                     if ((kx < qlo_x and not (w & 1)) or (ky < qlo_y and not (w & 2))
                             or (kz < qlo_z and not (w & 4))):
                         continue
-                    mx = _image(kx, ek[p, 0], nx)
-                    mz = _image(kz, ek[p, 2], nz)
+                    # entries keep the cells of the window's start: j has since been
+                    # wrapped nw[j] times
+                    mx = _image(kx, ek[p, 0], nx) + nw[j, 0]
+                    mz = _image(kz, ek[p, 2], nz) + nw[j, 1]
                     a, b, sa, ma, na = _canonical(ids, i, j, s, mx, mz)
                     t = _pair_time_t(_rel(a, b, sa, ma, na, t0, pos, vel, tref, lx, ly, lz, jump,
                                          offset0), d2)
@@ -230,7 +229,7 @@ def _query_overflow(i, t0, smax, ovf_list, novf, ids, pos, vel, tref, cnt, dt, l
 
 
 @njit(cache=True)
-def _requery(a, t0, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, head, nodes, orng, touched,
+def _requery(a, t0, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, nw, head, nodes, orng, touched,
              grid, ovf_flag, ovf_list, meta_ovf, dt, lx, ly, lz, ylo, yhi, ybc, infl, jump, offset0,
              d2, ev, evt, ht, hi, meta):
     """All predictions for particle a after its velocity changed at time t0.
@@ -246,7 +245,7 @@ def _requery(a, t0, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, h
             ev, evt, ht, hi = _push(ev, evt, ht, hi, meta, t0 + tw, a, -1, 0, 0, 0, cnt[a], 0,
                                     _key(ids, a, -1))
     for s in range(-smax, smax + 1):
-        ev, evt, ht, hi = _query(a, s, t0, 0, ids, pos, vel, tref, cnt, cstart, ent, ek, head, nodes,
+        ev, evt, ht, hi = _query(a, s, t0, 0, ids, pos, vel, tref, cnt, cstart, ent, ek, nw, head, nodes,
                                  grid, dt, lx, ly, lz, infl, jump, offset0, d2, ev, evt, ht, hi,
                                  meta)
     if not ovf_flag[a]:
@@ -258,8 +257,10 @@ def _requery(a, t0, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, h
         q3 = _floor_div(max(pos[a, 1], pos[a, 1] + vel[a, 1] * h) + infl - grid[6], grid[4])
         q4 = _floor_div(min(pos[a, 2], pos[a, 2] + vel[a, 2] * h) - infl, grid[5])
         q5 = _floor_div(max(pos[a, 2], pos[a, 2] + vel[a, 2] * h) + infl, grid[5])
-        inside = (q0 >= klo[a, 0] and q1 <= khi[a, 0] and q2 >= klo[a, 1] and q3 <= khi[a, 1]
-                  and q4 >= klo[a, 2] and q5 <= khi[a, 2])
+        sx = nw[a, 0] * nx     # klo, khi: cells of the window's start
+        sz = nw[a, 1] * nz
+        inside = (q0 + sx >= klo[a, 0] and q1 + sx <= khi[a, 0] and q2 >= klo[a, 1] and q3 <= khi[a, 1]
+                  and q4 + sz >= klo[a, 2] and q5 + sz <= khi[a, 2])
         if not inside and orng[a, 0] <= orng[a, 1]:
             inside = (q0 >= orng[a, 0] and q1 <= orng[a, 1] and q2 >= orng[a, 2] and q3 <= orng[a, 3]
                       and q4 >= orng[a, 4] and q5 <= orng[a, 5])
@@ -290,258 +291,3 @@ def _requery(a, t0, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, h
         ev, evt, ht, hi = _query_overflow(a, t0, smax, ovf_list, meta_ovf[0], ids, pos, vel, tref, cnt,
                                           dt, lx, ly, lz, jump, offset0, d2, ev, evt, ht, hi, meta)
     return ev, evt, ht, hi
-
-
-@njit(cache=True)
-def _flight_events(ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, ep, head, nodes, orng, touched,
-                   touched_count, ovf_flag, ovf_list, vbound, ev, evt, ht, hi, dt, lx, ly, lz,
-                   diameter, ybc, jump, offset0, e_pair, e_wall, max_events):
-    """Ballistic flight of all particles over dt with exact, time-ordered collisions.
-
-    On return every particle i sits at pos[i] at time tref[i] with velocity vel[i]
-    (the caller moves it on to dt). Returns (status, pair collisions, wall collisions,
-    ev, evt, ht, hi): status 0 ok, 1 event cap reached, 2 box too small.
-
-    Lattice (docs/particles.md): every particle's swept box over the step, inflated by
-    d/2, is entered in each cell it touches; cells are at least as wide as the largest
-    box, so a box touches at most 2 cells per axis. Two spheres can only touch if their
-    boxes overlap, so every possible contact is found from the cells of one box. A
-    particle whose velocity changes inside the step is predicted again from the cells of
-    its new box; if that box leaves its recorded cells it is entered again, as overflow
-    nodes linked from the cells of the new box (see _requery).
-    """
-    n = pos.shape[0]
-    ylo = 0.5 * diameter
-    yhi = ly - 0.5 * diameter
-    d2 = diameter * diameter
-    infl = 0.5 * diameter * (1.0 + 1e-9)
-    smax = 0 if ybc == WALLS else 1
-    meta = np.zeros(2, dtype=np.int64)
-    meta_ovf = np.zeros(3, dtype=np.int64)   # linear overflow list, nodes, touched cells
-    # heads of the overflow nodes: clear those the last step used
-    for k in range(touched_count[0]):
-        head[touched[k]] = -1
-    touched_count[0] = 0
-    # --- lattice: cells at least as wide as the widest swept box. The widths come from a
-    # bound on |v| per axis (last step's maxima + 25 %), checked on every particle while
-    # it is entered; if one exceeds it the pass is redone with the exact maxima.
-    if ev.shape[0] < n + 16:
-        ev = np.empty((2 * n + 16, 8), dtype=np.int64)
-        evt = np.empty(2 * n + 16)
-    if ht.shape[0] < n + 16:
-        ht = np.empty(2 * n + 16)
-        hi = np.empty(2 * n + 16, dtype=np.int64)
-    nx = ny = nz = 1
-    cx = cy = cz = y0 = e1 = 0.0
-    for attempt in range(2):
-        if attempt == 1 or vbound[0] <= 0.0:
-            for ax in range(3):
-                vbound[ax] = 0.0
-            for i in range(n):
-                for ax in range(3):
-                    vbound[ax] = max(vbound[ax], abs(vel[i, ax]))
-        e0 = (vbound[0] * dt + 2.0 * infl) * (1.0 + 1e-12)
-        e1 = (vbound[1] * dt + 2.0 * infl) * (1.0 + 1e-12)
-        e2 = (vbound[2] * dt + 2.0 * infl) * (1.0 + 1e-12)
-        y0 = (ylo if smax == 0 else 0.0) - e1
-        ly_grid = (yhi if smax == 0 else ly) + e1 - y0
-        nx, ny, nz = _grid_dims(lx, ly_grid, lz, e0, e1, e2, cstart.shape[0] - 1)
-        if nx < 2 or nz < 2 or (smax == 1 and ly < 2.0 * e1):
-            if attempt == 0:
-                continue
-            return 2, 0, 0, ev, evt, ht, hi
-        cx = nx / lx          # inverse cell sizes
-        cy = ny / ly_grid
-        cz = nz / lz
-        ncell = nx * ny * nz
-        for c in range(ncell + 1):
-            cstart[c] = 0
-        meta[0] = 0
-        meta[1] = 0
-        m0 = 0.0; m1 = 0.0; m2 = 0.0
-        ok = True
-        for i in range(n):
-            tref[i] = 0.0
-            ovf_flag[i] = False
-            orng[i, 0] = 0
-            orng[i, 1] = -1
-            x = pos[i, 0]; y = pos[i, 1]; z = pos[i, 2]
-            vx = vel[i, 0]; vy = vel[i, 1]; vz = vel[i, 2]
-            ax_ = abs(vx); ay_ = abs(vy); az_ = abs(vz)
-            if ax_ > vbound[0] or ay_ > vbound[1] or az_ > vbound[2]:
-                ok = False
-                break
-            m0 = max(m0, ax_); m1 = max(m1, ay_); m2 = max(m2, az_)
-            klo[i, 0] = _floor_div(min(x, x + vx * dt) - infl, cx)
-            khi[i, 0] = _floor_div(max(x, x + vx * dt) + infl, cx)
-            ya = min(y, y + vy * dt)
-            yb = max(y, y + vy * dt)
-            if smax == 0:
-                # fold the segment at the walls: the box then holds the reflected path too
-                # (restitution <= 1 only shortens it), so a wall hit needs no overflow entry
-                if ya < ylo:
-                    yb = max(yb, 2.0 * ylo - ya)
-                    ya = ylo
-                if yb > yhi:
-                    ya = min(ya, 2.0 * yhi - yb)
-                    yb = yhi
-                ya = max(ya, ylo)
-            klo[i, 1] = max(_floor_div(ya - infl - y0, cy), 0)
-            khi[i, 1] = min(_floor_div(yb + infl - y0, cy), ny - 1)
-            klo[i, 2] = _floor_div(min(z, z + vz * dt) - infl, cz)
-            khi[i, 2] = _floor_div(max(z, z + vz * dt) + infl, cz)
-            cstart[(_wrapk(klo[i, 0], nx) * ny + klo[i, 1]) * nz + _wrapk(klo[i, 2], nz) + 1] += 1
-            if smax == 0:
-                tw = _wall_time(y, vy, ylo, yhi)
-                if tw <= dt:
-                    _push_fixed(ev, evt, ht, hi, meta, tw, i, -1, 0, 0, 0, cnt[i], 0, _key(ids, i, -1))
-        if ok:
-            vbound[0] = 1.25 * m0
-            vbound[1] = 1.25 * m1
-            vbound[2] = 1.25 * m2
-            break
-    grid = np.array([nx, ny, nz, cx, cy, cz, y0])
-    ncell = nx * ny * nz
-    for c in range(ncell):
-        cstart[c + 1] += cstart[c]
-    # fill (descending i, so a cell lists its entries in ascending order), with each entry's
-    # unwrapped lower corner, its widths (bit 0, 1, 2: the box spans 2 cells in x, y, z), its
-    # id, position and velocity (the scan below then reads the entries in order only)
-    for i in range(n - 1, -1, -1):
-        c = (_wrapk(klo[i, 0], nx) * ny + klo[i, 1]) * nz + _wrapk(klo[i, 2], nz)
-        cstart[c + 1] -= 1
-        p = cstart[c + 1]
-        ent[p] = i
-        ek[p, 0] = klo[i, 0]
-        ek[p, 1] = klo[i, 1]
-        ek[p, 2] = klo[i, 2]
-        ek[p, 3] = (khi[i, 0] - klo[i, 0]) | ((khi[i, 1] - klo[i, 1]) << 1) | ((khi[i, 2] - klo[i, 2]) << 2)
-        ek[p, 4] = ids[i]
-        for ax in range(3):
-            ep[p, ax] = pos[i, ax]
-            ep[p, 3 + ax] = vel[i, ax]
-    for c in range(ncell):
-        cstart[c] = cstart[c + 1]
-    cstart[ncell] = n
-    # --- first predictions: boxes overlap only if their lower corners are neighbour cells;
-    # each (pair, image) once: the same cell (later entries), or the 13 offsets of a half shell
-    # (an offset o needs the box behind to span 2 cells: o = +1 the first, o = -1 the second)
-    cap = ev.shape[0]
-    while True:
-        full = False
-        for p in range(n):
-            kix = ek[p, 0]; kiy = ek[p, 1]; kiz = ek[p, 2]; wi = ek[p, 3]
-            for ox in range(2):
-                if ox == 1 and not (wi & 1):
-                    continue
-                kx = kix + ox
-                cx_ = _wrapk(kx, nx)
-                for oy in range(-1 if ox == 1 else 0, 2 if wi & 2 else 1):
-                    ky = kiy + oy
-                    if ky < 0 or ky >= ny:
-                        continue
-                    for oz in range(-1 if ox == 1 or oy == 1 else 0, 2 if wi & 4 else 1):
-                        kz = kiz + oz
-                        # the widths an entry needs to be reached behind i (o = -1)
-                        need = (2 if oy < 0 else 0) | (4 if oz < 0 else 0)
-                        cell = (cx_ * ny + ky) * nz + _wrapk(kz, nz)
-                        if ox == 0 and oy == 0 and oz == 0:
-                            q0 = p + 1
-                        else:
-                            q0 = cstart[cell]
-                        for q in range(q0, cstart[cell + 1]):
-                            if ek[q, 3] & need != need:
-                                continue
-                            mx = _image(kx, ek[q, 0], nx)
-                            mz = _image(kz, ek[q, 2], nz)
-                            # _rel at t = 0 (tref = 0) of the pair with the smaller id first
-                            pa = p; pb = q
-                            if ek[p, 4] > ek[q, 4]:
-                                pa = q; pb = p; mx = -mx; mz = -mz
-                            t = _pair_time(ep[pa, 0] - ep[pb, 0] - mx * lx, ep[pa, 1] - ep[pb, 1],
-                                           ep[pa, 2] - ep[pb, 2] - mz * lz, ep[pa, 3] - ep[pb, 3],
-                                           ep[pa, 4] - ep[pb, 4], ep[pa, 5] - ep[pb, 5], d2)
-                            if t <= dt:
-                                if meta[0] < cap:
-                                    a = ent[pa]; b = ent[pb]
-                                    _push_fixed(ev, evt, ht, hi, meta, t, a, b, 0, mx, mz, cnt[a],
-                                                cnt[b], _key(ids, a, b))
-                                else:
-                                    full = True
-        if not full:
-            break
-        # not enough room: enlarge, queue the wall events again and redo the scan
-        cap = 2 * cap
-        ev = np.empty((cap, 8), dtype=np.int64)
-        evt = np.empty(cap)
-        ht = np.empty(cap)
-        hi = np.empty(cap, dtype=np.int64)
-        meta[0] = 0
-        meta[1] = 0
-        if smax == 0:
-            for i in range(n):
-                tw = _wall_time(pos[i, 1], vel[i, 1], ylo, yhi)
-                if tw <= dt:
-                    _push_fixed(ev, evt, ht, hi, meta, tw, i, -1, 0, 0, 0, cnt[i], 0, _key(ids, i, -1))
-    if smax == 1:
-        for i in range(n):
-            # images of i across y (only near the y boundaries do they reach the lattice)
-            if pos[i, 1] < 2.0 * e1 or pos[i, 1] > ly - 2.0 * e1:
-                for s in (-1, 1):
-                    ev, evt, ht, hi = _query(i, s, 0.0, i + 1, ids, pos, vel, tref, cnt, cstart, ent, ek,
-                                             head, nodes, grid, dt, lx, ly, lz, infl, jump, offset0, d2, ev, evt,
-                                             ht, hi, meta)
-    # --- events in time order
-    npp = 0
-    nw = 0
-    nproc = 0
-    while meta[1] > 0:
-        t = ht[0]
-        k = int(hi[0])
-        _heap_pop(ht, hi, ev, meta[1])
-        meta[1] -= 1
-        a = ev[k, 0]
-        b = ev[k, 1]
-        if cnt[a] != ev[k, 5] or (b >= 0 and cnt[b] != ev[k, 6]):
-            continue
-        nproc += 1
-        if nproc > max_events:
-            return 1, npp, nw, ev, evt, ht, hi
-        ha = t - tref[a]
-        pos[a, 0] += vel[a, 0] * ha
-        pos[a, 1] += vel[a, 1] * ha
-        pos[a, 2] += vel[a, 2] * ha
-        tref[a] = t
-        if b < 0:
-            pos[a, 1] = ylo if vel[a, 1] < 0.0 else yhi
-            vel[a, 1] = -e_wall * vel[a, 1]
-            cnt[a] += 1
-            nw += 1
-        else:
-            hb = t - tref[b]
-            pos[b, 0] += vel[b, 0] * hb
-            pos[b, 1] += vel[b, 1] * hb
-            pos[b, 2] += vel[b, 2] * hb
-            tref[b] = t
-            rx, ry, rz, wx, wy, wz = _rel(a, b, ev[k, 2], ev[k, 3], ev[k, 4], t, pos, vel, tref,
-                                          lx, ly, lz, jump, offset0)
-            fx, fy, fz = _collide(vel[a, 0], vel[b, 0], rx, ry, rz, wx, wy, wz, e_pair)
-            if fx == 0.0 and fy == 0.0 and fz == 0.0:
-                continue
-            vel[a, 0] -= fx; vel[a, 1] -= fy; vel[a, 2] -= fz
-            vel[b, 0] += fx; vel[b, 1] += fy; vel[b, 2] += fz
-            cnt[a] += 1
-            cnt[b] += 1
-            npp += 1
-        ev, evt, ht, hi = _requery(a, t, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, head,
-                                   nodes, orng, touched, grid, ovf_flag, ovf_list, meta_ovf, dt,
-                                   lx, ly, lz, ylo, yhi, ybc, infl, jump, offset0, d2, ev, evt,
-                                   ht, hi, meta)
-        touched_count[0] = meta_ovf[2]
-        if b >= 0:
-            ev, evt, ht, hi = _requery(b, t, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, head,
-                                       nodes, orng, touched, grid, ovf_flag, ovf_list, meta_ovf,
-                                       dt, lx, ly, lz, ylo, yhi, ybc, infl, jump, offset0, d2, ev,
-                                       evt, ht, hi, meta)
-            touched_count[0] = meta_ovf[2]
-    return 0, npp, nw, ev, evt, ht, hi

@@ -23,12 +23,14 @@ import numpy as np
 from numba import njit, prange
 
 from ._cells import MAX_CELLS_PER_PARTICLE, _grid_dims
-from ._collisions import _finish_particle, _flight_events, _fly_alone
+from ._collisions import WALLS, _finish_particle, _fly_alone
 from ._kicks import _kick_one
+from ._window import _build_window, _flight_window
 
 
 SORT_MIN = 20000
 SORT_EVERY = 16
+WINDOW_STEPS = 2    # steps served by one collision lattice and pair list (_window.py)
 
 
 def _kick_pass_src(ids, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step):
@@ -45,16 +47,30 @@ def _free_pass_src(ids, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed,
         _finish_particle(i, pos, vel, lx, ly, lz, ylo, yhi, ybc, jump, offset_end)
 
 
-def _finish_pass_src(ids, pos, vel, tref, dt, lx, ly, lz, ylo, yhi, ybc, jump, offset_end,
-                     kick_next, knots, coef, lut, inv, c_decay, c_noise, seed, step_next):
+def _finish_pass_src(ids, pos, vel, tref, nw, outside, klo, khi, dt, lx, ly, lz, ylo, yhi, ybc, jump,
+                     offset_end, kick_next, knots, coef, lut, inv, c_decay, c_noise, seed, step_next):
     """Move every particle from its last event time to the end of the step and map it into
-    the box; with ``kick_next`` also apply the kick of step ``step_next`` (one pass less)."""
+    the box, counting its periodic wraps in x and z (``nw``) for the collision window; a
+    particle that crosses a y boundary leaves its window for good (``outside``, and cells no
+    look-up can match). With ``kick_next`` also apply the kick of step ``step_next``."""
     for i in prange(pos.shape[0]):
         h = dt - tref[i]
         pos[i, 0] += vel[i, 0] * h
         pos[i, 1] += vel[i, 1] * h
         pos[i, 2] += vel[i, 2] * h
+        x = pos[i, 0]
+        y = pos[i, 1]
+        z = pos[i, 2]
         _finish_particle(i, pos, vel, lx, ly, lz, ylo, yhi, ybc, jump, offset_end)
+        if ybc != WALLS and pos[i, 1] != y:
+            outside[i] = True
+            for ax in range(3):
+                klo[i, ax] = 1 << 40
+                khi[i, ax] = -(1 << 40)
+        if pos[i, 0] != x:
+            nw[i, 0] += int(np.round((x - pos[i, 0]) / lx))
+        if pos[i, 2] != z:
+            nw[i, 1] += int(np.round((z - pos[i, 2]) / lz))
         if kick_next:
             _kick_one(i, ids[i], pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step_next)
 
@@ -110,7 +126,7 @@ _finish_pass = njit(cache=True)(_finish_pass_src)
 
 def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_decay, c_noise,
                    ybc, shear_rate, collisions, e_pair, e_wall, seed, step0, nsteps,
-                   le_offset, max_events, sort_every, counts):
+                   le_offset, max_events, sort_every, window_steps, counts):
     n = pos.shape[0]
     ylo = 0.5 * diameter
     yhi = ly - 0.5 * diameter
@@ -129,7 +145,15 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
     ep = np.zeros((m, 6))
     ovf_flag = np.zeros(m, dtype=np.bool_)
     ovf_list = np.zeros(m, dtype=np.int64)
-    vbound = np.zeros(3)
+    wbox = np.zeros((m, 6))
+    nw = np.zeros((m, 2), dtype=np.int64)
+    outside = np.zeros(m, dtype=np.bool_)
+    escaped = np.zeros(m, dtype=np.bool_)
+    esc = np.zeros(m, dtype=np.int64)
+    pairs = np.zeros((2 * m + 16, 4), dtype=np.int64)
+    npairs = 0
+    grid = np.zeros(7)
+    window_left = 0
     head = -np.ones(cstart.shape[0], dtype=np.int64)
     nodes = np.zeros((8 * m + 64, 4), dtype=np.int64)
     orng = np.zeros((m, 6), dtype=np.int64)
@@ -152,22 +176,32 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
         offset_end = offset + jump * dt
         if sorting and step % sort_every == 0:
             _sort_in_space(ids, pos, vel, sort_cells, nx, ny, nz, lx, ly, lz)
+            window_left = 0     # the rows moved: a new window
         if events:
             if not kicked:
                 _kick_pass(ids, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step)
-            status, npp, nw, ev, evt, ht, hi = _flight_events(
-                ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, ep, head, nodes, orng, touched, touched_count,
-                ovf_flag, ovf_list, vbound, ev, evt, ht, hi,
-                dt, lx, ly, lz, diameter, ybc, jump, offset, e_pair, e_wall, max_events)
+            if window_left == 0:
+                status, window_left, pairs, npairs = _build_window(
+                    ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, ep, pairs, grid,
+                    window_steps, dt, lx, ly, lz, diameter, ybc)
+                if status != 0:
+                    if sorting:
+                        _unsort(ids, pos, vel)
+                    return status, offset
+            status, npp, nwall, ev, evt, ht, hi = _flight_window(
+                ids, pos, vel, tref, cnt, klo, khi, wbox, nw, outside, escaped, esc, cstart, ent, ek, head,
+                nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, grid, ev, evt,
+                ht, hi, dt, lx, ly, lz, diameter, ybc, jump, offset, e_pair, e_wall, max_events)
+            window_left -= 1
             if status != 0:
                 if sorting:
                     _unsort(ids, pos, vel)
                 return status, offset
             counts[0] += npp
-            counts[1] += nw
+            counts[1] += nwall
             kicked = s + 1 < nsteps and not (sorting and (step + 1) % sort_every == 0)
-            _finish_pass(ids, pos, vel, tref, dt, lx, ly, lz, ylo, yhi, ybc, jump, offset_end,
-                         kicked, knots, coef, lut, inv, c_decay, c_noise, seed, step + 1)
+            _finish_pass(ids, pos, vel, tref, nw, outside, klo, khi, dt, lx, ly, lz, ylo, yhi, ybc, jump,
+                         offset_end, kicked, knots, coef, lut, inv, c_decay, c_noise, seed, step + 1)
         else:
             _free_pass(ids, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step, dt, lx, ly, lz,
                        ylo, yhi, ybc, e_wall, jump, offset_end, wall_hits)

@@ -35,7 +35,7 @@ from ._cells import _min_dist_brute, _min_dist_cells, _place_random
 from ._flowkernel import _eval_flow_many, make_lut
 from ._kicks import _chol3_psd, scheme_constants
 from ._rng import STREAM_VELOCITY, _gauss_block
-from ._stepper import SORT_EVERY, SORT_MIN, _run_steps_parallel, _run_steps_serial
+from ._stepper import SORT_EVERY, SORT_MIN, WINDOW_STEPS, _run_steps_parallel, _run_steps_serial
 
 Y_BOUNDARIES = {"walls": 0, "periodic": 1, "lees-edwards": 2}
 SCHEMES = ("exact", "euler")
@@ -325,7 +325,7 @@ def advance(state, params, tables, nsteps, max_events_per_step=None):
             c_decay, c_noise, Y_BOUNDARIES[params.y_boundary], params.shear_rate,
             params.collisions, params.restitution, params.wall_restitution,
             params.seed, state.step, int(nsteps), state.le_offset, int(max_events_per_step),
-            SORT_EVERY if state.n >= SORT_MIN else 0, counts)
+            SORT_EVERY if state.n >= SORT_MIN else 0, WINDOW_STEPS, counts)
     if params.threads > 1:
         numba.set_num_threads(min(params.threads, numba.config.NUMBA_NUM_THREADS))
         status, offset = _run_steps_parallel(*args)

@@ -246,33 +246,52 @@ def test_results_do_not_depend_on_thread_count():
     np.testing.assert_array_equal(ca, cb)
 
 
+def _run_raw(p, tab, s0, nsteps, sort_every, window_steps):
+    """The step loop called directly, with a chosen row sorting and collision window."""
+    from particles._flowkernel import make_lut
+    from particles._kicks import scheme_constants
+    from particles._stepper import _run_steps_serial
+    knots, coef = tab
+    pos, vel = np.array(s0.pos), np.array(s0.vel)
+    counts = np.zeros(2, dtype=np.int64)
+    status, off = _run_steps_serial(pos, vel, knots, coef, *make_lut(knots), p.lx, p.ly, p.lz,
+                                    p.diameter, p.dt, *scheme_constants(p.scheme, p.dt, p.tau_v),
+                                    {"walls": 0, "periodic": 1, "lees-edwards": 2}[p.y_boundary],
+                                    p.shear_rate, True, p.restitution, 1.0, p.seed, 0, nsteps, 0.0,
+                                    10 ** 6, sort_every, window_steps, counts)
+    assert status == 0 and counts[0] > 0
+    return pos, vel, counts, off
+
+
 @pytest.mark.parametrize("ybc, g", [("walls", 0.0), ("lees-edwards", 0.05)])
 def test_results_do_not_depend_on_row_order(ybc, g):
     """Rows reordered in space every step (as the engine does for N >= SORT_MIN) give the same
     bits: random numbers keyed on the particle index, collisions written smaller index first,
     equal event times ordered by index."""
-    from particles._flowkernel import make_lut
-    from particles._kicks import scheme_constants
-    from particles._stepper import _run_steps_serial
     p, tab = _channel(ybc=ybc, g=g)
     s0 = initial_state(p, tab, 1500)
-    knots, coef = tab
-    out = []
-    for sort_every in (0, 1, 3):
-        pos, vel = np.array(s0.pos), np.array(s0.vel)
-        counts = np.zeros(2, dtype=np.int64)
-        status, off = _run_steps_serial(pos, vel, knots, coef, *make_lut(knots), p.lx, p.ly, p.lz,
-                                        p.diameter, p.dt, *scheme_constants(p.scheme, p.dt, p.tau_v),
-                                        {"walls": 0, "lees-edwards": 2}[ybc], p.shear_rate, True,
-                                        p.restitution, 1.0, p.seed, 0, 30, 0.0, 10 ** 6, sort_every,
-                                        counts)
-        assert status == 0 and counts[0] > 0
-        out.append((pos, vel, counts, off))
+    out = [_run_raw(p, tab, s0, 30, sort_every, 2) for sort_every in (0, 1, 3)]
     for pos, vel, counts, off in out[1:]:
         np.testing.assert_array_equal(pos, out[0][0])
         np.testing.assert_array_equal(vel, out[0][1])
         np.testing.assert_array_equal(counts, out[0][2])
         assert off == out[0][3]
+
+
+@pytest.mark.parametrize("ybc, g", [("walls", 0.0), ("periodic", 0.0), ("lees-edwards", 0.05)])
+def test_results_do_not_depend_on_the_collision_window(ybc, g):
+    """One lattice and pair list per window of k steps (particles/_window.py) must find every
+    collision that a lattice rebuilt each step finds: the same bits for k = 1, 2, 3 and 7,
+    over windows cut by row sorting too."""
+    p, tab = _channel(ybc=ybc, g=g)
+    s0 = initial_state(p, tab, 1500)
+    ref = _run_raw(p, tab, s0, 24, 0, 1)
+    for sort_every, k in ((0, 2), (0, 3), (5, 7)):
+        pos, vel, counts, off = _run_raw(p, tab, s0, 24, sort_every, k)
+        np.testing.assert_array_equal(pos, ref[0])
+        np.testing.assert_array_equal(vel, ref[1])
+        np.testing.assert_array_equal(counts, ref[2])
+        assert off == ref[3]
 
 
 @pytest.mark.parametrize("ybc", ["walls", "periodic", "lees-edwards"])

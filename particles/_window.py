@@ -1,0 +1,349 @@
+"""Collision search over windows of k steps: one lattice and one pair list serve k steps.
+
+At the start of a window every particle gets a *window box*: the region its path can
+reach in the next k steps if its velocity stays within a skin of its present one,
+inflated by d/2 and folded at the walls (a wall bounce keeps the path inside the folded
+box). The boxes go into a lattice (one entry per particle, at the cell of the box's lower
+corner; cells are at least as wide as every box, so a box spans at most 2 cells per axis)
+and a half-shell scan of the lattice lists the pairs whose window boxes overlap, with
+their periodic image.
+
+Each step of the window then starts from that list: a particle whose step box (its path
+over the step, inflated and folded as above) lies inside its window box is *contained*;
+two contained particles can only meet if their window boxes overlap, i.e. if they are a
+listed pair. Every other particle (its kick or a collision of an earlier step took it out
+of the skin, it crossed a y boundary, or its box was too wide for the cells) is *escaped*
+for this step: it is entered as overflow nodes with its step box and looked up in the
+lattice like a particle after a collision (_collisions._requery), which finds every
+particle whose window box meets its step box. The events of the step are then processed
+exactly as before, so the results do not depend on k or on where a window starts; only
+the cost does. Positions stay mapped into the box; ``nw`` counts the periodic wraps of
+each particle in x and z since the window began, which turns the images of the window's
+start into those of the present positions.
+
+Wall units. fastmath is off: the prediction relies on inf and exact comparisons.
+"""
+import numpy as np
+from numba import njit
+
+from ._cells import _grid_dims
+from ._collisions import WALLS, _query, _requery, _wall_time
+from ._events import (_canonical, _collide, _floor_div, _heap_pop, _key, _pair_time_t, _push_fixed,
+                      _rel, _wrapk)
+
+SKIN = 0.05      # velocity skin of the window boxes, a fraction of max |v| per axis
+RMS_BOUND = 5.0  # cells fit speeds up to this many rms speeds per axis
+NO_WALL_EVENT = -1   # a y-boundary code for _requery that queues no wall event
+
+
+@njit(cache=True, inline="always")
+def _image(k, kj, n):
+    """Periods m with kj + m n == k, for k and kj congruent mod n (no division when m == 0)."""
+    if k == kj:
+        return 0
+    return (k - kj) // n
+
+
+@njit(cache=True, inline="always")
+def _fold(ya, yb, ylo, yhi):
+    """The y-range of a path reflected at walls y = ylo, yhi (restitution <= 1)."""
+    if ya < ylo:
+        yb = max(yb, 2.0 * ylo - ya)
+        ya = ylo
+    if yb > yhi:
+        ya = min(ya, 2.0 * yhi - yb)
+        yb = yhi
+    return max(ya, ylo), yb
+
+
+@njit(cache=True)
+def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, ep, pairs, grid,
+                  ksteps, dt, lx, ly, lz, diameter, ybc):
+    """Lattice and pair list of a window of up to ``ksteps`` steps.
+
+    Returns (status, steps of the window, pairs, number of pairs); status 2 when even a
+    window of one step does not fit the box (a particle could meet its own image).
+    ``grid`` receives (nx, ny, nz, 1/cx, 1/cy, 1/cz, y0).
+    """
+    n = pos.shape[0]
+    smax = 0 if ybc == WALLS else 1
+    ylo = 0.5 * diameter
+    yhi = ly - 0.5 * diameter
+    infl = 0.5 * diameter * (1.0 + 1e-9)
+    # speed bounds per axis: the largest |v|, but at most RMS_BOUND root-mean-square speeds
+    # (a few fast particles would otherwise coarsen the cells for all; they stay outside)
+    vm0 = 0.0; vm1 = 0.0; vm2 = 0.0
+    s0 = 0.0; s1 = 0.0; s2 = 0.0
+    for i in range(n):
+        vm0 = max(vm0, abs(vel[i, 0])); vm1 = max(vm1, abs(vel[i, 1])); vm2 = max(vm2, abs(vel[i, 2]))
+        s0 += vel[i, 0] * vel[i, 0]; s1 += vel[i, 1] * vel[i, 1]; s2 += vel[i, 2] * vel[i, 2]
+    vm0 = min(vm0, RMS_BOUND * np.sqrt(s0 / n))
+    vm1 = min(vm1, RMS_BOUND * np.sqrt(s1 / n))
+    vm2 = min(vm2, RMS_BOUND * np.sqrt(s2 / n))
+    d0 = SKIN * vm0; d1 = SKIN * vm1; d2_ = SKIN * vm2
+    nx = ny = nz = 1
+    cx = cy = cz = y0 = 0.0
+    k = ksteps
+    while True:
+        T = k * dt
+        e0 = ((vm0 + d0) * T + 2.0 * infl) * (1.0 + 1e-12)
+        e1 = ((vm1 + d1) * T + 2.0 * infl) * (1.0 + 1e-12)
+        e2 = ((vm2 + d2_) * T + 2.0 * infl) * (1.0 + 1e-12)
+        y0 = (ylo if smax == 0 else 0.0) - e1
+        ly_grid = (yhi if smax == 0 else ly) + e1 - y0
+        nx, ny, nz = _grid_dims(lx, ly_grid, lz, e0, e1, e2, cstart.shape[0] - 1)
+        if nx >= 2 and nz >= 2 and (smax == 0 or ly >= 2.0 * e1):
+            break
+        if k == 1:
+            return 2, 0, pairs, 0
+        k = max(1, k // 2)
+    cx = nx / lx          # inverse cell sizes
+    cy = ny / ly_grid
+    cz = nz / lz
+    grid[0] = nx; grid[1] = ny; grid[2] = nz; grid[3] = cx; grid[4] = cy; grid[5] = cz; grid[6] = y0
+    T = k * dt
+    ncell = nx * ny * nz
+    for c in range(ncell + 1):
+        cstart[c] = 0
+    for i in range(n):
+        nw[i, 0] = 0
+        nw[i, 1] = 0
+        outside[i] = False
+        x = pos[i, 0]; y = pos[i, 1]; z = pos[i, 2]
+        vx = vel[i, 0]; vy = vel[i, 1]; vz = vel[i, 2]
+        xa = x + min(0.0, (vx - d0) * T) - infl
+        xb = x + max(0.0, (vx + d0) * T) + infl
+        ya = y + min(0.0, (vy - d1) * T)
+        yb = y + max(0.0, (vy + d1) * T)
+        if smax == 0:
+            ya, yb = _fold(ya, yb, ylo, yhi)
+        ya -= infl
+        yb += infl
+        za = z + min(0.0, (vz - d2_) * T) - infl
+        zb = z + max(0.0, (vz + d2_) * T) + infl
+        wbox[i, 0] = xa; wbox[i, 1] = xb; wbox[i, 2] = ya; wbox[i, 3] = yb; wbox[i, 4] = za; wbox[i, 5] = zb
+        klo[i, 0] = _floor_div(xa, cx)
+        khi[i, 0] = _floor_div(xb, cx)
+        klo[i, 1] = max(_floor_div(ya - y0, cy), 0)
+        khi[i, 1] = min(_floor_div(yb - y0, cy), ny - 1)
+        klo[i, 2] = _floor_div(za, cz)
+        khi[i, 2] = _floor_div(zb, cz)
+        if (khi[i, 0] - klo[i, 0] > 1 or khi[i, 1] - klo[i, 1] > 1 or khi[i, 2] - klo[i, 2] > 1
+                or klo[i, 0] < -1 or klo[i, 0] >= nx or klo[i, 2] < -1 or klo[i, 2] >= nz):
+            # wider than a cell (faster than the bounds) or out of the lattice: outside the
+            # window; its entry (one cell) only gives spare predictions
+            outside[i] = True
+            klo[i, 0] = min(max(klo[i, 0], -1), nx - 1)
+            klo[i, 2] = min(max(klo[i, 2], -1), nz - 1)
+            for ax in range(3):
+                khi[i, ax] = klo[i, ax]
+        cstart[(_wrapk(klo[i, 0], nx) * ny + klo[i, 1]) * nz + _wrapk(klo[i, 2], nz) + 1] += 1
+    for c in range(ncell):
+        cstart[c + 1] += cstart[c]
+    # fill (descending i, so a cell lists its entries in ascending order) with each entry's
+    # lower corner, widths (bit 0, 1, 2: 2 cells in x, y, z), id and window box
+    for i in range(n - 1, -1, -1):
+        c = (_wrapk(klo[i, 0], nx) * ny + klo[i, 1]) * nz + _wrapk(klo[i, 2], nz)
+        cstart[c + 1] -= 1
+        p = cstart[c + 1]
+        ent[p] = i
+        ek[p, 0] = klo[i, 0]
+        ek[p, 1] = klo[i, 1]
+        ek[p, 2] = klo[i, 2]
+        ek[p, 3] = (khi[i, 0] - klo[i, 0]) | ((khi[i, 1] - klo[i, 1]) << 1) | ((khi[i, 2] - klo[i, 2]) << 2)
+        ek[p, 4] = ids[i]
+        for ax in range(6):
+            ep[p, ax] = wbox[i, ax]
+    for c in range(ncell):
+        cstart[c] = cstart[c + 1]
+    cstart[ncell] = n
+    for i in range(n):
+        if outside[i]:      # cells no look-up can match: always entered as overflow nodes
+            for ax in range(3):
+                klo[i, ax] = 1 << 40
+                khi[i, ax] = -(1 << 40)
+    # --- pairs: boxes overlap only if their lower corners are neighbour cells; each (pair,
+    # image) once: the same cell (later entries) or a half shell of offsets, where o = +1
+    # needs the box in front to span 2 cells and o = -1 the one behind
+    npairs = 0
+    while True:
+        npairs = 0
+        for p in range(n):
+            if outside[ent[p]]:
+                continue
+            kix = ek[p, 0]; kiy = ek[p, 1]; kiz = ek[p, 2]; wi = ek[p, 3]
+            for ox in range(2):
+                if ox == 1 and not (wi & 1):
+                    continue
+                kx = kix + ox
+                cxn = _wrapk(kx, nx)
+                for oy in range(-1 if ox == 1 else 0, 2 if wi & 2 else 1):
+                    ky = kiy + oy
+                    if ky < 0 or ky >= ny:
+                        continue
+                    for oz in range(-1 if ox == 1 or oy == 1 else 0, 2 if wi & 4 else 1):
+                        kz = kiz + oz
+                        need = (2 if oy < 0 else 0) | (4 if oz < 0 else 0)
+                        cell = (cxn * ny + ky) * nz + _wrapk(kz, nz)
+                        q0 = p + 1 if (ox == 0 and oy == 0 and oz == 0) else cstart[cell]
+                        for q in range(q0, cstart[cell + 1]):
+                            if ek[q, 3] & need != need or outside[ent[q]]:
+                                continue
+                            mx = _image(kx, ek[q, 0], nx)
+                            mz = _image(kz, ek[q, 2], nz)
+                            # the window boxes themselves must overlap (q shifted by the image)
+                            sx = mx * lx
+                            sz = mz * lz
+                            if (ep[p, 0] > ep[q, 1] + sx or ep[q, 0] + sx > ep[p, 1]
+                                    or ep[p, 2] > ep[q, 3] or ep[q, 2] > ep[p, 3]
+                                    or ep[p, 4] > ep[q, 5] + sz or ep[q, 4] + sz > ep[p, 5]):
+                                continue
+                            if npairs < pairs.shape[0]:
+                                a, b, sa, ma, na = _canonical(ids, ent[p], ent[q], 0, mx, mz)
+                                pairs[npairs, 0] = a; pairs[npairs, 1] = b
+                                pairs[npairs, 2] = ma; pairs[npairs, 3] = na
+                            npairs += 1
+        if npairs <= pairs.shape[0]:
+            break
+        pairs = np.empty((2 * npairs, 4), dtype=np.int64)
+    return 0, k, pairs, npairs
+
+
+@njit(cache=True)
+def _flight_window(ids, pos, vel, tref, cnt, klo, khi, wbox, nw, outside, escaped, esc, cstart, ent, ek, head,
+                   nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, grid, ev, evt,
+                   ht, hi, dt, lx, ly, lz, diameter, ybc, jump, offset0, e_pair, e_wall, max_events):
+    """Ballistic flight of all particles over dt with exact, time-ordered collisions, within
+    a window built by :func:`_build_window`.
+
+    On return every particle i sits at pos[i] at time tref[i] with velocity vel[i]
+    (the caller moves it on to dt). Returns (status, pair collisions, wall collisions,
+    ev, evt, ht, hi): status 0 ok, 1 event cap reached.
+    """
+    n = pos.shape[0]
+    ylo = 0.5 * diameter
+    yhi = ly - 0.5 * diameter
+    d2 = diameter * diameter
+    infl = 0.5 * diameter * (1.0 + 1e-9)
+    smax = 0 if ybc == WALLS else 1
+    meta = np.zeros(2, dtype=np.int64)
+    meta_ovf = np.zeros(3, dtype=np.int64)   # linear overflow list, nodes, touched cells
+    for k in range(touched_count[0]):        # heads of the overflow nodes of the last step
+        head[touched[k]] = -1
+    touched_count[0] = 0
+    need = n + npairs + 16
+    if ev.shape[0] < need:
+        ev = np.empty((2 * need, 8), dtype=np.int64)
+        evt = np.empty(2 * need)
+    if ht.shape[0] < need:
+        ht = np.empty(2 * need)
+        hi = np.empty(2 * need, dtype=np.int64)
+    # --- containment, walls
+    nesc = 0
+    for i in range(n):
+        tref[i] = 0.0
+        ovf_flag[i] = False
+        orng[i, 0] = 0
+        orng[i, 1] = -1
+        x = pos[i, 0] + nw[i, 0] * lx
+        y = pos[i, 1]
+        z = pos[i, 2] + nw[i, 1] * lz
+        vx = vel[i, 0]; vy = vel[i, 1]; vz = vel[i, 2]
+        ya = min(y, y + vy * dt)
+        yb = max(y, y + vy * dt)
+        if smax == 0:
+            ya, yb = _fold(ya, yb, ylo, yhi)
+            tw = _wall_time(y, vy, ylo, yhi)
+            if tw <= dt:
+                _push_fixed(ev, evt, ht, hi, meta, tw, i, -1, 0, 0, 0, cnt[i], 0, _key(ids, i, -1))
+        inside = (not outside[i] and min(x, x + vx * dt) - infl >= wbox[i, 0]
+                  and max(x, x + vx * dt) + infl <= wbox[i, 1]
+                  and ya - infl >= wbox[i, 2] and yb + infl <= wbox[i, 3]
+                  and min(z, z + vz * dt) - infl >= wbox[i, 4]
+                  and max(z, z + vz * dt) + infl <= wbox[i, 5])
+        escaped[i] = not inside
+        if not inside:
+            esc[nesc] = i
+            nesc += 1
+    # --- listed pairs of contained particles
+    for q in range(npairs):
+        a = pairs[q, 0]
+        b = pairs[q, 1]
+        if escaped[a] or escaped[b]:
+            continue
+        mx = pairs[q, 2] - nw[a, 0] + nw[b, 0]
+        mz = pairs[q, 3] - nw[a, 1] + nw[b, 1]
+        t = _pair_time_t(_rel(a, b, 0, mx, mz, 0.0, pos, vel, tref, lx, ly, lz, jump, offset0), d2)
+        if t <= dt:
+            _push_fixed(ev, evt, ht, hi, meta, t, a, b, 0, mx, mz, cnt[a], cnt[b], _key(ids, a, b))
+    # --- escaped particles: looked up like a particle after a collision at t = 0 (the
+    # first _requery enters it as overflow nodes; its wall event is already queued)
+    for e in range(nesc):
+        ev, evt, ht, hi = _requery(esc[e], 0.0, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, nw,
+                                   head, nodes, orng, touched, grid, ovf_flag, ovf_list, meta_ovf, dt,
+                                   lx, ly, lz, ylo, yhi, NO_WALL_EVENT, infl, jump, offset0, d2, ev, evt,
+                                   ht, hi, meta)
+        touched_count[0] = meta_ovf[2]
+    if smax == 1:
+        e1 = 1.0 / grid[4]
+        for i in range(n):
+            # images of contained i across y (only near the y boundaries do they reach the lattice)
+            if not escaped[i] and (pos[i, 1] < 2.0 * e1 or pos[i, 1] > ly - 2.0 * e1):
+                for s in (-1, 1):
+                    ev, evt, ht, hi = _query(i, s, 0.0, i + 1, ids, pos, vel, tref, cnt, cstart, ent, ek, nw,
+                                             head, nodes, grid, dt, lx, ly, lz, infl, jump, offset0, d2,
+                                             ev, evt, ht, hi, meta)
+    # --- events in time order
+    npp = 0
+    nwl = 0
+    nproc = 0
+    while meta[1] > 0:
+        t = ht[0]
+        k = int(hi[0])
+        _heap_pop(ht, hi, ev, meta[1])
+        meta[1] -= 1
+        a = ev[k, 0]
+        b = ev[k, 1]
+        if cnt[a] != ev[k, 5] or (b >= 0 and cnt[b] != ev[k, 6]):
+            continue
+        nproc += 1
+        if nproc > max_events:
+            return 1, npp, nwl, ev, evt, ht, hi
+        ha = t - tref[a]
+        pos[a, 0] += vel[a, 0] * ha
+        pos[a, 1] += vel[a, 1] * ha
+        pos[a, 2] += vel[a, 2] * ha
+        tref[a] = t
+        if b < 0:
+            pos[a, 1] = ylo if vel[a, 1] < 0.0 else yhi
+            vel[a, 1] = -e_wall * vel[a, 1]
+            cnt[a] += 1
+            nwl += 1
+        else:
+            hb = t - tref[b]
+            pos[b, 0] += vel[b, 0] * hb
+            pos[b, 1] += vel[b, 1] * hb
+            pos[b, 2] += vel[b, 2] * hb
+            tref[b] = t
+            rx, ry, rz, wx, wy, wz = _rel(a, b, ev[k, 2], ev[k, 3], ev[k, 4], t, pos, vel, tref,
+                                          lx, ly, lz, jump, offset0)
+            fx, fy, fz = _collide(vel[a, 0], vel[b, 0], rx, ry, rz, wx, wy, wz, e_pair)
+            if fx == 0.0 and fy == 0.0 and fz == 0.0:
+                continue
+            vel[a, 0] -= fx; vel[a, 1] -= fy; vel[a, 2] -= fz
+            vel[b, 0] += fx; vel[b, 1] += fy; vel[b, 2] += fz
+            cnt[a] += 1
+            cnt[b] += 1
+            npp += 1
+        ev, evt, ht, hi = _requery(a, t, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, nw, head,
+                                   nodes, orng, touched, grid, ovf_flag, ovf_list, meta_ovf, dt,
+                                   lx, ly, lz, ylo, yhi, ybc, infl, jump, offset0, d2, ev, evt,
+                                   ht, hi, meta)
+        touched_count[0] = meta_ovf[2]
+        if b >= 0:
+            ev, evt, ht, hi = _requery(b, t, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, nw,
+                                       head, nodes, orng, touched, grid, ovf_flag, ovf_list, meta_ovf,
+                                       dt, lx, ly, lz, ylo, yhi, ybc, infl, jump, offset0, d2, ev,
+                                       evt, ht, hi, meta)
+            touched_count[0] = meta_ovf[2]
+    return 0, npp, nwl, ev, evt, ht, hi
