@@ -50,26 +50,28 @@ def _wrap(x, length):
 
 
 @njit(cache=True, inline="always")
-def _finish_particle(i, pos, vel, lx, ly, lz, ylo, yhi, ybc, jump, offset_end):
-    """Bring particle i back into the box at the end of a step (periodic and LE maps)."""
+def _finish_xyz(x, y, z, vx, lx, ly, lz, ylo, yhi, ybc, jump, offset_end):
+    """(x, y, z, v_x) brought back into the box at the end of a step (periodic and LE maps).
+
+    Works on values, not array rows: the array form kept numba from holding them in
+    registers and cost 6x as much."""
     if ybc == WALLS:
         # round-off only: the flight never crosses a wall
-        if pos[i, 1] < ylo:
-            pos[i, 1] = ylo
-        elif pos[i, 1] > yhi:
-            pos[i, 1] = yhi
+        if y < ylo:
+            y = ylo
+        elif y > yhi:
+            y = yhi
     else:
-        if pos[i, 1] >= ly:
-            pos[i, 1] -= ly
-            pos[i, 0] -= offset_end
-            vel[i, 0] -= jump
-        elif pos[i, 1] < 0.0:
-            pos[i, 1] += ly
-            pos[i, 0] += offset_end
-            vel[i, 0] += jump
-        pos[i, 1] = _wrap(pos[i, 1], ly)
-    pos[i, 0] = _wrap(pos[i, 0], lx)
-    pos[i, 2] = _wrap(pos[i, 2], lz)
+        if y >= ly:
+            y -= ly
+            x -= offset_end
+            vx -= jump
+        elif y < 0.0:
+            y += ly
+            x += offset_end
+            vx += jump
+        y = _wrap(y, ly)
+    return _wrap(x, lx), y, _wrap(z, lz), vx
 
 
 @njit(cache=True, inline="always")

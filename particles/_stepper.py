@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit, prange
 
 from ._cells import MAX_CELLS_PER_PARTICLE, _grid_dims
-from ._collisions import WALLS, _finish_particle, _fly_alone
+from ._collisions import WALLS, _finish_xyz, _fly_alone
 from ._kicks import _kick_one
 from ._window import _build_window, _flight_window
 
@@ -44,7 +44,8 @@ def _free_pass_src(ids, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed,
     for i in prange(pos.shape[0]):
         _kick_one(i, ids[i], pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step)
         wall_hits[i] += _fly_alone(i, pos, vel, dt, ylo, yhi, ybc, e_wall)
-        _finish_particle(i, pos, vel, lx, ly, lz, ylo, yhi, ybc, jump, offset_end)
+        pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0] = _finish_xyz(
+            pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], lx, ly, lz, ylo, yhi, ybc, jump, offset_end)
 
 
 def _finish_pass_src(ids, pos, vel, tref, nw, outside, klo, khi, dt, lx, ly, lz, ylo, yhi, ybc, jump,
@@ -55,22 +56,23 @@ def _finish_pass_src(ids, pos, vel, tref, nw, outside, klo, khi, dt, lx, ly, lz,
     look-up can match). With ``kick_next`` also apply the kick of step ``step_next``."""
     for i in prange(pos.shape[0]):
         h = dt - tref[i]
-        pos[i, 0] += vel[i, 0] * h
-        pos[i, 1] += vel[i, 1] * h
-        pos[i, 2] += vel[i, 2] * h
-        x = pos[i, 0]
-        y = pos[i, 1]
-        z = pos[i, 2]
-        _finish_particle(i, pos, vel, lx, ly, lz, ylo, yhi, ybc, jump, offset_end)
-        if ybc != WALLS and pos[i, 1] != y:
+        x = pos[i, 0] + vel[i, 0] * h
+        y = pos[i, 1] + vel[i, 1] * h
+        z = pos[i, 2] + vel[i, 2] * h
+        xm, ym, zm, vxm = _finish_xyz(x, y, z, vel[i, 0], lx, ly, lz, ylo, yhi, ybc, jump, offset_end)
+        pos[i, 0] = xm
+        pos[i, 1] = ym
+        pos[i, 2] = zm
+        vel[i, 0] = vxm
+        if ybc != WALLS and ym != y:
             outside[i] = True
             for ax in range(3):
                 klo[i, ax] = 1 << 40
                 khi[i, ax] = -(1 << 40)
-        if pos[i, 0] != x:
-            nw[i, 0] += int(np.round((x - pos[i, 0]) / lx))
-        if pos[i, 2] != z:
-            nw[i, 1] += int(np.round((z - pos[i, 2]) / lz))
+        if xm != x:
+            nw[i, 0] += int(np.round((x - xm) / lx))
+        if zm != z:
+            nw[i, 1] += int(np.round((z - zm) / lz))
         if kick_next:
             _kick_one(i, ids[i], pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step_next)
 
