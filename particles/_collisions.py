@@ -75,6 +75,18 @@ def _finish_xyz(x, y, z, vx, lx, ly, lz, ylo, yhi, ybc, jump, offset_end):
 
 
 @njit(cache=True, inline="always")
+def _fold(ya, yb, ylo, yhi):
+    """The y-range of a path reflected at walls y = ylo, yhi (restitution <= 1)."""
+    if ya < ylo:
+        yb = max(yb, 2.0 * ylo - ya)
+        ya = ylo
+    if yb > yhi:
+        ya = min(ya, 2.0 * yhi - yb)
+        yb = yhi
+    return max(ya, ylo), yb
+
+
+@njit(cache=True, inline="always")
 def _wall_time(y, vy, ylo, yhi):
     """Time until a wall contact (>= 0), inf when moving parallel to the walls."""
     if vy < 0.0:
@@ -231,13 +243,66 @@ def _query_overflow(i, t0, smax, ovf_list, novf, ids, pos, vel, tref, cnt, dt, l
 
 
 @njit(cache=True)
-def _requery(a, t0, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, nw, head, nodes, orng, touched,
-             grid, ovf_flag, ovf_list, meta_ovf, dt, lx, ly, lz, ylo, yhi, ybc, infl, jump, offset0,
+def _requery_wall(a, t0, ids, pos, vel, tref, cnt, adj_start, adj, nw, head, nodes, grid, ovf_list, meta_ovf,
+                  dt, lx, ly, lz, ylo, yhi, infl, jump, offset0, d2, ev, evt, ht, hi, meta):
+    """Predictions for particle a after a wall collision at t0, while a is still on a path
+    inside its window box (walls only).
+
+    A bounce keeps the path inside the box folded at the walls, so a can only meet its
+    listed partners (``adj``: partner, image at the window's start) and particles that left
+    their own window boxes, which hang as overflow nodes from the cells of their paths (or
+    sit in the linear overflow list).
+    """
+    tw = _wall_time(pos[a, 1], vel[a, 1], ylo, yhi)
+    if t0 + tw <= dt:
+        ev, evt, ht, hi = _push(ev, evt, ht, hi, meta, t0 + tw, a, -1, 0, 0, 0, cnt[a], 0, _key(ids, a, -1))
+    for q in range(adj_start[a], adj_start[a + 1]):
+        j = adj[q, 0]
+        a2, b2, sa, ma, na = _canonical(ids, a, j, 0, adj[q, 1] - nw[a, 0] + nw[j, 0],
+                                        adj[q, 2] - nw[a, 1] + nw[j, 1])
+        t = _pair_time_t(_rel(a2, b2, sa, ma, na, t0, pos, vel, tref, lx, ly, lz, jump, offset0), d2)
+        if t0 + t <= dt:
+            ev, evt, ht, hi = _push(ev, evt, ht, hi, meta, t0 + t, a2, b2, sa, ma, na, cnt[a2], cnt[b2],
+                                    _key(ids, a2, b2))
+    if meta_ovf[1] > 0:
+        nx = int(grid[0]); ny = int(grid[1]); nz = int(grid[2])
+        h = dt - t0
+        px = pos[a, 0]; py = pos[a, 1]; pz = pos[a, 2]
+        qlo_y = max(_floor_div(min(py, py + vel[a, 1] * h) - infl - grid[6], grid[4]), 0)
+        qhi_y = min(_floor_div(max(py, py + vel[a, 1] * h) + infl - grid[6], grid[4]), ny - 1)
+        qlo_x = _floor_div(min(px, px + vel[a, 0] * h) - infl, grid[3])
+        qhi_x = _floor_div(max(px, px + vel[a, 0] * h) + infl, grid[3])
+        qlo_z = _floor_div(min(pz, pz + vel[a, 2] * h) - infl, grid[5])
+        qhi_z = _floor_div(max(pz, pz + vel[a, 2] * h) + infl, grid[5])
+        for kx in range(qlo_x, qhi_x + 1):
+            for ky in range(qlo_y, qhi_y + 1):
+                for kz in range(qlo_z, qhi_z + 1):
+                    q = head[(kx % nx * ny + ky) * nz + kz % nz]
+                    while q >= 0:
+                        j = nodes[q, 0]
+                        if j != a:
+                            a2, b2, sa, ma, na = _canonical(ids, a, j, 0, (kx - nodes[q, 1]) // nx,
+                                                            (kz - nodes[q, 2]) // nz)
+                            t = _pair_time_t(_rel(a2, b2, sa, ma, na, t0, pos, vel, tref, lx, ly, lz, jump,
+                                                  offset0), d2)
+                            if t0 + t <= dt:
+                                ev, evt, ht, hi = _push(ev, evt, ht, hi, meta, t0 + t, a2, b2, sa, ma, na,
+                                                        cnt[a2], cnt[b2], _key(ids, a2, b2))
+                        q = nodes[q, 3]
+    if meta_ovf[0] > 0:
+        ev, evt, ht, hi = _query_overflow(a, t0, 0, ovf_list, meta_ovf[0], ids, pos, vel, tref, cnt, dt, lx, ly,
+                                          lz, jump, offset0, d2, ev, evt, ht, hi, meta)
+    return ev, evt, ht, hi
+
+
+@njit(cache=True)
+def _requery(a, t0, smax, ids, pos, vel, tref, cnt, wbox, outside, cstart, ent, ek, nw, head, nodes, orng,
+             touched, grid, ovf_flag, ovf_list, meta_ovf, dt, lx, ly, lz, ylo, yhi, ybc, infl, jump, offset0,
              d2, ev, evt, ht, hi, meta):
     """All predictions for particle a after its velocity changed at time t0.
 
-    If the rest of a's flight leaves the cells it was entered in (and its last overflow
-    region), a is entered as overflow nodes into the cells of its new box; when that is not
+    If the rest of a's flight leaves its window box (and its last overflow region), a is
+    entered as overflow nodes into the cells of its new box; when that is not
     possible (node store full, box outside the lattice in y, or huge) it joins the linear
     overflow list, which every prediction scans over all images.
     """
@@ -259,10 +324,20 @@ def _requery(a, t0, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, n
         q3 = _floor_div(max(pos[a, 1], pos[a, 1] + vel[a, 1] * h) + infl - grid[6], grid[4])
         q4 = _floor_div(min(pos[a, 2], pos[a, 2] + vel[a, 2] * h) - infl, grid[5])
         q5 = _floor_div(max(pos[a, 2], pos[a, 2] + vel[a, 2] * h) + infl, grid[5])
-        sx = nw[a, 0] * nx     # klo, khi: cells of the window's start
-        sz = nw[a, 1] * nz
-        inside = (q0 + sx >= klo[a, 0] and q1 + sx <= khi[a, 0] and q2 >= klo[a, 1] and q3 <= khi[a, 1]
-                  and q4 + sz >= klo[a, 2] and q5 + sz <= khi[a, 2])
+        # inside its window box (in the coordinates of the window's start; y folded at walls)?
+        # Then its lattice entry and the pair list still cover it; else it gets nodes
+        x = pos[a, 0] + nw[a, 0] * lx
+        y = pos[a, 1]
+        z = pos[a, 2] + nw[a, 1] * lz
+        ya = min(y, y + vel[a, 1] * h)
+        yb = max(y, y + vel[a, 1] * h)
+        if smax == 0:
+            ya, yb = _fold(ya, yb, ylo, yhi)
+        inside = (not outside[a] and min(x, x + vel[a, 0] * h) - infl >= wbox[a, 0]
+                  and max(x, x + vel[a, 0] * h) + infl <= wbox[a, 1]
+                  and ya - infl >= wbox[a, 2] and yb + infl <= wbox[a, 3]
+                  and min(z, z + vel[a, 2] * h) - infl >= wbox[a, 4]
+                  and max(z, z + vel[a, 2] * h) + infl <= wbox[a, 5])
         if not inside and orng[a, 0] <= orng[a, 1]:
             inside = (q0 >= orng[a, 0] and q1 <= orng[a, 1] and q2 >= orng[a, 2] and q3 <= orng[a, 3]
                       and q4 >= orng[a, 4] and q5 <= orng[a, 5])

@@ -153,6 +153,8 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
     escaped = np.zeros(m, dtype=np.bool_)
     esc = np.zeros(m, dtype=np.int64)
     pairs = np.zeros((2 * m + 16, 4), dtype=np.int64)
+    adj_start = np.zeros(m + 1, dtype=np.int64)
+    adj = np.zeros((4 * m + 32, 3), dtype=np.int64)
     npairs = 0
     grid = np.zeros(7)
     window_left = 0
@@ -183,17 +185,17 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
             if not kicked:
                 _kick_pass(ids, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step)
             if window_left == 0:
-                status, window_left, pairs, npairs = _build_window(
-                    ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, ep, pairs, grid,
-                    window_steps, dt, lx, ly, lz, diameter, ybc)
+                status, window_left, pairs, npairs, adj = _build_window(
+                    ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, ep, pairs, adj_start, adj,
+                    grid, window_steps, dt, lx, ly, lz, diameter, ybc)
                 if status != 0:
                     if sorting:
                         _unsort(ids, pos, vel)
                     return status, offset
             status, npp, nwall, ev, evt, ht, hi = _flight_window(
-                ids, pos, vel, tref, cnt, klo, khi, wbox, nw, outside, escaped, esc, cstart, ent, ek, head,
-                nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, grid, ev, evt,
-                ht, hi, dt, lx, ly, lz, diameter, ybc, jump, offset, e_pair, e_wall, max_events)
+                ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, cstart, ent, ek, head,
+                nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj, grid,
+                ev, evt, ht, hi, dt, lx, ly, lz, diameter, ybc, jump, offset, e_pair, e_wall, max_events)
             window_left -= 1
             if status != 0:
                 if sorting:

@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit
 
 from ._cells import _grid_dims
-from ._collisions import WALLS, _query, _requery, _wall_time
+from ._collisions import WALLS, _fold, _query, _requery, _requery_wall, _wall_time
 from ._events import (_canonical, _collide, _floor_div, _heap_pop, _key, _pair_time_t, _push_fixed,
                       _rel, _wrapk)
 
@@ -44,24 +44,12 @@ def _image(k, kj, n):
     return (k - kj) // n
 
 
-@njit(cache=True, inline="always")
-def _fold(ya, yb, ylo, yhi):
-    """The y-range of a path reflected at walls y = ylo, yhi (restitution <= 1)."""
-    if ya < ylo:
-        yb = max(yb, 2.0 * ylo - ya)
-        ya = ylo
-    if yb > yhi:
-        ya = min(ya, 2.0 * yhi - yb)
-        yb = yhi
-    return max(ya, ylo), yb
-
-
 @njit(cache=True)
-def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, ep, pairs, grid,
-                  ksteps, dt, lx, ly, lz, diameter, ybc):
+def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, ep, pairs, adj_start, adj,
+                  grid, ksteps, dt, lx, ly, lz, diameter, ybc):
     """Lattice and pair list of a window of up to ``ksteps`` steps.
 
-    Returns (status, steps of the window, pairs, number of pairs); status 2 when even a
+    Returns (status, steps of the window, pairs, number of pairs, adj); status 2 when even a
     window of one step does not fit the box (a particle could meet its own image).
     ``grid`` receives (nx, ny, nz, 1/cx, 1/cy, 1/cz, y0).
     """
@@ -95,7 +83,7 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
         if nx >= 2 and nz >= 2 and (smax == 0 or ly >= 2.0 * e1):
             break
         if k == 1:
-            return 2, 0, pairs, 0
+            return 2, 0, pairs, 0, adj
         k = max(1, k // 2)
     cx = nx / lx          # inverse cell sizes
     cy = ny / ly_grid
@@ -206,19 +194,42 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
         if npairs <= pairs.shape[0]:
             break
         pairs = np.empty((2 * npairs, 4), dtype=np.int64)
-    return 0, k, pairs, npairs
+    # the list per particle (both directions: partner, image at the window's start)
+    for i in range(n + 1):
+        adj_start[i] = 0
+    for q in range(npairs):
+        adj_start[pairs[q, 0] + 1] += 1
+        adj_start[pairs[q, 1] + 1] += 1
+    for i in range(n):
+        adj_start[i + 1] += adj_start[i]
+    if adj.shape[0] < 2 * npairs:
+        adj = np.empty((4 * npairs, 3), dtype=np.int64)
+    for q in range(npairs - 1, -1, -1):
+        a = pairs[q, 0]
+        b = pairs[q, 1]
+        adj_start[a + 1] -= 1
+        r = adj_start[a + 1]
+        adj[r, 0] = b; adj[r, 1] = pairs[q, 2]; adj[r, 2] = pairs[q, 3]
+        adj_start[b + 1] -= 1
+        r = adj_start[b + 1]
+        adj[r, 0] = a; adj[r, 1] = -pairs[q, 2]; adj[r, 2] = -pairs[q, 3]
+    for i in range(n):
+        adj_start[i] = adj_start[i + 1]
+    adj_start[n] = 2 * npairs
+    return 0, k, pairs, npairs, adj
 
 
 @njit(cache=True)
-def _flight_window(ids, pos, vel, tref, cnt, klo, khi, wbox, nw, outside, escaped, esc, cstart, ent, ek, head,
-                   nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, grid, ev, evt,
-                   ht, hi, dt, lx, ly, lz, diameter, ybc, jump, offset0, e_pair, e_wall, max_events):
+def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, cstart, ent, ek, head,
+                   nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj, grid,
+                   ev, evt, ht, hi, dt, lx, ly, lz, diameter, ybc, jump, offset0, e_pair, e_wall, max_events):
     """Ballistic flight of all particles over dt with exact, time-ordered collisions, within
     a window built by :func:`_build_window`.
 
     On return every particle i sits at pos[i] at time tref[i] with velocity vel[i]
     (the caller moves it on to dt). Returns (status, pair collisions, wall collisions,
-    ev, evt, ht, hi): status 0 ok, 1 event cap reached.
+    ev, evt, ht, hi): status 0 ok, 1 event cap reached. ``escaped[i]`` stays False while
+    particle i is on a path inside its window box (no pair collision since the step began).
     """
     n = pos.shape[0]
     ylo = 0.5 * diameter
@@ -279,7 +290,7 @@ def _flight_window(ids, pos, vel, tref, cnt, klo, khi, wbox, nw, outside, escape
     # --- escaped particles: looked up like a particle after a collision at t = 0 (the
     # first _requery enters it as overflow nodes; its wall event is already queued)
     for e in range(nesc):
-        ev, evt, ht, hi = _requery(esc[e], 0.0, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, nw,
+        ev, evt, ht, hi = _requery(esc[e], 0.0, smax, ids, pos, vel, tref, cnt, wbox, outside, cstart, ent, ek, nw,
                                    head, nodes, orng, touched, grid, ovf_flag, ovf_list, meta_ovf, dt,
                                    lx, ly, lz, ylo, yhi, NO_WALL_EVENT, infl, jump, offset0, d2, ev, evt,
                                    ht, hi, meta)
@@ -335,13 +346,20 @@ def _flight_window(ids, pos, vel, tref, cnt, klo, khi, wbox, nw, outside, escape
             cnt[a] += 1
             cnt[b] += 1
             npp += 1
-        ev, evt, ht, hi = _requery(a, t, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, nw, head,
+            escaped[a] = True
+            escaped[b] = True
+        if b < 0 and not escaped[a]:
+            ev, evt, ht, hi = _requery_wall(a, t, ids, pos, vel, tref, cnt, adj_start, adj, nw, head, nodes,
+                                            grid, ovf_list, meta_ovf, dt, lx, ly, lz, ylo, yhi, infl, jump,
+                                            offset0, d2, ev, evt, ht, hi, meta)
+            continue
+        ev, evt, ht, hi = _requery(a, t, smax, ids, pos, vel, tref, cnt, wbox, outside, cstart, ent, ek, nw, head,
                                    nodes, orng, touched, grid, ovf_flag, ovf_list, meta_ovf, dt,
                                    lx, ly, lz, ylo, yhi, ybc, infl, jump, offset0, d2, ev, evt,
                                    ht, hi, meta)
         touched_count[0] = meta_ovf[2]
         if b >= 0:
-            ev, evt, ht, hi = _requery(b, t, smax, ids, pos, vel, tref, cnt, klo, khi, cstart, ent, ek, nw,
+            ev, evt, ht, hi = _requery(b, t, smax, ids, pos, vel, tref, cnt, wbox, outside, cstart, ent, ek, nw,
                                        head, nodes, orng, touched, grid, ovf_flag, ovf_list, meta_ovf,
                                        dt, lx, ly, lz, ylo, yhi, ybc, infl, jump, offset0, d2, ev,
                                        evt, ht, hi, meta)
