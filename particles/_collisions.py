@@ -87,6 +87,25 @@ def _fold(ya, yb, ylo, yhi):
 
 
 @njit(cache=True, inline="always")
+def _in_window(a, t0, pos, vel, wbox, nw, outside, dt, lx, lz, ylo, yhi, smax, infl):
+    """Is the rest of a's path from t0 (inflated, folded at walls) inside its window box
+    (in the coordinates of the window's start) and a not outside the window?"""
+    h = dt - t0
+    x = pos[a, 0] + nw[a, 0] * lx
+    y = pos[a, 1]
+    z = pos[a, 2] + nw[a, 1] * lz
+    ya = min(y, y + vel[a, 1] * h)
+    yb = max(y, y + vel[a, 1] * h)
+    if smax == 0:
+        ya, yb = _fold(ya, yb, ylo, yhi)
+    return (not outside[a] and min(x, x + vel[a, 0] * h) - infl >= wbox[a, 0]
+            and max(x, x + vel[a, 0] * h) + infl <= wbox[a, 1]
+            and ya - infl >= wbox[a, 2] and yb + infl <= wbox[a, 3]
+            and min(z, z + vel[a, 2] * h) - infl >= wbox[a, 4]
+            and max(z, z + vel[a, 2] * h) + infl <= wbox[a, 5])
+
+
+@njit(cache=True, inline="always")
 def _wall_time(y, vy, ylo, yhi):
     """Time until a wall contact (>= 0), inf when moving parallel to the walls."""
     if vy < 0.0:
@@ -243,15 +262,14 @@ def _query_overflow(i, t0, smax, ovf_list, novf, ids, pos, vel, tref, cnt, dt, l
 
 
 @njit(cache=True)
-def _requery_wall(a, t0, ids, pos, vel, tref, cnt, adj_start, adj, nw, head, nodes, grid, ovf_list, meta_ovf,
+def _requery_inside(a, t0, ids, pos, vel, tref, cnt, adj_start, adj, nw, head, nodes, grid, ovf_list, meta_ovf,
                   dt, lx, ly, lz, ylo, yhi, infl, jump, offset0, d2, ev, evt, ht, hi, meta):
-    """Predictions for particle a after a wall collision at t0, while a is still on a path
-    inside its window box (walls only).
+    """Predictions for particle a after a collision at t0 when the rest of its path lies
+    inside its window box (walls; periodic y needs the images of _requery).
 
-    A bounce keeps the path inside the box folded at the walls, so a can only meet its
-    listed partners (``adj``: partner, image at the window's start) and particles that left
-    their own window boxes, which hang as overflow nodes from the cells of their paths (or
-    sit in the linear overflow list).
+    Then a can only meet its listed partners (``adj``: partner, image at the window's
+    start) and particles that left their own window boxes, which hang as overflow nodes
+    from the cells of their paths (or sit in the linear overflow list).
     """
     tw = _wall_time(pos[a, 1], vel[a, 1], ylo, yhi)
     if t0 + tw <= dt:
@@ -324,20 +342,8 @@ def _requery(a, t0, smax, ids, pos, vel, tref, cnt, wbox, outside, cstart, ent, 
         q3 = _floor_div(max(pos[a, 1], pos[a, 1] + vel[a, 1] * h) + infl - grid[6], grid[4])
         q4 = _floor_div(min(pos[a, 2], pos[a, 2] + vel[a, 2] * h) - infl, grid[5])
         q5 = _floor_div(max(pos[a, 2], pos[a, 2] + vel[a, 2] * h) + infl, grid[5])
-        # inside its window box (in the coordinates of the window's start; y folded at walls)?
-        # Then its lattice entry and the pair list still cover it; else it gets nodes
-        x = pos[a, 0] + nw[a, 0] * lx
-        y = pos[a, 1]
-        z = pos[a, 2] + nw[a, 1] * lz
-        ya = min(y, y + vel[a, 1] * h)
-        yb = max(y, y + vel[a, 1] * h)
-        if smax == 0:
-            ya, yb = _fold(ya, yb, ylo, yhi)
-        inside = (not outside[a] and min(x, x + vel[a, 0] * h) - infl >= wbox[a, 0]
-                  and max(x, x + vel[a, 0] * h) + infl <= wbox[a, 1]
-                  and ya - infl >= wbox[a, 2] and yb + infl <= wbox[a, 3]
-                  and min(z, z + vel[a, 2] * h) - infl >= wbox[a, 4]
-                  and max(z, z + vel[a, 2] * h) + infl <= wbox[a, 5])
+        # inside its window box? Then its lattice entry and the pair list still cover it
+        inside = _in_window(a, t0, pos, vel, wbox, nw, outside, dt, lx, lz, ylo, yhi, smax, infl)
         if not inside and orng[a, 0] <= orng[a, 1]:
             inside = (q0 >= orng[a, 0] and q1 <= orng[a, 1] and q2 >= orng[a, 2] and q3 <= orng[a, 3]
                       and q4 >= orng[a, 4] and q5 <= orng[a, 5])

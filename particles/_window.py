@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit
 
 from ._cells import _grid_dims
-from ._collisions import WALLS, _fold, _query, _requery, _requery_wall, _wall_time
+from ._collisions import WALLS, _fold, _in_window, _query, _requery, _requery_inside, _wall_time
 from ._events import (_canonical, _collide, _floor_div, _heap_pop, _key, _pair_time_t, _push_fixed,
                       _rel, _wrapk)
 
@@ -346,20 +346,15 @@ def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, cs
             cnt[a] += 1
             cnt[b] += 1
             npp += 1
-            escaped[a] = True
-            escaped[b] = True
-        if b < 0 and not escaped[a]:
-            ev, evt, ht, hi = _requery_wall(a, t, ids, pos, vel, tref, cnt, adj_start, adj, nw, head, nodes,
-                                            grid, ovf_list, meta_ovf, dt, lx, ly, lz, ylo, yhi, infl, jump,
-                                            offset0, d2, ev, evt, ht, hi, meta)
-            continue
-        ev, evt, ht, hi = _requery(a, t, smax, ids, pos, vel, tref, cnt, wbox, outside, cstart, ent, ek, nw, head,
-                                   nodes, orng, touched, grid, ovf_flag, ovf_list, meta_ovf, dt,
-                                   lx, ly, lz, ylo, yhi, ybc, infl, jump, offset0, d2, ev, evt,
-                                   ht, hi, meta)
-        touched_count[0] = meta_ovf[2]
-        if b >= 0:
-            ev, evt, ht, hi = _requery(b, t, smax, ids, pos, vel, tref, cnt, wbox, outside, cstart, ent, ek, nw,
+        for c in (a, b):
+            if c < 0:
+                break
+            if smax == 0 and _in_window(c, t, pos, vel, wbox, nw, outside, dt, lx, lz, ylo, yhi, smax, infl):
+                ev, evt, ht, hi = _requery_inside(c, t, ids, pos, vel, tref, cnt, adj_start, adj, nw, head,
+                                                  nodes, grid, ovf_list, meta_ovf, dt, lx, ly, lz, ylo, yhi,
+                                                  infl, jump, offset0, d2, ev, evt, ht, hi, meta)
+                continue
+            ev, evt, ht, hi = _requery(c, t, smax, ids, pos, vel, tref, cnt, wbox, outside, cstart, ent, ek, nw,
                                        head, nodes, orng, touched, grid, ovf_flag, ovf_list, meta_ovf,
                                        dt, lx, ly, lz, ylo, yhi, ybc, infl, jump, offset0, d2, ev,
                                        evt, ht, hi, meta)
