@@ -26,8 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._events import (_canonical, _collide, _floor_div, _heap_pop, _heap_push, _key,  # noqa: F401
-                      _pair_time, _pair_time_t, _push, _push_fixed, _rel)
+from ._events import _canonical, _floor_div, _image, _key, _pair_time_t, _push, _rel
 
 WALLS = 0
 PERIODIC = 1
@@ -136,14 +135,6 @@ def _fly_alone(i, pos, vel, dt, ylo, yhi, ybc, e_wall):
     pos[i, 1] += vel[i, 1] * h
     pos[i, 2] += vel[i, 2] * h
     return hits
-
-
-@njit(cache=True, inline="always")
-def _image(k, kj, n):
-    """Periods m with kj + m n == k, for k and kj congruent mod n (no division when m == 0)."""
-    if k == kj:
-        return 0
-    return (k - kj) // n
 
 
 @njit(cache=True)

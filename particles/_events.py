@@ -179,3 +179,11 @@ def _wrapk(k, n):
 def _floor_div(x, inv_c):
     """Cell index floor(x / c), computed as floor(x * (1/c)) (the same map everywhere)."""
     return int(math.floor(x * inv_c))
+
+
+@njit(cache=True, inline="always")
+def _image(k, kj, n):
+    """Periods m with kj + m n == k, for k and kj congruent mod n (no division when m == 0)."""
+    if k == kj:
+        return 0
+    return (k - kj) // n

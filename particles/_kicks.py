@@ -20,7 +20,6 @@ Wall units; index 0 = x, 1 = y, 2 = z.
 """
 import math
 
-import numpy as np
 from numba import njit, prange
 
 from ._flowkernel import _eval_flow

@@ -28,20 +28,12 @@ from numba import njit
 
 from ._cells import _grid_dims
 from ._collisions import WALLS, _fold, _in_window, _query, _requery, _requery_inside, _wall_time
-from ._events import (_canonical, _collide, _floor_div, _heap_pop, _key, _pair_time_t, _push_fixed,
-                      _rel, _wrapk)
+from ._events import (_canonical, _collide, _floor_div, _heap_pop, _image, _key, _pair_time_t,
+                      _push_fixed, _rel, _wrapk)
 
 SKIN = 0.05      # velocity skin of the window boxes, a fraction of max |v| per axis
 RMS_BOUND = 5.0  # cells fit speeds up to this many rms speeds per axis
 NO_WALL_EVENT = -1   # a y-boundary code for _requery that queues no wall event
-
-
-@njit(cache=True, inline="always")
-def _image(k, kj, n):
-    """Periods m with kj + m n == k, for k and kj congruent mod n (no division when m == 0)."""
-    if k == kj:
-        return 0
-    return (k - kj) // n
 
 
 @njit(cache=True)
@@ -228,8 +220,7 @@ def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, cs
 
     On return every particle i sits at pos[i] at time tref[i] with velocity vel[i]
     (the caller moves it on to dt). Returns (status, pair collisions, wall collisions,
-    ev, evt, ht, hi): status 0 ok, 1 event cap reached. ``escaped[i]`` stays False while
-    particle i is on a path inside its window box (no pair collision since the step began).
+    ev, evt, ht, hi): status 0 ok, 1 event cap reached.
     """
     n = pos.shape[0]
     ylo = 0.5 * diameter

@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import naive
-from particles._collisions import _collide, _heap_pop, _heap_push, _pair_time
+from particles._events import _collide, _heap_pop, _heap_push, _pair_time
 from particles.engine import EngineError, EngineParams, State, advance, initial_state, \
     min_gap_over_d, uniform_tables
 

@@ -79,7 +79,7 @@ def test_single_array_equals_list_of_one():
 def ou_run():
     """16 ensembles x 4 independent positions of AR(1)-built signals with known correlations."""
     rng = np.random.default_rng(2026)
-    dt, n, n_y, Tp, Tq, Tw = 0.5, 2 ** 15, 4, 5.0, 2.0, 3.0
+    dt, n, n_y, Tp, Tq = 0.5, 2 ** 15, 4, 5.0, 2.0
     c, s, lag = 0.6, 0.8, 6          # u_y = c p + s q; u_z(t) = p(t - lag dt)
     ens = []
     for _ in range(16):
