@@ -57,6 +57,10 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
     for i in range(n):
         vm0 = max(vm0, abs(vel[i, 0])); vm1 = max(vm1, abs(vel[i, 1])); vm2 = max(vm2, abs(vel[i, 2]))
         s0 += vel[i, 0] * vel[i, 0]; s1 += vel[i, 1] * vel[i, 1]; s2 += vel[i, 2] * vel[i, 2]
+    # a step longer than half a period would let a particle meet its own image
+    if (lx < 2.0 * (vm0 * dt + 2.0 * infl) or lz < 2.0 * (vm2 * dt + 2.0 * infl)
+            or (smax == 1 and ly < 2.0 * (vm1 * dt + 2.0 * infl))):
+        return 2, 0, pairs, 0, adj
     vm0 = min(vm0, RMS_BOUND * np.sqrt(s0 / n))
     vm1 = min(vm1, RMS_BOUND * np.sqrt(s1 / n))
     vm2 = min(vm2, RMS_BOUND * np.sqrt(s2 / n))

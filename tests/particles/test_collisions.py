@@ -169,6 +169,21 @@ def test_event_cap_raises():
         advance(s, p, tab, 1, max_events_per_step=2)
 
 
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_one_sphere_faster_than_half_a_period_per_step_raises(axis):
+    """A single sphere that could reach its own periodic image within a step is refused, even
+    among slow ones (the collision cells are sized for most particles, not the fastest)."""
+    p = _free_params("periodic", L=20.0)
+    tab = uniform_tables(p.ly, 0.0, np.zeros((3, 3)))
+    s = initial_state(p, tab, 400)         # many slow spheres: the rms speed stays small
+    v = 0.01 * np.random.default_rng(1).normal(size=(400, 3))
+    v[7, axis] = 0.6 * (p.lx, p.ly, p.lz)[axis] / p.dt      # 0.6 of the period per step
+    with pytest.raises(EngineError, match="own periodic image"):
+        advance(State(s.pos, v), p, tab, 1)
+    v[7, axis] = 0.1 * (p.lx, p.ly, p.lz)[axis] / p.dt      # 0.1 (+ d for the spheres): allowed
+    advance(State(s.pos, v), p, tab, 1)
+
+
 @pytest.mark.parametrize("ybc", ["walls", "lees-edwards"])
 def test_flight_with_fast_particles_matches_brute_force(ybc):
     """A few spheres 15 times faster than the rest: after they hit others, boxes outgrow the
