@@ -23,6 +23,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 
+from . import __version__
 from .cases import case_config, case_stem, expand_cases
 
 __all__ = ["Task", "SweepError", "config_hash", "plan_sweep", "run_sweep", "stored_hash", "register"]
@@ -38,8 +39,9 @@ class SweepError(RuntimeError):
 
 
 def config_hash(cfg):
-    """SHA-256 (hex) of the configuration's TOML text: what identifies a result file."""
-    return hashlib.sha256(cfg.to_toml().encode("utf-8")).hexdigest()
+    """SHA-256 (hex) of the configuration's TOML text and the package version: what
+    identifies a result file (a file written by another version is stale and redone)."""
+    return hashlib.sha256(f"{cfg.to_toml()}\n# ffs {__version__}\n".encode("utf-8")).hexdigest()
 
 
 def stored_hash(path):

@@ -89,16 +89,18 @@ def _summary(path):
     return particles.SimulationResult.from_netcdf(path).summary()
 
 
-def test_sweep_skips_finished_and_redoes_stale(tmp_path):
+def test_sweep_skips_finished_and_redoes_stale(tmp_path, monkeypatch):
     out = tmp_path / "runs"
     paths = fsweep.run_sweep(["table1:7"], out, ensembles=2, progress=False, **TINY)
     assert [os.path.basename(p) for p in paths] == ["table1_7_seed7.nc", "table1_7_seed8.nc"]
     assert sorted(os.listdir(out)) == sorted(["table1_7_seed7.nc", "table1_7_seed8.nc",
                                               "table1_7_seed7.summary.json", "table1_7_seed8.summary.json"])
-    # the stored hash is the SHA-256 of the configuration text stored in the same file
+    # the stored hash is the SHA-256 of the configuration text stored in the same file and
+    # of the package version
     with h5netcdf.File(paths[0], "r") as f:
         toml_text, meta = f.attrs["config_toml"], json.loads(f.attrs["metadata_json"])
-    assert meta["config_sha256"] == hashlib.sha256(toml_text.encode()).hexdigest()
+    text = f"{toml_text}\n# ffs {fsweep.__version__}\n"
+    assert meta["config_sha256"] == hashlib.sha256(text.encode()).hexdigest()
     assert meta["case"] == "table1:7" and meta["member"] == 0
     assert particles.SimulationConfig.from_toml(toml_text) == fcases.case_config("table1:7", **TINY)
 
@@ -116,6 +118,11 @@ def test_sweep_skips_finished_and_redoes_stale(tmp_path):
     fsweep.run_sweep(["table1:7"], out, ensembles=2, progress=False, **changed)
     assert all(_summary(p)["particle_steps"] == TINY["n"] * 60 for p in paths)
     assert not [f for f in os.listdir(out) if f.endswith(".tmp")]
+
+    mtimes = [os.stat(p).st_mtime_ns for p in paths]                   # another version reruns
+    monkeypatch.setattr(fsweep, "__version__", fsweep.__version__ + ".other")
+    fsweep.run_sweep(["table1:7"], out, ensembles=2, progress=False, **changed)
+    assert all(os.stat(p).st_mtime_ns != m for p, m in zip(paths, mtimes))
 
 
 def test_parallel_sweep_equals_serial(tmp_path):
