@@ -48,12 +48,12 @@ def _free_pass_src(ids, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed,
             pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], lx, ly, lz, ylo, yhi, ybc, jump, offset_end)
 
 
-def _finish_pass_src(ids, pos, vel, tref, nw, outside, klo, khi, dt, lx, ly, lz, ylo, yhi, ybc, jump,
+def _finish_pass_src(ids, pos, vel, tref, nw, outside, dt, lx, ly, lz, ylo, yhi, ybc, jump,
                      offset_end, kick_next, knots, coef, lut, inv, c_decay, c_noise, seed, step_next):
     """Move every particle from its last event time to the end of the step and map it into
     the box, counting its periodic wraps in x and z (``nw``) for the collision window; a
-    particle that crosses a y boundary leaves its window for good (``outside``, and cells no
-    look-up can match). With ``kick_next`` also apply the kick of step ``step_next``."""
+    particle that crosses a y boundary leaves its window for good (``outside``). With
+    ``kick_next`` also apply the kick of step ``step_next``."""
     for i in prange(pos.shape[0]):
         h = dt - tref[i]
         x = pos[i, 0] + vel[i, 0] * h
@@ -66,9 +66,6 @@ def _finish_pass_src(ids, pos, vel, tref, nw, outside, klo, khi, dt, lx, ly, lz,
         vel[i, 0] = vxm
         if ybc != WALLS and ym != y:
             outside[i] = True
-            for ax in range(3):
-                klo[i, ax] = 1 << 40
-                khi[i, ax] = -(1 << 40)
         if xm != x:
             nw[i, 0] += int(np.round((x - xm) / lx))
         if zm != z:
@@ -204,7 +201,7 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
             counts[0] += npp
             counts[1] += nwall
             kicked = s + 1 < nsteps and not (sorting and (step + 1) % sort_every == 0)
-            _finish_pass(ids, pos, vel, tref, nw, outside, klo, khi, dt, lx, ly, lz, ylo, yhi, ybc, jump,
+            _finish_pass(ids, pos, vel, tref, nw, outside, dt, lx, ly, lz, ylo, yhi, ybc, jump,
                          offset_end, kicked, knots, coef, lut, inv, c_decay, c_noise, seed, step + 1)
         else:
             _free_pass(ids, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step, dt, lx, ly, lz,

@@ -143,11 +143,6 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
     for c in range(ncell):
         cstart[c] = cstart[c + 1]
     cstart[ncell] = n
-    for i in range(n):
-        if outside[i]:      # cells no look-up can match: always entered as overflow nodes
-            for ax in range(3):
-                klo[i, ax] = 1 << 40
-                khi[i, ax] = -(1 << 40)
     # --- pairs: boxes overlap only if their lower corners are neighbour cells; each (pair,
     # image) once: the same cell (later entries) or a half shell of offsets, where o = +1
     # needs the box in front to span 2 cells and o = -1 the one behind

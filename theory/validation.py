@@ -2,11 +2,17 @@
 import numpy as np
 
 
-def positive(x, name):
-    """Return ``x`` as a float array after checking it is finite and > 0."""
+def finite(x, name):
+    """Return ``x`` as a float array after checking it is finite."""
     a = np.asarray(x, dtype=float)
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{name} must be finite, got {x!r}")
+    return a
+
+
+def positive(x, name):
+    """Return ``x`` as a float array after checking it is finite and > 0."""
+    a = finite(x, name)
     if np.any(a <= 0):
         raise ValueError(f"{name} must be > 0, got {x!r}")
     return a
@@ -14,18 +20,9 @@ def positive(x, name):
 
 def nonnegative(x, name):
     """Return ``x`` as a float array after checking it is finite and >= 0."""
-    a = np.asarray(x, dtype=float)
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite, got {x!r}")
+    a = finite(x, name)
     if np.any(a < 0):
         raise ValueError(f"{name} must be >= 0, got {x!r}")
-    return a
-
-
-def finite(x, name):
-    a = np.asarray(x, dtype=float)
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite")
     return a
 
 
