@@ -56,6 +56,7 @@ def _finish_pass_src(ids, pos, vel, tref, nw, outside, dt, lx, ly, lz, ylo, yhi,
     ``kick_next`` also apply the kick of step ``step_next``."""
     for i in prange(pos.shape[0]):
         h = dt - tref[i]
+        tref[i] = 0.0       # the flight of the next step starts at its beginning
         x = pos[i, 0] + vel[i, 0] * h
         y = pos[i, 1] + vel[i, 1] * h
         z = pos[i, 2] + vel[i, 2] * h
@@ -157,7 +158,8 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
     window_left = 0
     head = -np.ones(cstart.shape[0], dtype=np.int64)
     nodes = np.zeros((8 * m + 64, 4), dtype=np.int64)
-    orng = np.zeros((m, 6), dtype=np.int64)
+    orng = np.zeros((m, 6), dtype=np.int64)    # overflow cell ranges (none: upper < lower)
+    orng[:, 1] = -1
     touched = np.zeros(cstart.shape[0], dtype=np.int64)
     touched_count = np.zeros(1, dtype=np.int64)
     ev = np.zeros((2 * m + 64, 8), dtype=np.int64)

@@ -219,6 +219,8 @@ def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, cs
     """Ballistic flight of all particles over dt with exact, time-ordered collisions, within
     a window built by :func:`_build_window`.
 
+    On entry tref is 0 (the end-of-step pass resets it) and no particle has overflow
+    nodes (``orng`` empty, ``ovf_flag`` off: this function resets them before returning).
     On return every particle i sits at pos[i] at time tref[i] with velocity vel[i]
     (the caller moves it on to dt). Returns (status, pair collisions, wall collisions,
     ev, evt, ht, hi): status 0 ok, 1 event cap reached.
@@ -244,10 +246,6 @@ def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, cs
     # --- containment, walls
     nesc = 0
     for i in range(n):
-        tref[i] = 0.0
-        ovf_flag[i] = False
-        orng[i, 0] = 0
-        orng[i, 1] = -1
         x = pos[i, 0] + nw[i, 0] * lx
         y = pos[i, 1]
         z = pos[i, 2] + nw[i, 1] * lz
@@ -351,4 +349,10 @@ def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, cs
                                        dt, lx, ly, lz, ylo, yhi, ybc, infl, jump, offset0, d2, ev,
                                        evt, ht, hi, meta)
             touched_count[0] = meta_ovf[2]
+    # the overflow state back to empty, only for the particles that have some
+    for q in range(meta_ovf[0]):
+        ovf_flag[ovf_list[q]] = False
+    for q in range(meta_ovf[1]):
+        orng[nodes[q, 0], 0] = 0
+        orng[nodes[q, 0], 1] = -1
     return 0, npp, nwl, ev, evt, ht, hi
