@@ -154,7 +154,7 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
     adj_start = np.zeros(m + 1, dtype=np.int64)
     adj = np.zeros((4 * m + 32, 3), dtype=np.int64)
     npairs = 0
-    grid = np.zeros(7)
+    grid = np.zeros(9)
     window_left = 0
     head = -np.ones(cstart.shape[0], dtype=np.int64)
     nodes = np.zeros((8 * m + 64, 4), dtype=np.int64)

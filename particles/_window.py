@@ -45,7 +45,8 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
 
     Returns (status, steps of the window, pairs, number of pairs, adj); status 2 when even a
     window of one step does not fit the box (a particle could meet its own image).
-    ``grid`` receives (nx, ny, nz, 1/cx, 1/cy, 1/cz, y0).
+    ``grid`` receives (nx, ny, nz, 1/cx, 1/cy, 1/cz, y0, lowest and highest y of the window
+    boxes).
     """
     n = pos.shape[0]
     smax = 0 if ybc == WALLS else 1
@@ -91,6 +92,8 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
     ncell = nx * ny * nz
     for c in range(ncell + 1):
         cstart[c] = 0
+    ybox_lo = np.inf
+    ybox_hi = -np.inf
     for i in range(n):
         nw[i, 0] = 0
         nw[i, 1] = 0
@@ -107,6 +110,8 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
         yb += infl
         za = z + min(0.0, (vz - d2_) * T) - infl
         zb = z + max(0.0, (vz + d2_) * T) + infl
+        ybox_lo = min(ybox_lo, ya)
+        ybox_hi = max(ybox_hi, yb)
         wbox[i, 0] = xa; wbox[i, 1] = xb; wbox[i, 2] = ya; wbox[i, 3] = yb; wbox[i, 4] = za; wbox[i, 5] = zb
         klo[i, 0] = _floor_div(xa, cx)
         khi[i, 0] = _floor_div(xb, cx)
@@ -126,6 +131,8 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
         cstart[(_wrapk(klo[i, 0], nx) * ny + klo[i, 1]) * nz + _wrapk(klo[i, 2], nz) + 1] += 1
     for c in range(ncell):
         cstart[c + 1] += cstart[c]
+    grid[7] = ybox_lo
+    grid[8] = ybox_hi
     # fill (descending i, so a cell lists its entries in ascending order) with each entry's
     # lower corner, widths (bit 0, 1, 2: 2 cells in x, y, z), id and window box
     for i in range(n - 1, -1, -1):
@@ -286,11 +293,25 @@ def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, cs
                                    ht, hi, meta)
         touched_count[0] = meta_ovf[2]
     if smax == 1:
-        e1 = 1.0 / grid[4]
+        # images of contained i across y: they can only meet the window boxes (those of the
+        # contained particles) if their paths reach into [grid[7], grid[8]]; escaped
+        # partners look i up themselves. The candidates are listed first (after the escaped
+        # ones in ``esc``): a loop over all particles that holds the call costs ~100 ns a
+        # particle in numba's reference counting even where the call is skipped.
+        ncand = nesc
         for i in range(n):
-            # images of contained i across y (only near the y boundaries do they reach the lattice)
-            if not escaped[i] and (pos[i, 1] < 2.0 * e1 or pos[i, 1] > ly - 2.0 * e1):
-                for s in (-1, 1):
+            if not escaped[i]:
+                y = pos[i, 1]
+                y1 = y + vel[i, 1] * dt
+                if min(y, y1) - infl + ly <= grid[8] or max(y, y1) + infl - ly >= grid[7]:
+                    esc[ncand] = i
+                    ncand += 1
+        for e in range(nesc, ncand):
+            i = esc[e]
+            y = pos[i, 1]
+            y1 = y + vel[i, 1] * dt
+            for s in (-1, 1):
+                if (s == 1 and min(y, y1) - infl + ly <= grid[8]) or (s == -1 and max(y, y1) + infl - ly >= grid[7]):
                     ev, evt, ht, hi = _query(i, s, 0.0, i + 1, ids, pos, vel, tref, cnt, cstart, ent, ek, nw,
                                              head, nodes, grid, dt, lx, ly, lz, infl, jump, offset0, d2,
                                              ev, evt, ht, hi, meta)
