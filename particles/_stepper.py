@@ -30,7 +30,7 @@ from ._window import _build_window, _flight_window
 
 SORT_MIN = 20000
 SORT_EVERY = 16
-WINDOW_STEPS = 2    # steps served by one collision lattice and pair list (_window.py)
+WINDOW_STEPS = 1    # steps served by one collision lattice and pair list (_window.py) at first
 
 
 def _kick_pass_src(ids, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step):
@@ -124,55 +124,65 @@ _free_pass = njit(cache=True)(_free_pass_src)
 _finish_pass = njit(cache=True)(_finish_pass_src)
 
 
+def new_workspace(n, collisions, lx, ly, lz, sort_every):
+    """The work arrays of the step loop for n particles (about 1 kB per particle with
+    collisions), in the order _run_steps_src unpacks them.
+
+    They are kept between calls (engine.Stepper): fresh memory costs page faults on every
+    call, 2 ms for 8000 particles, as much as 2-3 time steps. Between calls they satisfy
+    what the flight expects on entry (tref 0, ``head`` -1 except the cells in ``touched``,
+    no overflow state, ids = 0..n-1); a call that fails may leave them in any state and the
+    workspace must then be dropped.
+    """
+    m = n if collisions and n > 1 else 1
+    ncell = max(64, MAX_CELLS_PER_PARTICLE * m) + 1
+    orng = np.zeros((m, 6), dtype=np.int64)    # overflow cell ranges (none: upper < lower)
+    orng[:, 1] = -1
+    nx = ny = nz = 1
+    if sort_every > 0 and n > 1:
+        side = (lx * ly * lz / n) ** (1.0 / 3.0)
+        nx, ny, nz = _grid_dims(lx, ly, lz, side, side, side, n)
+    return [np.arange(n), np.zeros(n, dtype=np.int64), np.zeros(m), np.zeros(m, dtype=np.int64),
+            np.zeros((m, 3), dtype=np.int64), np.zeros((m, 3), dtype=np.int64),
+            np.zeros(ncell, dtype=np.int64), np.zeros(m, dtype=np.int64), np.zeros((m, 5), dtype=np.int64),
+            np.zeros((m, 6)), np.zeros(m, dtype=np.bool_), np.zeros(m, dtype=np.int64), np.zeros((m, 6)),
+            np.zeros((m, 2), dtype=np.int64), np.zeros(m, dtype=np.bool_), np.zeros(m, dtype=np.bool_),
+            np.zeros(m, dtype=np.int64), np.zeros(m + 1, dtype=np.int64), np.zeros(9),
+            np.zeros(4, dtype=np.int64), -np.ones(ncell, dtype=np.int64),
+            np.zeros((8 * m + 64, 4), dtype=np.int64), orng, np.zeros(ncell, dtype=np.int64),
+            np.zeros(1, dtype=np.int64), np.zeros(nx * ny * nz + 1, dtype=np.int64),
+            np.array([nx, ny, nz], dtype=np.int64),
+            # grown by the loop when full (returned, and put back by the caller)
+            np.zeros((2 * m + 16, 4), dtype=np.int64), np.zeros((4 * m + 32, 3), dtype=np.int64),
+            np.zeros((2 * m + 64, 8), dtype=np.int64), np.zeros(2 * m + 64), np.zeros(2 * m + 64),
+            np.zeros(2 * m + 64, dtype=np.int64)]
+
+
+GROWN = 6     # the last arrays of the workspace, returned by the loop
+
+
 def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_decay, c_noise,
                    ybc, shear_rate, collisions, e_pair, e_wall, seed, step0, nsteps,
-                   le_offset, max_events, sort_every, window_steps, counts):
+                   le_offset, max_events, sort_every, window_steps, resume, counts, ws):
+    """Returns (status, Lees-Edwards offset, and the grown arrays of ``ws``).
+
+    With ``resume`` the collision window of the last call goes on (pos and vel must be
+    where that call left them); ``wstat[2:4]`` keep its pairs and steps left."""
+    (ids, wall_hits, tref, cnt, klo, khi, cstart, ent, ek, ep, ovf_flag, ovf_list, wbox, nw, outside,
+     escaped, esc, adj_start, grid, wstat, head, nodes, orng, touched, touched_count, sort_cells, sort_dims,
+     pairs, adj, ev, evt, ht, hi) = ws
     n = pos.shape[0]
     ylo = 0.5 * diameter
     yhi = ly - 0.5 * diameter
     jump = shear_rate * ly
-    wall_hits = np.zeros(n, dtype=np.int64)
     offset = le_offset
     events = collisions and n > 1
-    m = n if events else 1
-    tref = np.zeros(m)
-    cnt = np.zeros(m, dtype=np.int64)
-    klo = np.zeros((m, 3), dtype=np.int64)
-    khi = np.zeros((m, 3), dtype=np.int64)
-    cstart = np.zeros(max(64, MAX_CELLS_PER_PARTICLE * m) + 1, dtype=np.int64)
-    ent = np.zeros(m, dtype=np.int64)
-    ek = np.zeros((m, 5), dtype=np.int64)
-    ep = np.zeros((m, 6))
-    ovf_flag = np.zeros(m, dtype=np.bool_)
-    ovf_list = np.zeros(m, dtype=np.int64)
-    wbox = np.zeros((m, 6))
-    nw = np.zeros((m, 2), dtype=np.int64)
-    outside = np.zeros(m, dtype=np.bool_)
-    escaped = np.zeros(m, dtype=np.bool_)
-    esc = np.zeros(m, dtype=np.int64)
-    pairs = np.zeros((2 * m + 16, 4), dtype=np.int64)
-    adj_start = np.zeros(m + 1, dtype=np.int64)
-    adj = np.zeros((4 * m + 32, 3), dtype=np.int64)
-    npairs = 0
-    grid = np.zeros(9)
-    window_left = 0
-    head = -np.ones(cstart.shape[0], dtype=np.int64)
-    nodes = np.zeros((8 * m + 64, 4), dtype=np.int64)
-    orng = np.zeros((m, 6), dtype=np.int64)    # overflow cell ranges (none: upper < lower)
-    orng[:, 1] = -1
-    touched = np.zeros(cstart.shape[0], dtype=np.int64)
-    touched_count = np.zeros(1, dtype=np.int64)
-    ev = np.zeros((2 * m + 64, 8), dtype=np.int64)
-    evt = np.zeros(2 * m + 64)
-    ht = np.zeros(2 * m + 64)
-    hi = np.zeros(2 * m + 64, dtype=np.int64)
-    ids = np.arange(n)
+    npairs = wstat[2] if resume else 0
+    window_left = wstat[3] if resume else 0
+    for i in range(n):
+        wall_hits[i] = 0
     sorting = sort_every > 0 and n > 1
-    nx = ny = nz = 1
-    if sorting:
-        side = (lx * ly * lz / n) ** (1.0 / 3.0)
-        nx, ny, nz = _grid_dims(lx, ly, lz, side, side, side, n)
-    sort_cells = np.zeros(nx * ny * nz + 1, dtype=np.int64)
+    nx = sort_dims[0]; ny = sort_dims[1]; nz = sort_dims[2]
     kicked = False      # the kick of this step was done by the last step's finish pass
     for s in range(nsteps):
         step = step0 + s
@@ -186,20 +196,20 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
             if window_left == 0:
                 status, window_left, pairs, npairs, adj = _build_window(
                     ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, ep, pairs, adj_start, adj,
-                    grid, window_steps, dt, lx, ly, lz, diameter, ybc)
+                    grid, wstat, window_steps, dt, lx, ly, lz, diameter, ybc)
                 if status != 0:
                     if sorting:
                         _unsort(ids, pos, vel)
-                    return status, offset
+                    return status, offset, pairs, adj, ev, evt, ht, hi
             status, npp, nwall, ev, evt, ht, hi = _flight_window(
                 ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, cstart, ent, ek, head,
-                nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj, grid,
+                nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj, grid, wstat,
                 ev, evt, ht, hi, dt, lx, ly, lz, diameter, ybc, jump, offset, e_pair, e_wall, max_events)
             window_left -= 1
             if status != 0:
                 if sorting:
                     _unsort(ids, pos, vel)
-                return status, offset
+                return status, offset, pairs, adj, ev, evt, ht, hi
             counts[0] += npp
             counts[1] += nwall
             kicked = s + 1 < nsteps and not (sorting and (step + 1) % sort_every == 0)
@@ -213,9 +223,12 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
             offset = 0.0
     for i in range(n):
         counts[1] += wall_hits[i]
+    wstat[2] = npairs
+    wstat[3] = window_left
     if sorting:
         _unsort(ids, pos, vel)
-    return 0, offset
+        wstat[3] = 0        # the window's rows were those of the sorted order
+    return 0, offset, pairs, adj, ev, evt, ht, hi
 
 
 _run_steps_serial = njit(cache=True)(_run_steps_src)

@@ -40,13 +40,15 @@ NO_WALL_EVENT = -1   # a y-boundary code for _requery that queues no wall event
 
 @njit(cache=True)
 def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, ep, pairs, adj_start, adj,
-                  grid, ksteps, dt, lx, ly, lz, diameter, ybc):
+                  grid, wstat, ksteps, dt, lx, ly, lz, diameter, ybc):
     """Lattice and pair list of a window of up to ``ksteps`` steps.
 
     Returns (status, steps of the window, pairs, number of pairs, adj); status 2 when even a
     window of one step does not fit the box (a particle could meet its own image).
     ``grid`` receives (nx, ny, nz, 1/cx, 1/cy, 1/cz, y0, lowest and highest y of the window
     boxes).
+    ``wstat`` receives (cells visited by the pair scan, 0); the flights of the window add
+    their escaped particles to ``wstat[1]``.
     """
     n = pos.shape[0]
     smax = 0 if ybc == WALLS else 1
@@ -156,6 +158,7 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
     npairs = 0
     while True:
         npairs = 0
+        nvisit = 0
         for p in range(n):
             if outside[ent[p]]:
                 continue
@@ -173,6 +176,7 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
                         kz = kiz + oz
                         need = (2 if oy < 0 else 0) | (4 if oz < 0 else 0)
                         cell = (cxn * ny + ky) * nz + _wrapk(kz, nz)
+                        nvisit += 1
                         q0 = p + 1 if (ox == 0 and oy == 0 and oz == 0) else cstart[cell]
                         for q in range(q0, cstart[cell + 1]):
                             if ek[q, 3] & need != need or outside[ent[q]]:
@@ -216,12 +220,14 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
     for i in range(n):
         adj_start[i] = adj_start[i + 1]
     adj_start[n] = 2 * npairs
+    wstat[0] = nvisit
+    wstat[1] = 0
     return 0, k, pairs, npairs, adj
 
 
 @njit(cache=True)
 def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, cstart, ent, ek, head,
-                   nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj, grid,
+                   nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj, grid, wstat,
                    ev, evt, ht, hi, dt, lx, ly, lz, diameter, ybc, jump, offset0, e_pair, e_wall, max_events):
     """Ballistic flight of all particles over dt with exact, time-ordered collisions, within
     a window built by :func:`_build_window`.
@@ -273,6 +279,7 @@ def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, cs
         if not inside:
             esc[nesc] = i
             nesc += 1
+    wstat[1] += nesc
     # --- listed pairs of contained particles
     for q in range(npairs):
         a = pairs[q, 0]

@@ -26,6 +26,7 @@ Examples
 (10, True)
 """
 import math
+import time
 from dataclasses import dataclass
 
 import numba
@@ -35,12 +36,14 @@ from ._cells import _min_dist_brute, _min_dist_cells, _place_random
 from ._flowkernel import _eval_flow_many, make_lut
 from ._kicks import _chol3_psd, scheme_constants
 from ._rng import STREAM_VELOCITY, _gauss_block
-from ._stepper import SORT_EVERY, SORT_MIN, WINDOW_STEPS, _run_steps_parallel, _run_steps_serial
+from ._stepper import (GROWN, SORT_EVERY, SORT_MIN, WINDOW_STEPS, _run_steps_parallel, _run_steps_serial,
+                       new_workspace)
+from ._tuning import WindowTuner
 
 Y_BOUNDARIES = {"walls": 0, "periodic": 1, "lees-edwards": 2}
 SCHEMES = ("exact", "euler")
 
-__all__ = ["EngineParams", "State", "initial_state", "advance", "min_gap_over_d",
+__all__ = ["EngineParams", "State", "Stepper", "initial_state", "advance", "min_gap_over_d",
            "evaluate_flow", "uniform_tables"]
 
 
@@ -277,6 +280,117 @@ _STATUS = {
 }
 
 
+class Stepper:
+    """:func:`advance` for many calls with the same parameters, keeping what can be kept.
+
+    It validates the parameters and tables once, keeps the work arrays of the collision
+    engine (about 1 kB per particle) between calls, so that fresh memory is not paged in
+    on every call (2 ms for 8000 particles, 2-3 time steps of run 13), and times the steps
+    to choose the length of the collision window (``_tuning.WindowTuner``). The results
+    are those of :func:`advance`, bit for bit: none of this changes a number.
+
+    Parameters
+    ----------
+    params : EngineParams
+    tables : (knots, coef)
+        Flow tables (see ``_flowkernel``) covering [0, ly].
+    max_events_per_step : int, optional
+        Cap on the collisions processed within one step (default 100 N + 10000); past
+        it an EngineError reports a probable inelastic collapse.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> p = EngineParams(lx=50.0, ly=20.0, lz=50.0, diameter=1.0, tau_v=10.0, dt=0.5)
+    >>> tables = uniform_tables(p.ly, 0.0, np.diag([1e-3, 1e-3, 1e-3]))
+    >>> stepper = Stepper(p, tables)
+    >>> s = initial_state(p, tables, 100)
+    >>> for _ in range(3):
+    ...     s, counts = stepper.advance(s, 5)
+    >>> bool(np.array_equal(s.pos, advance(initial_state(p, tables, 100), p, tables, 15)[0].pos))
+    True
+    """
+
+    CHUNK_STEPS = 50    # steps per timed call of the step loop (a measurement of the tuner)
+
+    def __init__(self, params, tables, max_events_per_step=None):
+        if not isinstance(params, EngineParams):
+            raise ValueError("params must be an EngineParams")
+        knots, coef = _check_tables(tables, params.ly)
+        if max_events_per_step is not None and (
+                isinstance(max_events_per_step, bool) or not isinstance(max_events_per_step, (int, np.integer))
+                or max_events_per_step < 1):
+            raise ValueError(f"max_events_per_step must be an integer >= 1, got {max_events_per_step!r}")
+        self.params = params
+        self._max_events = max_events_per_step
+        self._tables = (knots, coef) + make_lut(knots)
+        self._scheme = scheme_constants(params.scheme, params.dt, params.tau_v)
+        self._ws = None
+        self._last = None          # the state the last call returned
+        self.tuner = WindowTuner(WINDOW_STEPS)
+
+    def _workspace(self, n):
+        p = self.params
+        sort_every = SORT_EVERY if n >= SORT_MIN else 0
+        if self._ws is None or self._ws[1][0].shape[0] != n:
+            self._ws = (sort_every, new_workspace(n, p.collisions, p.lx, p.ly, p.lz, sort_every))
+        return self._ws
+
+    def advance(self, state, nsteps):
+        """Advance ``state`` by ``nsteps`` time steps of length params.dt.
+
+        Returns
+        -------
+        state : State
+            The new state (inputs are not modified).
+        counts : (2,) int64
+            [particle_particle, particle_wall] collisions during these steps.
+        """
+        p = self.params
+        if not isinstance(state, State):
+            raise ValueError("state must be a State")
+        if isinstance(nsteps, bool) or not isinstance(nsteps, (int, np.integer)) or nsteps < 0:
+            raise ValueError(f"nsteps must be an integer >= 0, got {nsteps!r}")
+        if state.le_offset >= p.lx:
+            raise ValueError(f"state.le_offset must lie in [0, lx), got {state.le_offset}")
+        n = state.n
+        max_events = 100 * n + 10000 if self._max_events is None else int(self._max_events)
+        pos = np.array(state.pos, dtype=np.float64, order="C")
+        vel = np.array(state.vel, dtype=np.float64, order="C")
+        counts = np.zeros(2, dtype=np.int64)
+        sort_every, ws = self._workspace(n)
+        run = _run_steps_serial
+        if p.threads > 1:
+            numba.set_num_threads(min(p.threads, numba.config.NUMBA_NUM_THREADS))
+            run = _run_steps_parallel
+        tune = p.collisions and n > 1
+        step, offset, left = state.step, state.le_offset, int(nsteps)
+        resume = state is self._last     # the collision window of the last call goes on
+        while True:
+            k = min(left, self.CHUNK_STEPS) if tune else left
+            window = self.tuner.next_k()
+            t0 = time.perf_counter()
+            status, offset, *grown = run(
+                pos, vel, *self._tables, p.lx, p.ly, p.lz, p.diameter, p.dt, *self._scheme,
+                Y_BOUNDARIES[p.y_boundary], p.shear_rate, p.collisions, p.restitution, p.wall_restitution,
+                p.seed, step, k, offset, max_events, sort_every, window, resume, counts, tuple(ws))
+            if status != 0:
+                self._ws = self._last = None     # the work arrays may be left in any state
+                raise EngineError(_STATUS.get(status, f"engine status {status}"))
+            ws[-GROWN:] = grown
+            resume = True
+            if tune and k > 0:
+                self.tuner.record(window, (time.perf_counter() - t0) / (n * k))
+            step += k
+            left -= k
+            if left == 0:
+                break
+        if p.y_boundary != "lees-edwards":
+            offset = 0.0
+        self._last = State(pos, vel, step, offset)
+        return self._last, counts
+
+
 def advance(state, params, tables, nsteps, max_events_per_step=None):
     """Advance ``state`` by ``nsteps`` time steps of length params.dt.
 
@@ -300,42 +414,12 @@ def advance(state, params, tables, nsteps, max_events_per_step=None):
 
     Notes
     -----
-    Pure: the same inputs give bit-identical outputs, whatever ``params.threads``.
+    Pure: the same inputs give bit-identical outputs, whatever ``params.threads``. For
+    many calls with the same parameters, :class:`Stepper` avoids the set-up of each.
     """
     if not isinstance(state, State):
         raise ValueError("state must be a State")
-    if not isinstance(params, EngineParams):
-        raise ValueError("params must be an EngineParams")
-    knots, coef = _check_tables(tables, params.ly)
-    if isinstance(nsteps, bool) or not isinstance(nsteps, (int, np.integer)) or nsteps < 0:
-        raise ValueError(f"nsteps must be an integer >= 0, got {nsteps!r}")
-    if state.le_offset >= params.lx:
-        raise ValueError(f"state.le_offset must lie in [0, lx), got {state.le_offset}")
-    if max_events_per_step is None:
-        max_events_per_step = 100 * state.n + 10000
-    if isinstance(max_events_per_step, bool) or not isinstance(max_events_per_step, (int, np.integer)) \
-            or max_events_per_step < 1:
-        raise ValueError(f"max_events_per_step must be an integer >= 1, got {max_events_per_step!r}")
-    pos = np.array(state.pos, dtype=np.float64, order="C")
-    vel = np.array(state.vel, dtype=np.float64, order="C")
-    counts = np.zeros(2, dtype=np.int64)
-    c_decay, c_noise = scheme_constants(params.scheme, params.dt, params.tau_v)
-    lut, inv = make_lut(knots)
-    args = (pos, vel, knots, coef, lut, inv, params.lx, params.ly, params.lz, params.diameter, params.dt,
-            c_decay, c_noise, Y_BOUNDARIES[params.y_boundary], params.shear_rate,
-            params.collisions, params.restitution, params.wall_restitution,
-            params.seed, state.step, int(nsteps), state.le_offset, int(max_events_per_step),
-            SORT_EVERY if state.n >= SORT_MIN else 0, WINDOW_STEPS, counts)
-    if params.threads > 1:
-        numba.set_num_threads(min(params.threads, numba.config.NUMBA_NUM_THREADS))
-        status, offset = _run_steps_parallel(*args)
-    else:
-        status, offset = _run_steps_serial(*args)
-    if status != 0:
-        raise EngineError(_STATUS.get(status, f"engine status {status}"))
-    if params.y_boundary != "lees-edwards":
-        offset = 0.0
-    return State(pos, vel, state.step + int(nsteps), offset), counts
+    return Stepper(params, tables, max_events_per_step).advance(state, nsteps)
 
 
 def min_gap_over_d(state, params):

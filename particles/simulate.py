@@ -116,13 +116,14 @@ def simulate(cfg: SimulationConfig, progress=None) -> SimulationResult:
     n_warm, n_samp, every = cfg.warmup_steps, cfg.sample_steps, cfg.sample_every
     core_lo, core_hi = cfg.core
     bar = _progress_bar(n_warm + n_samp, progress, f"ffs seed {cfg.seed}")
+    stepper = eng.Stepper(params, tables)
 
     # 1. warm-up, with the pilot pass over its second half
     pilot = BinnedMoments(core_lo, core_hi, cfg.core_bins)
     pilot.shift = _shift(flow, pilot.centres)
     pilot_from = n_warm // 2
     for k, done in _chunks(n_warm, every):
-        state, _ = eng.advance(state, params, tables, k)
+        state, _ = stepper.advance(state, k)
         if done > pilot_from:
             pilot.add(state.pos, state.vel)
         if bar is not None:
@@ -141,7 +142,7 @@ def simulate(cfg: SimulationConfig, progress=None) -> SimulationResult:
     hist = CoreHistograms(core_lo, core_hi, ref_a, ref_b, y_ref, sigma, cfg.hist_width, cfg.hist_bins)
     counts = np.zeros(2, dtype=np.int64)
     for i, (k, done) in enumerate(_chunks(n_samp, every)):
-        state, c = eng.advance(state, params, tables, k)
+        state, c = stepper.advance(state, k)
         counts += np.asarray(c, dtype=np.int64)
         prof.add(state.pos, state.vel)
         core.add(state.pos, state.vel, block=i * blocks // n_snap)

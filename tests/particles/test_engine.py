@@ -250,15 +250,16 @@ def _run_raw(p, tab, s0, nsteps, sort_every, window_steps):
     """The step loop called directly, with a chosen row sorting and collision window."""
     from particles._flowkernel import make_lut
     from particles._kicks import scheme_constants
-    from particles._stepper import _run_steps_serial
+    from particles._stepper import _run_steps_serial, new_workspace
     knots, coef = tab
     pos, vel = np.array(s0.pos), np.array(s0.vel)
     counts = np.zeros(2, dtype=np.int64)
-    status, off = _run_steps_serial(pos, vel, knots, coef, *make_lut(knots), p.lx, p.ly, p.lz,
-                                    p.diameter, p.dt, *scheme_constants(p.scheme, p.dt, p.tau_v),
-                                    {"walls": 0, "periodic": 1, "lees-edwards": 2}[p.y_boundary],
-                                    p.shear_rate, True, p.restitution, 1.0, p.seed, 0, nsteps, 0.0,
-                                    10 ** 6, sort_every, window_steps, counts)
+    ws = new_workspace(s0.n, True, p.lx, p.ly, p.lz, sort_every)
+    status, off, *_ = _run_steps_serial(pos, vel, knots, coef, *make_lut(knots), p.lx, p.ly, p.lz,
+                                        p.diameter, p.dt, *scheme_constants(p.scheme, p.dt, p.tau_v),
+                                        {"walls": 0, "periodic": 1, "lees-edwards": 2}[p.y_boundary],
+                                        p.shear_rate, True, p.restitution, 1.0, p.seed, 0, nsteps, 0.0,
+                                        10 ** 6, sort_every, window_steps, False, counts, tuple(ws))
     assert status == 0 and counts[0] > 0
     return pos, vel, counts, off
 
