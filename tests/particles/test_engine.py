@@ -6,8 +6,8 @@ import pytest
 from scipy import linalg, stats
 
 import theory
-from particles.engine import EngineParams, State, advance, evaluate_flow, initial_state, \
-    min_gap_over_d, uniform_tables
+from particles.engine import EngineError, EngineParams, State, Stepper, advance, evaluate_flow, \
+    initial_state, min_gap_over_d, uniform_tables
 
 # the paper's tensor tau_v^2 D (section 3.1, fig. 3): xx, yy, zz, xy
 TAU2D = np.array([[210.34, -17.40, 0.0], [-17.40, 4.46, 0.0], [0.0, 0.0, 31.51]])
@@ -293,6 +293,52 @@ def test_results_do_not_depend_on_the_collision_window(ybc, g):
         np.testing.assert_array_equal(vel, ref[1])
         np.testing.assert_array_equal(counts, ref[2])
         assert off == ref[3]
+
+
+@pytest.mark.parametrize("ybc, g, sort", [("walls", 0.0, False), ("periodic", 0.0, True),
+                                         ("lees-edwards", 0.05, True)])
+def test_stepper_calls_give_the_bits_of_one_advance(ybc, g, sort, monkeypatch):
+    """A Stepper keeps its work arrays and collision window between calls and chooses the
+    window length by timing: calls of uneven lengths (windows cut and resumed, lengths
+    changed at random) must give the bits of one call, with and without row sorting."""
+    import particles._tuning as tuning
+    import particles.engine as engine
+    if sort:
+        monkeypatch.setattr(engine, "SORT_MIN", 1000)     # rows reordered every SORT_EVERY steps
+    p, tab = _channel(ybc=ybc, g=g)
+    s0 = initial_state(p, tab, 1500)
+    ref, cref = advance(s0, p, tab, 41)
+    stepper = Stepper(p, tab)
+    rng = np.random.default_rng(5)
+    monkeypatch.setattr(stepper.tuner, "next_k", lambda: int(rng.integers(tuning.K_MIN, tuning.K_MAX + 1)))
+    s, total = s0, np.zeros(2, dtype=np.int64)
+    for k in (7, 1, 13, 0, 10, 10):
+        s, c = stepper.advance(s, k)
+        total += c
+    assert s.step == 41 and cref[0] > 0
+    np.testing.assert_array_equal(s.pos, ref.pos)
+    np.testing.assert_array_equal(s.vel, ref.vel)
+    np.testing.assert_array_equal(total, cref)
+    assert s.le_offset == ref.le_offset
+    # another state of the same size: the kept arrays serve it too (no window to resume)
+    other = initial_state(EngineParams(**{**{f: getattr(p, f) for f in p.__dataclass_fields__}, "seed": 9}),
+                          tab, 1500)
+    a, _ = stepper.advance(other, 12)
+    np.testing.assert_array_equal(a.vel, advance(other, p, tab, 12)[0].vel)
+
+
+def test_stepper_recovers_after_an_engine_error():
+    """A failed call may leave the work arrays in any state: the next call must not use them."""
+    p, tab = _channel()
+    s0 = initial_state(p, tab, 1500)
+    stepper = Stepper(p, tab)
+    s1, _ = stepper.advance(s0, 5)
+    fast = np.array(s1.vel)
+    fast[3, 0] = 0.6 * p.lx / p.dt            # could reach its own image within a step
+    with pytest.raises(EngineError, match="own periodic image"):
+        stepper.advance(State(s1.pos, fast, s1.step), 3)
+    s2, _ = stepper.advance(s1, 8)
+    np.testing.assert_array_equal(s2.vel, advance(s0, p, tab, 13)[0].vel)
 
 
 @pytest.mark.parametrize("ybc", ["walls", "periodic", "lees-edwards"])
