@@ -1,16 +1,20 @@
 """Throughput of the particle engine (issue 4, performance): particle-steps per second.
 
 Run:  .venv/bin/python benchmarks/bench_particles.py [--steps 2000] [--full] [--threads 1 2]
-      [--scaling [N ...]]
+      [--warmup-tau 3] [--scaling [N ...]]
 
 Cases: run 13 (N = 8000, phi = 7e-4, d = 105.4/39.3, tau_v = 1018.5) and run 1 (phi = 9.44e-5,
 d = 105.4/76.6, tau_v = 223.2) of Table 1: walls, collisions, dt = 1, box 10 pi delta x
 2 delta x 4 pi delta, delta = 52.7. The flow is the embedded Couette model
 (particles.couette + particles.flow) when importable, else a uniform stand-in with the right
 magnitudes (U = 0.27 (y - ly/2), tau_v^2 D = (190, 27, 33, -47)). For each case and thread
-count: the engine end to end (advance), and a bare numba loop of the kicks alone with the same
-RNG (positions frozen), in the same process; then the whole of run 13 (8 tau_v) on one thread.
-Timings on a shared machine are noisy: take the best of --repeat runs.
+count, in the same process: the engine end to end (a Stepper, as particles.simulate drives it)
+from the initial state and in the statistically steady state (after --warmup-tau tau_v, the
+warm-up of section 4), in one call and in calls of 10 steps (simulate's sampling interval);
+and a bare numba loop of the kicks alone with the same RNG (positions frozen). Then the
+whole of run 13 (8 tau_v) on one thread. The window-length tuner (particles/_tuning.py)
+starts afresh for every timed run. Timings on a shared machine are noisy: take the best of
+--repeat runs.
 """
 import argparse
 import math
@@ -22,7 +26,7 @@ import numpy as np
 
 from particles._flowkernel import make_lut
 from particles._kicks import _kick_steps_parallel, _kick_steps_serial, scheme_constants
-from particles.engine import EngineParams, advance, initial_state, min_gap_over_d, uniform_tables
+from particles.engine import EngineParams, Stepper, advance, initial_state, min_gap_over_d, uniform_tables
 
 DELTA = 52.7
 BOX = dict(lx=10 * math.pi * DELTA, ly=2 * DELTA, lz=4 * math.pi * DELTA)
@@ -67,11 +71,28 @@ def best_time(fn, repeat):
     return best
 
 
+def run_stepper(state, p, tables, steps, every=None):
+    """Advance with a fresh Stepper in calls of ``every`` steps; returns the state, the
+    collision counts and the window length the tuner settled on."""
+    stepper = Stepper(p, tables)
+    counts = np.zeros(2, dtype=np.int64)
+    every = every or steps
+    left = steps
+    while left:
+        k = min(every, left)
+        state, c = stepper.advance(state, k)
+        counts += c
+        left -= k
+    return state, counts, stepper.tuner.best
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--warmup-tau", type=float, default=3.0,
+                    help="warm-up before the steady-state timings, in tau_v")
     ap.add_argument("--full", action="store_true", help="also time the whole of run 13 (8 tau_v)")
     ap.add_argument("--scaling", type=int, nargs="*", default=None,
                     help="cost per particle-step at these N (run-13 phi, box grown in x and z)")
@@ -79,15 +100,15 @@ def main():
     print(f"# {platform.processor() or platform.machine()}, numba {numba.__version__}, "
           f"{numba.config.NUMBA_NUM_THREADS} threads available")
     for name in RUNS:
+        p1, tables, s0, source = setup(name, 1)
+        warm = int(round(a.warmup_tau * p1.tau_v / p1.dt))
+        s_warm = run_stepper(s0, p1, tables, warm, 10)[0]
+        n = s0.n
+        ps = n * a.steps
+        print(f"{name}: N={n} flow={source}; steady state after {warm} steps ({a.warmup_tau} tau_v)")
         for th in a.threads:
-            p, tables, s0, source = setup(name, th)
-            n = s0.n
-            advance(s0, p, tables, 2)                      # compile / warm
-            out = {}
-
-            def run():
-                out["s"], out["c"] = advance(s0, p, tables, a.steps)
-            t_eng = best_time(run, a.repeat)
+            p = EngineParams(**{**{f: getattr(p1, f) for f in p1.__dataclass_fields__}, "threads": th})
+            run_stepper(s0, p, tables, 2)                      # compile / warm
             knots, coef = tables
             lut, inv = make_lut(knots)
             cd, cn = scheme_constants(p.scheme, p.dt, p.tau_v)
@@ -98,28 +119,38 @@ def main():
             vel = np.array(s0.vel)
             kick(pos, vel, knots, coef, lut, inv, cd, cn, 1, 0, 2)
             t_kick = best_time(lambda: kick(pos, vel, knots, coef, lut, inv, cd, cn, 1, 0, a.steps), a.repeat)
-            ps = n * a.steps
-            print(f"{name}: N={n} threads={th} flow={source}\n"
-                  f"  engine   {ps / t_eng:.3e} particle-steps/s ({t_eng:.3f} s for {a.steps} steps; "
-                  f"collisions pp={out['c'][0]} wall={out['c'][1]}; min gap/d={min_gap_over_d(out['s'], p):.4f})\n"
-                  f"  kicks    {ps / t_kick:.3e} particle-steps/s (bare loop)\n"
-                  f"  ratio    {t_kick / t_eng:.2f} of the bare kick loop")
+            print(f"  threads={th}: kicks {ps / t_kick:.3e} particle-steps/s (bare loop)")
+            for label, start, every in (("initial state, one call", s0, None),
+                                        ("steady state, one call", s_warm, None),
+                                        ("steady state, calls of 10", s_warm, 10)):
+                out = {}
+
+                def run():
+                    out["r"] = run_stepper(start, p, tables, a.steps, every)
+                t_eng = best_time(run, a.repeat)
+                s1, c, k = out["r"]
+                print(f"    {label:26s} engine {ps / t_eng:.3e} particle-steps/s ({t_eng:.3f} s for "
+                      f"{a.steps} steps; ratio {t_kick / t_eng:.2f} of the kicks; window {k}; "
+                      f"collisions pp={c[0]} wall={c[1]}; min gap/d={min_gap_over_d(s1, p):.4f})")
     if a.scaling is not None:
         for n in a.scaling or (1000, 10_000, 100_000, 1_000_000):
             p, tables, s0, _ = setup("run13", 1, n=n)
             steps = max(10, int(4e6 / n))
-            advance(s0, p, tables, 2)
-            t = best_time(lambda: advance(s0, p, tables, steps), 2)
-            print(f"scaling (run-13 phi, lx = lz x {p.lx / BOX['lx']:.2f}) N={n}: "
+            s0 = run_stepper(s0, p, tables, 500, 10)[0]
+            t = best_time(lambda: run_stepper(s0, p, tables, steps), 2)
+            print(f"scaling (run-13 phi, lx = lz x {p.lx / BOX['lx']:.2f}, after 500 steps) N={n}: "
                   f"{t / (n * steps) * 1e9:.1f} ns per particle-step")
     if a.full:
         p, tables, s0, source = setup("run13", 1)
         nsteps = int(round(8 * p.tau_v / p.dt))
-        t = time.perf_counter()
-        s, c = advance(s0, p, tables, nsteps)
-        t = time.perf_counter() - t
-        print(f"run13 whole (8 tau_v = {nsteps} steps, N={s0.n}, 1 thread): {t:.2f} s; "
-              f"collisions pp={c[0]} wall={c[1]}; min gap/d={min_gap_over_d(s, p):.4f}")
+        for every in (None, 10):
+            t = time.perf_counter()
+            s, c, k = run_stepper(s0, p, tables, nsteps, every)
+            t = time.perf_counter() - t
+            how = "one call" if every is None else f"calls of {every}"
+            print(f"run13 whole (8 tau_v = {nsteps} steps, N={s0.n}, 1 thread, {how}): {t:.2f} s "
+                  f"({nsteps * s0.n / t:.3e} particle-steps/s); collisions pp={c[0]} wall={c[1]}; "
+                  f"min gap/d={min_gap_over_d(s, p):.4f}; window at the end {k}")
 
 
 if __name__ == "__main__":

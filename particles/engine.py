@@ -311,7 +311,8 @@ class Stepper:
     True
     """
 
-    CHUNK_STEPS = 50    # steps per timed call of the step loop (a measurement of the tuner)
+    CHUNK_PARTICLE_STEPS = 200_000   # per timed call of the step loop (a measurement of the
+    CHUNK_MIN_STEPS = 10             # tuner): ~20 ms, the call itself costs ~20 us
 
     def __init__(self, params, tables, max_events_per_step=None):
         if not isinstance(params, EngineParams):
@@ -367,7 +368,7 @@ class Stepper:
         step, offset, left = state.step, state.le_offset, int(nsteps)
         resume = state is self._last     # the collision window of the last call goes on
         while True:
-            k = min(left, self.CHUNK_STEPS) if tune else left
+            k = min(left, max(self.CHUNK_MIN_STEPS, -(-self.CHUNK_PARTICLE_STEPS // n))) if tune else left
             window = self.tuner.next_k()
             t0 = time.perf_counter()
             status, offset, *grown = run(
