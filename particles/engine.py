@@ -367,6 +367,7 @@ class Stepper:
         tune = p.collisions and n > 1
         step, offset, left = state.step, state.le_offset, int(nsteps)
         resume = state is self._last     # the collision window of the last call goes on
+        self._last = None                # re-armed only by a call that completes
         while True:
             k = min(left, max(self.CHUNK_MIN_STEPS, -(-self.CHUNK_PARTICLE_STEPS // n))) if tune else left
             window = self.tuner.next_k()
@@ -376,7 +377,7 @@ class Stepper:
                 Y_BOUNDARIES[p.y_boundary], p.shear_rate, p.collisions, p.restitution, p.wall_restitution,
                 p.seed, step, k, offset, max_events, sort_every, window, resume, counts, tuple(ws))
             if status != 0:
-                self._ws = self._last = None     # the work arrays may be left in any state
+                self._ws = None      # the work arrays may be left in any state
                 raise EngineError(_STATUS.get(status, f"engine status {status}"))
             ws[-GROWN:] = grown
             resume = True
