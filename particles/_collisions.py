@@ -86,22 +86,30 @@ def _fold(ya, yb, ylo, yhi):
 
 
 @njit(cache=True, inline="always")
+def _contained(x, y, z, vx, vy, vz, xa, xb, ya_, yb_, za, zb, h, ylo, yhi, smax, infl):
+    """Is the path (x, y, z) + (vx, vy, vz) t, 0 <= t <= h, inflated by infl (folded at the
+    walls when smax == 0) inside the box [xa, xb] x [ya_, yb_] x [za, zb]?
+
+    On values: the same test on array rows, or in a helper taking arrays (numba counts a
+    reference per array and call), cost 3-5 times as much in the flight's loops."""
+    ya = min(y, y + vy * h)
+    yb = max(y, y + vy * h)
+    if smax == 0:
+        ya, yb = _fold(ya, yb, ylo, yhi)
+    return (min(x, x + vx * h) - infl >= xa and max(x, x + vx * h) + infl <= xb
+            and ya - infl >= ya_ and yb + infl <= yb_
+            and min(z, z + vz * h) - infl >= za and max(z, z + vz * h) + infl <= zb)
+
+
+@njit(cache=True, inline="always")
 def _in_window(a, t0, pos, vel, wbox, nw, outside, dt, lx, lz, ylo, yhi, smax, infl):
     """Is the rest of a's path from t0 (inflated, folded at walls) inside its window box
     (in the coordinates of the window's start) and a not outside the window?"""
-    h = dt - t0
-    x = pos[a, 0] + nw[a, 0] * lx
-    y = pos[a, 1]
-    z = pos[a, 2] + nw[a, 1] * lz
-    ya = min(y, y + vel[a, 1] * h)
-    yb = max(y, y + vel[a, 1] * h)
-    if smax == 0:
-        ya, yb = _fold(ya, yb, ylo, yhi)
-    return (not outside[a] and min(x, x + vel[a, 0] * h) - infl >= wbox[a, 0]
-            and max(x, x + vel[a, 0] * h) + infl <= wbox[a, 1]
-            and ya - infl >= wbox[a, 2] and yb + infl <= wbox[a, 3]
-            and min(z, z + vel[a, 2] * h) - infl >= wbox[a, 4]
-            and max(z, z + vel[a, 2] * h) + infl <= wbox[a, 5])
+    if outside[a]:
+        return False
+    return _contained(pos[a, 0] + nw[a, 0] * lx, pos[a, 1], pos[a, 2] + nw[a, 1] * lz,
+                      vel[a, 0], vel[a, 1], vel[a, 2], wbox[a, 0], wbox[a, 1], wbox[a, 2], wbox[a, 3],
+                      wbox[a, 4], wbox[a, 5], dt - t0, ylo, yhi, smax, infl)
 
 
 @njit(cache=True, inline="always")

@@ -147,7 +147,8 @@ def new_workspace(n, collisions, lx, ly, lz, sort_every):
             np.zeros(ncell, dtype=np.int64), np.zeros(m, dtype=np.int64), np.zeros((m, 5), dtype=np.int64),
             np.zeros((m, 6)), np.zeros(m, dtype=np.bool_), np.zeros(m, dtype=np.int64), np.zeros((m, 6)),
             np.zeros((m, 2), dtype=np.int64), np.zeros(m, dtype=np.bool_), np.zeros(m, dtype=np.bool_),
-            np.zeros(m, dtype=np.int64), np.zeros(m + 1, dtype=np.int64), np.zeros(9),
+            np.zeros(m, dtype=np.int64), np.zeros(m, dtype=np.int64), np.zeros(m + 1, dtype=np.int64),
+            np.zeros(9),
             np.zeros(4, dtype=np.int64), -np.ones(ncell, dtype=np.int64),
             np.zeros((8 * m + 64, 4), dtype=np.int64), orng, np.zeros(ncell, dtype=np.int64),
             np.zeros(1, dtype=np.int64), np.zeros(nx * ny * nz + 1, dtype=np.int64),
@@ -169,7 +170,7 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
     With ``resume`` the collision window of the last call goes on (pos and vel must be
     where that call left them); ``wstat[2:4]`` keep its pairs and steps left."""
     (ids, wall_hits, tref, cnt, klo, khi, cstart, ent, ek, ep, ovf_flag, ovf_list, wbox, nw, outside,
-     escaped, esc, adj_start, grid, wstat, head, nodes, orng, touched, touched_count, sort_cells, sort_dims,
+     escaped, esc, wcand, adj_start, grid, wstat, head, nodes, orng, touched, touched_count, sort_cells, sort_dims,
      pairs, adj, ev, evt, ht, hi) = ws
     n = pos.shape[0]
     ylo = 0.5 * diameter
@@ -202,7 +203,7 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
                         _unsort(ids, pos, vel)
                     return status, offset, pairs, adj, ev, evt, ht, hi
             status, npp, nwall, ev, evt, ht, hi = _flight_window(
-                ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, cstart, ent, ek, head,
+                ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcand, cstart, ent, ek, head,
                 nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj, grid, wstat,
                 ev, evt, ht, hi, dt, lx, ly, lz, diameter, ybc, jump, offset, e_pair, e_wall, max_events)
             window_left -= 1

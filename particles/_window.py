@@ -29,7 +29,8 @@ import numpy as np
 from numba import njit
 
 from ._cells import _grid_dims
-from ._collisions import WALLS, _fold, _in_window, _query, _requery, _requery_inside, _wall_time
+from ._collisions import (WALLS, _contained, _fold, _in_window, _query, _requery, _requery_inside,
+                          _wall_time)
 from ._events import (_canonical, _collide, _floor_div, _heap_pop, _image, _key, _pair_time_t,
                       _push_fixed, _rel, _wrapk)
 
@@ -226,7 +227,7 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
 
 
 @njit(cache=True)
-def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, cstart, ent, ek, head,
+def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcand, cstart, ent, ek, head,
                    nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj, grid, wstat,
                    ev, evt, ht, hi, dt, lx, ly, lz, diameter, ybc, jump, offset0, e_pair, e_wall, max_events):
     """Ballistic flight of all particles over dt with exact, time-ordered collisions, within
@@ -256,29 +257,29 @@ def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, cs
     if ht.shape[0] < need:
         ht = np.empty(2 * need)
         hi = np.empty(2 * need, dtype=np.int64)
-    # --- containment, walls
+    # --- containment; wall candidates first (a band 1e-9 ly wide around the walls keeps the
+    # prefilter conservative), their events after the loop: the pushes inside it cost more
     nesc = 0
+    nwc = 0
+    band = 1e-9 * ly
     for i in range(n):
-        x = pos[i, 0] + nw[i, 0] * lx
         y = pos[i, 1]
-        z = pos[i, 2] + nw[i, 1] * lz
-        vx = vel[i, 0]; vy = vel[i, 1]; vz = vel[i, 2]
-        ya = min(y, y + vy * dt)
-        yb = max(y, y + vy * dt)
-        if smax == 0:
-            ya, yb = _fold(ya, yb, ylo, yhi)
-            tw = _wall_time(y, vy, ylo, yhi)
-            if tw <= dt:
-                _push_fixed(ev, evt, ht, hi, meta, tw, i, -1, 0, 0, 0, cnt[i], 0, _key(ids, i, -1))
-        inside = (not outside[i] and min(x, x + vx * dt) - infl >= wbox[i, 0]
-                  and max(x, x + vx * dt) + infl <= wbox[i, 1]
-                  and ya - infl >= wbox[i, 2] and yb + infl <= wbox[i, 3]
-                  and min(z, z + vz * dt) - infl >= wbox[i, 4]
-                  and max(z, z + vz * dt) + infl <= wbox[i, 5])
+        vy = vel[i, 1]
+        if smax == 0 and (min(y, y + vy * dt) <= ylo + band or max(y, y + vy * dt) >= yhi - band):
+            wcand[nwc] = i
+            nwc += 1
+        inside = not outside[i] and _contained(
+            pos[i, 0] + nw[i, 0] * lx, y, pos[i, 2] + nw[i, 1] * lz, vel[i, 0], vy, vel[i, 2], wbox[i, 0],
+            wbox[i, 1], wbox[i, 2], wbox[i, 3], wbox[i, 4], wbox[i, 5], dt, ylo, yhi, smax, infl)
         escaped[i] = not inside
         if not inside:
             esc[nesc] = i
             nesc += 1
+    for q in range(nwc):
+        i = wcand[q]
+        tw = _wall_time(pos[i, 1], vel[i, 1], ylo, yhi)
+        if tw <= dt:
+            _push_fixed(ev, evt, ht, hi, meta, tw, i, -1, 0, 0, 0, cnt[i], 0, _key(ids, i, -1))
     wstat[1] += nesc
     # --- listed pairs of contained particles
     for q in range(npairs):
