@@ -37,6 +37,7 @@ from ._events import (_canonical, _collide, _floor_div, _heap_pop, _image, _key,
 SKIN = 0.05      # velocity skin of the window boxes, a fraction of max |v| per axis
 RMS_BOUND = 5.0  # cells fit speeds up to this many rms speeds per axis
 NO_WALL_EVENT = -1   # a y-boundary code for _requery that queues no wall event
+OUTSIDE_BIT = 8      # in an entry's widths (bits 0-2: 2 cells in x, y, z): outside the window
 
 
 @njit(cache=True)
@@ -137,7 +138,7 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
     grid[7] = ybox_lo
     grid[8] = ybox_hi
     # fill (descending i, so a cell lists its entries in ascending order) with each entry's
-    # lower corner, widths (bit 0, 1, 2: 2 cells in x, y, z), id and window box
+    # lower corner, widths (bit 0, 1, 2: 2 cells in x, y, z; OUTSIDE_BIT), id and window box
     for i in range(n - 1, -1, -1):
         c = (_wrapk(klo[i, 0], nx) * ny + klo[i, 1]) * nz + _wrapk(klo[i, 2], nz)
         cstart[c + 1] -= 1
@@ -146,7 +147,8 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
         ek[p, 0] = klo[i, 0]
         ek[p, 1] = klo[i, 1]
         ek[p, 2] = klo[i, 2]
-        ek[p, 3] = (khi[i, 0] - klo[i, 0]) | ((khi[i, 1] - klo[i, 1]) << 1) | ((khi[i, 2] - klo[i, 2]) << 2)
+        ek[p, 3] = ((khi[i, 0] - klo[i, 0]) | ((khi[i, 1] - klo[i, 1]) << 1) | ((khi[i, 2] - klo[i, 2]) << 2)
+                    | (OUTSIDE_BIT if outside[i] else 0))
         ek[p, 4] = ids[i]
         for ax in range(6):
             ep[p, ax] = wbox[i, ax]
@@ -161,7 +163,7 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
         npairs = 0
         nvisit = 0
         for p in range(n):
-            if outside[ent[p]]:
+            if ek[p, 3] & OUTSIDE_BIT:
                 continue
             kix = ek[p, 0]; kiy = ek[p, 1]; kiz = ek[p, 2]; wi = ek[p, 3]
             for ox in range(2):
@@ -180,7 +182,7 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
                         nvisit += 1
                         q0 = p + 1 if (ox == 0 and oy == 0 and oz == 0) else cstart[cell]
                         for q in range(q0, cstart[cell + 1]):
-                            if ek[q, 3] & need != need or outside[ent[q]]:
+                            if ek[q, 3] & (need | OUTSIDE_BIT) != need:
                                 continue
                             mx = _image(kx, ek[q, 0], nx)
                             mz = _image(kz, ek[q, 2], nz)
