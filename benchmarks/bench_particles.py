@@ -13,7 +13,8 @@ from the initial state and in the statistically steady state (after --warmup-tau
 warm-up of section 4), in one call and in calls of 10 steps (simulate's sampling interval);
 and a bare numba loop of the kicks alone with the same RNG (positions frozen). Then the
 whole of run 13 (8 tau_v) on one thread. The window-length tuner (particles/_tuning.py)
-starts afresh for every timed run. Timings on a shared machine are noisy: take the best of
+starts afresh for the runs from the initial state and for the whole run; the steady-state
+runs use a Stepper whose tuner has settled over 500 steps of the steady state. Timings on a shared machine are noisy: take the best of
 --repeat runs.
 """
 import argparse
@@ -71,10 +72,10 @@ def best_time(fn, repeat):
     return best
 
 
-def run_stepper(state, p, tables, steps, every=None):
-    """Advance with a fresh Stepper in calls of ``every`` steps; returns the state, the
-    collision counts and the window length the tuner settled on."""
-    stepper = Stepper(p, tables)
+def run_stepper(state, p, tables, steps, every=None, stepper=None):
+    """Advance in calls of ``every`` steps with ``stepper`` (default: a fresh one); returns
+    the state, the collision counts and the window length the tuner settled on."""
+    stepper = stepper or Stepper(p, tables)
     counts = np.zeros(2, dtype=np.int64)
     every = every or steps
     left = steps
@@ -109,6 +110,8 @@ def main():
         for th in a.threads:
             p = EngineParams(**{**{f: getattr(p1, f) for f in p1.__dataclass_fields__}, "threads": th})
             run_stepper(s0, p, tables, 2)                      # compile / warm
+            settled = Stepper(p, tables)                       # its tuner settled in the steady state
+            run_stepper(s_warm, p, tables, 500, 10, settled)
             knots, coef = tables
             lut, inv = make_lut(knots)
             cd, cn = scheme_constants(p.scheme, p.dt, p.tau_v)
@@ -120,13 +123,13 @@ def main():
             kick(pos, vel, knots, coef, lut, inv, cd, cn, 1, 0, 2)
             t_kick = best_time(lambda: kick(pos, vel, knots, coef, lut, inv, cd, cn, 1, 0, a.steps), a.repeat)
             print(f"  threads={th}: kicks {ps / t_kick:.3e} particle-steps/s (bare loop)")
-            for label, start, every in (("initial state, one call", s0, None),
-                                        ("steady state, one call", s_warm, None),
-                                        ("steady state, calls of 10", s_warm, 10)):
+            for label, start, every, stepper in (("initial state, one call", s0, None, None),
+                                                 ("steady state, one call", s_warm, None, settled),
+                                                 ("steady state, calls of 10", s_warm, 10, settled)):
                 out = {}
 
                 def run():
-                    out["r"] = run_stepper(start, p, tables, a.steps, every)
+                    out["r"] = run_stepper(start, p, tables, a.steps, every, stepper)
                 t_eng = best_time(run, a.repeat)
                 s1, c, k = out["r"]
                 print(f"    {label:26s} engine {ps / t_eng:.3e} particle-steps/s ({t_eng:.3f} s for "
@@ -136,8 +139,9 @@ def main():
         for n in a.scaling or (1000, 10_000, 100_000, 1_000_000):
             p, tables, s0, _ = setup("run13", 1, n=n)
             steps = max(10, int(4e6 / n))
-            s0 = run_stepper(s0, p, tables, 500, 10)[0]
-            t = best_time(lambda: run_stepper(s0, p, tables, steps), 2)
+            stepper = Stepper(p, tables)
+            s0 = run_stepper(s0, p, tables, 500, 10, stepper)[0]
+            t = best_time(lambda: run_stepper(s0, p, tables, steps, None, stepper), 2)
             print(f"scaling (run-13 phi, lx = lz x {p.lx / BOX['lx']:.2f}, after 500 steps) N={n}: "
                   f"{t / (n * steps) * 1e9:.1f} ns per particle-step")
     if a.full:

@@ -30,7 +30,7 @@ from ._window import _build_window, _flight_window
 
 SORT_MIN = 20000
 SORT_EVERY = 16
-WINDOW_STEPS = 1    # steps served by one collision lattice and pair list (_window.py) at first
+WINDOW_STEPS = 2    # steps served by one collision lattice and pair list (_window.py) at first
 
 
 def _kick_pass_src(ids, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step):

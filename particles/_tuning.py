@@ -39,7 +39,7 @@ class WindowTuner:
     5
     """
 
-    def __init__(self, k=1):
+    def __init__(self, k=2):
         if isinstance(k, bool) or not isinstance(k, int) or not K_MIN <= k <= K_MAX:
             raise ValueError(f"k must be an integer in [{K_MIN}, {K_MAX}], got {k!r}")
         self.best = k
