@@ -124,42 +124,47 @@ _free_pass = njit(cache=True)(_free_pass_src)
 _finish_pass = njit(cache=True)(_finish_pass_src)
 
 
+# the work arrays of the step loop, in the order _run_steps_src unpacks them; the last
+# GROWN are enlarged by the loop when full (returned, and put back by the caller)
+WORKSPACE = ("ids", "wall_hits", "tref", "cnt", "klo", "khi", "cstart", "ent", "ek", "ep", "ovf_flag",
+             "ovf_list", "wbox", "nw", "outside", "escaped", "esc", "wcand", "adj_start", "grid", "window",
+             "head", "nodes", "orng", "touched", "touched_count", "sort_cells", "sort_dims",
+             "pairs", "adj", "ev", "evt", "ht", "hi")
+GROWN = 6
+
+
 def new_workspace(n, collisions, lx, ly, lz, sort_every):
     """The work arrays of the step loop for n particles (about 1 kB per particle with
-    collisions), in the order _run_steps_src unpacks them.
+    collisions), a list in the order of WORKSPACE.
 
     They are kept between calls (engine.Stepper): fresh memory costs page faults on every
     call, 2 ms for 8000 particles, as much as 2-3 time steps. Between calls they satisfy
     what the flight expects on entry (tref 0, ``head`` -1 except the cells in ``touched``,
-    no overflow state, ids = 0..n-1); a call that fails may leave them in any state and the
-    workspace must then be dropped.
+    no overflow state, ids = 0..n-1), and ``window`` holds (pairs listed, steps left) of the
+    collision window; a call that fails may leave them in any state and the workspace must
+    then be dropped.
     """
     m = n if collisions and n > 1 else 1
     ncell = max(64, MAX_CELLS_PER_PARTICLE * m) + 1
-    orng = np.zeros((m, 6), dtype=np.int64)    # overflow cell ranges (none: upper < lower)
-    orng[:, 1] = -1
+    nev = 2 * m + 64
+    i8 = np.int64
     nx = ny = nz = 1
     if sort_every > 0 and n > 1:
         side = (lx * ly * lz / n) ** (1.0 / 3.0)
         nx, ny, nz = _grid_dims(lx, ly, lz, side, side, side, n)
-    return [np.arange(n), np.zeros(n, dtype=np.int64), np.zeros(m), np.zeros(m, dtype=np.int64),
-            np.zeros((m, 3), dtype=np.int64), np.zeros((m, 3), dtype=np.int64),
-            np.zeros(ncell, dtype=np.int64), np.zeros(m, dtype=np.int64), np.zeros((m, 5), dtype=np.int64),
-            np.zeros((m, 6)), np.zeros(m, dtype=np.bool_), np.zeros(m, dtype=np.int64), np.zeros((m, 6)),
-            np.zeros((m, 2), dtype=np.int64), np.zeros(m, dtype=np.bool_), np.zeros(m, dtype=np.bool_),
-            np.zeros(m, dtype=np.int64), np.zeros(m, dtype=np.int64), np.zeros(m + 1, dtype=np.int64),
-            np.zeros(9),
-            np.zeros(4, dtype=np.int64), -np.ones(ncell, dtype=np.int64),
-            np.zeros((8 * m + 64, 4), dtype=np.int64), orng, np.zeros(ncell, dtype=np.int64),
-            np.zeros(1, dtype=np.int64), np.zeros(nx * ny * nz + 1, dtype=np.int64),
-            np.array([nx, ny, nz], dtype=np.int64),
-            # grown by the loop when full (returned, and put back by the caller)
-            np.zeros((2 * m + 16, 4), dtype=np.int64), np.zeros((4 * m + 32, 3), dtype=np.int64),
-            np.zeros((2 * m + 64, 8), dtype=np.int64), np.zeros(2 * m + 64), np.zeros(2 * m + 64),
-            np.zeros(2 * m + 64, dtype=np.int64)]
-
-
-GROWN = 6     # the last arrays of the workspace, returned by the loop
+    ws = dict(ids=np.arange(n), wall_hits=np.zeros(n, i8), tref=np.zeros(m), cnt=np.zeros(m, i8),
+              klo=np.zeros((m, 3), i8), khi=np.zeros((m, 3), i8), cstart=np.zeros(ncell, i8),
+              ent=np.zeros(m, i8), ek=np.zeros((m, 5), i8), ep=np.zeros((m, 6)),
+              ovf_flag=np.zeros(m, np.bool_), ovf_list=np.zeros(m, i8), wbox=np.zeros((m, 6)),
+              nw=np.zeros((m, 2), i8), outside=np.zeros(m, np.bool_), escaped=np.zeros(m, np.bool_),
+              esc=np.zeros(m, i8), wcand=np.zeros(m, i8), adj_start=np.zeros(m + 1, i8), grid=np.zeros(9),
+              window=np.zeros(2, i8), head=-np.ones(ncell, i8), nodes=np.zeros((8 * m + 64, 4), i8),
+              orng=np.zeros((m, 6), i8), touched=np.zeros(ncell, i8), touched_count=np.zeros(1, i8),
+              sort_cells=np.zeros(nx * ny * nz + 1, i8), sort_dims=np.array([nx, ny, nz], i8),
+              pairs=np.zeros((2 * m + 16, 4), i8), adj=np.zeros((4 * m + 32, 3), i8),
+              ev=np.zeros((nev, 8), i8), evt=np.zeros(nev), ht=np.zeros(nev), hi=np.zeros(nev, i8))
+    ws["orng"][:, 1] = -1      # overflow cell ranges: none (upper < lower)
+    return [ws[k] for k in WORKSPACE]
 
 
 def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_decay, c_noise,
@@ -168,18 +173,18 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
     """Returns (status, Lees-Edwards offset, and the grown arrays of ``ws``).
 
     With ``resume`` the collision window of the last call goes on (pos and vel must be
-    where that call left them); ``wstat[2:4]`` keep its pairs and steps left."""
+    where that call left them; ``window`` keeps its pairs and steps left)."""
     (ids, wall_hits, tref, cnt, klo, khi, cstart, ent, ek, ep, ovf_flag, ovf_list, wbox, nw, outside,
-     escaped, esc, wcand, adj_start, grid, wstat, head, nodes, orng, touched, touched_count, sort_cells, sort_dims,
-     pairs, adj, ev, evt, ht, hi) = ws
+     escaped, esc, wcand, adj_start, grid, window, head, nodes, orng, touched, touched_count, sort_cells,
+     sort_dims, pairs, adj, ev, evt, ht, hi) = ws
     n = pos.shape[0]
     ylo = 0.5 * diameter
     yhi = ly - 0.5 * diameter
     jump = shear_rate * ly
     offset = le_offset
     events = collisions and n > 1
-    npairs = wstat[2] if resume else 0
-    window_left = wstat[3] if resume else 0
+    npairs = window[0] if resume else 0
+    window_left = window[1] if resume else 0
     for i in range(n):
         wall_hits[i] = 0
     sorting = sort_every > 0 and n > 1
@@ -197,14 +202,14 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
             if window_left == 0:
                 status, window_left, pairs, npairs, adj = _build_window(
                     ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, ep, pairs, adj_start, adj,
-                    grid, wstat, window_steps, dt, lx, ly, lz, diameter, ybc)
+                    grid, window_steps, dt, lx, ly, lz, diameter, ybc)
                 if status != 0:
                     if sorting:
                         _unsort(ids, pos, vel)
                     return status, offset, pairs, adj, ev, evt, ht, hi
             status, npp, nwall, ev, evt, ht, hi = _flight_window(
                 ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcand, cstart, ent, ek, head,
-                nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj, grid, wstat,
+                nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj, grid,
                 ev, evt, ht, hi, dt, lx, ly, lz, diameter, ybc, jump, offset, e_pair, e_wall, max_events)
             window_left -= 1
             if status != 0:
@@ -224,11 +229,11 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
             offset = 0.0
     for i in range(n):
         counts[1] += wall_hits[i]
-    wstat[2] = npairs
-    wstat[3] = window_left
+    window[0] = npairs
+    window[1] = window_left
     if sorting:
         _unsort(ids, pos, vel)
-        wstat[3] = 0        # the window's rows were those of the sorted order
+        window[1] = 0       # the window's rows were those of the sorted order
     return 0, offset, pairs, adj, ev, evt, ht, hi
 
 

@@ -42,15 +42,13 @@ OUTSIDE_BIT = 8      # in an entry's widths (bits 0-2: 2 cells in x, y, z): outs
 
 @njit(cache=True)
 def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, ep, pairs, adj_start, adj,
-                  grid, wstat, ksteps, dt, lx, ly, lz, diameter, ybc):
+                  grid, ksteps, dt, lx, ly, lz, diameter, ybc):
     """Lattice and pair list of a window of up to ``ksteps`` steps.
 
     Returns (status, steps of the window, pairs, number of pairs, adj); status 2 when even a
     window of one step does not fit the box (a particle could meet its own image).
     ``grid`` receives (nx, ny, nz, 1/cx, 1/cy, 1/cz, y0, lowest and highest y of the window
     boxes).
-    ``wstat`` receives (cells visited by the pair scan, 0); the flights of the window add
-    their escaped particles to ``wstat[1]``.
     """
     n = pos.shape[0]
     smax = 0 if ybc == WALLS else 1
@@ -161,7 +159,6 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
     npairs = 0
     while True:
         npairs = 0
-        nvisit = 0
         for p in range(n):
             if ek[p, 3] & OUTSIDE_BIT:
                 continue
@@ -179,7 +176,6 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
                         kz = kiz + oz
                         need = (2 if oy < 0 else 0) | (4 if oz < 0 else 0)
                         cell = (cxn * ny + ky) * nz + _wrapk(kz, nz)
-                        nvisit += 1
                         q0 = p + 1 if (ox == 0 and oy == 0 and oz == 0) else cstart[cell]
                         for q in range(q0, cstart[cell + 1]):
                             if ek[q, 3] & (need | OUTSIDE_BIT) != need:
@@ -223,14 +219,12 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
     for i in range(n):
         adj_start[i] = adj_start[i + 1]
     adj_start[n] = 2 * npairs
-    wstat[0] = nvisit
-    wstat[1] = 0
     return 0, k, pairs, npairs, adj
 
 
 @njit(cache=True)
 def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcand, cstart, ent, ek, head,
-                   nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj, grid, wstat,
+                   nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj, grid,
                    ev, evt, ht, hi, dt, lx, ly, lz, diameter, ybc, jump, offset0, e_pair, e_wall, max_events):
     """Ballistic flight of all particles over dt with exact, time-ordered collisions, within
     a window built by :func:`_build_window`.
@@ -282,7 +276,6 @@ def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wc
         tw = _wall_time(pos[i, 1], vel[i, 1], ylo, yhi)
         if tw <= dt:
             _push_fixed(ev, evt, ht, hi, meta, tw, i, -1, 0, 0, 0, cnt[i], 0, _key(ids, i, -1))
-    wstat[1] += nesc
     # --- listed pairs of contained particles
     for q in range(npairs):
         a = pairs[q, 0]
