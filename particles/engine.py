@@ -333,9 +333,9 @@ class Stepper:
     def _workspace(self, n):
         p = self.params
         sort_every = SORT_EVERY if n >= SORT_MIN else 0
-        if self._ws is None or self._ws[1][0].shape[0] != n:
-            self._ws = (sort_every, new_workspace(n, p.collisions, p.lx, p.ly, p.lz, sort_every))
-        return self._ws
+        if self._ws is None or self._ws[0] != n:
+            self._ws = (n, sort_every, new_workspace(n, p.collisions, p.lx, p.ly, p.lz, sort_every))
+        return self._ws[1:]
 
     def advance(self, state, nsteps):
         """Advance ``state`` by ``nsteps`` time steps of length params.dt.
