@@ -26,6 +26,7 @@ Examples
 (10, True)
 """
 import math
+import threading
 import time
 from dataclasses import dataclass
 
@@ -287,7 +288,9 @@ class Stepper:
     engine (about 1 kB per particle) between calls, so that fresh memory is not paged in
     on every call (2 ms for 8000 particles, 2-3 time steps of run 13), and times the steps
     to choose the length of the collision window (``_tuning.WindowTuner``). The results
-    are those of :func:`advance`, bit for bit: none of this changes a number.
+    are those of :func:`advance`, bit for bit: none of this changes a number. Calls from
+    several threads wait for one another (the work arrays are shared): for parallel runs
+    use one Stepper per run.
 
     Parameters
     ----------
@@ -322,7 +325,8 @@ class Stepper:
                 isinstance(max_events_per_step, bool) or not isinstance(max_events_per_step, (int, np.integer))
                 or max_events_per_step < 1):
             raise ValueError(f"max_events_per_step must be an integer >= 1, got {max_events_per_step!r}")
-        self.params = params
+        self._params = params
+        self._lock = threading.Lock()      # one call at a time: the work arrays are shared
         self._max_events = max_events_per_step
         self._tables = (knots, coef) + make_lut(knots)
         self._scheme = scheme_constants(params.scheme, params.dt, params.tau_v)
@@ -330,8 +334,13 @@ class Stepper:
         self._last = None          # the state the last call returned
         self.tuner = WindowTuner(WINDOW_STEPS)
 
+    @property
+    def params(self):
+        """The EngineParams this Stepper was made for."""
+        return self._params
+
     def _workspace(self, n):
-        p = self.params
+        p = self._params
         sort_every = SORT_EVERY if n >= SORT_MIN else 0
         if self._ws is None or self._ws[0] != n:
             self._ws = (n, sort_every, new_workspace(n, p.collisions, p.lx, p.ly, p.lz, sort_every))
@@ -347,13 +356,18 @@ class Stepper:
         counts : (2,) int64
             [particle_particle, particle_wall] collisions during these steps.
         """
-        p = self.params
+        p = self._params
         if not isinstance(state, State):
             raise ValueError("state must be a State")
         if isinstance(nsteps, bool) or not isinstance(nsteps, (int, np.integer)) or nsteps < 0:
             raise ValueError(f"nsteps must be an integer >= 0, got {nsteps!r}")
         if state.le_offset >= p.lx:
             raise ValueError(f"state.le_offset must lie in [0, lx), got {state.le_offset}")
+        with self._lock:
+            return self._advance(state, int(nsteps))
+
+    def _advance(self, state, nsteps):
+        p = self._params
         n = state.n
         max_events = 100 * n + 10000 if self._max_events is None else int(self._max_events)
         pos = np.array(state.pos, dtype=np.float64, order="C")
@@ -365,7 +379,7 @@ class Stepper:
             numba.set_num_threads(min(p.threads, numba.config.NUMBA_NUM_THREADS))
             run = _run_steps_parallel
         tune = p.collisions and n > 1
-        step, offset, left = state.step, state.le_offset, int(nsteps)
+        step, offset, left = state.step, state.le_offset, nsteps
         resume = state is self._last     # the collision window of the last call goes on
         self._last = None                # re-armed only by a call that completes
         while True:

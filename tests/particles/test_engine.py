@@ -327,6 +327,19 @@ def test_stepper_calls_give_the_bits_of_one_advance(ybc, g, sort, monkeypatch):
     np.testing.assert_array_equal(a.vel, advance(other, p, tab, 12)[0].vel)
 
 
+def test_stepper_shared_by_threads():
+    """Calls from several threads wait for one another: each result is that of advance."""
+    from concurrent.futures import ThreadPoolExecutor
+    p, tab = _channel()
+    stepper = Stepper(p, tab)
+    starts = [initial_state(EngineParams(**{**{f: getattr(p, f) for f in p.__dataclass_fields__},
+                                            "seed": seed}), tab, 1500) for seed in (1, 2, 3, 4)]
+    with ThreadPoolExecutor(2) as pool:
+        got = list(pool.map(lambda s: stepper.advance(s, 25)[0], starts))
+    for s, g in zip(starts, got):
+        np.testing.assert_array_equal(g.vel, advance(s, p, tab, 25)[0].vel)
+
+
 def test_stepper_recovers_after_an_engine_error():
     """A failed call may leave the work arrays in any state: the next call must not use them."""
     p, tab = _channel()
