@@ -163,6 +163,8 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
             if ek[p, 3] & OUTSIDE_BIT:
                 continue
             kix = ek[p, 0]; kiy = ek[p, 1]; kiz = ek[p, 2]; wi = ek[p, 3]
+            # p's window box in locals (numba reloads array elements after every store)
+            xa = ep[p, 0]; xb = ep[p, 1]; ya = ep[p, 2]; yb = ep[p, 3]; za = ep[p, 4]; zb = ep[p, 5]
             for ox in range(2):
                 if ox == 1 and not (wi & 1):
                     continue
@@ -185,9 +187,8 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
                             # the window boxes themselves must overlap (q shifted by the image)
                             sx = mx * lx
                             sz = mz * lz
-                            if (ep[p, 0] > ep[q, 1] + sx or ep[q, 0] + sx > ep[p, 1]
-                                    or ep[p, 2] > ep[q, 3] or ep[q, 2] > ep[p, 3]
-                                    or ep[p, 4] > ep[q, 5] + sz or ep[q, 4] + sz > ep[p, 5]):
+                            if (xa > ep[q, 1] + sx or ep[q, 0] + sx > xb or ya > ep[q, 3] or ep[q, 2] > yb
+                                    or za > ep[q, 5] + sz or ep[q, 4] + sz > zb):
                                 continue
                             if npairs < pairs.shape[0]:
                                 a, b, sa, ma, na = _canonical(ids, ent[p], ent[q], 0, mx, mz)
