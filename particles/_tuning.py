@@ -3,9 +3,10 @@
 One collision lattice and pair list serve a window of k steps (_window.py). The results
 do not depend on k (tests/particles/test_engine.py); the cost does, and its best k moves
 with the regime: k = 1 where the kicks change the velocities by a good part of their
-spread each step (dt/tau_v ~ 0.1: most particles leave their window boxes after one step),
-k = 3-6 for the dilute, slowly forced runs of Table 1, and over a run as the suspension
-relaxes from its initial state.
+spread each step (dt/tau_v = 0.06: a tenth of the particles leave their window boxes within
+a step, each then looked up in the lattice), k = 3-5 for the dilute, slowly forced runs of
+Table 1 (dt/tau_v = 1e-3), and it moves over a run as the suspension relaxes from its
+initial state.
 
 :class:`WindowTuner` is a hill climber on the measured cost per particle-step: it runs
 the best k found so far and now and then probes a neighbour (k - 1 or k + 1, in turn),
