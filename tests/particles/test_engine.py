@@ -328,7 +328,8 @@ def test_stepper_calls_give_the_bits_of_one_advance(ybc, g, sort, monkeypatch):
 
 
 def test_stepper_shared_by_threads():
-    """Calls from several threads wait for one another: each result is that of advance."""
+    """Two threads calling one Stepper (its work arrays shared, the calls serialised by a
+    lock) must each get the result of advance."""
     from concurrent.futures import ThreadPoolExecutor
     p, tab = _channel()
     stepper = Stepper(p, tab)

@@ -26,8 +26,9 @@ def test_settles_on_the_cheapest_window(k_best):
     used = _run(t, lambda k: 1.0 + 0.2 * (k - k_best) ** 2, 400, noise=0.02, rng=rng)
     assert t.best == k_best
     late = used[200:]
-    # probes wait MAX_GAP measurements once settled: at most 2 per MAX_GAP + 1 at a neighbour
-    assert np.mean(late == k_best) >= 1.0 - 2.0 / (MAX_GAP + 1) - 0.02
+    # settled, a probe waits MAX_GAP measurements at the best length: 200 measurements hold
+    # at most ceil(200 / (MAX_GAP + 1)) probes (0.965 at the best; 600 seeds gave >= 0.97)
+    assert np.mean(late == k_best) >= 1.0 - np.ceil(late.size / (MAX_GAP + 1)) / late.size
 
 
 def test_follows_a_moving_optimum():
