@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._events import _canonical, _floor_div, _image, _key, _pair_time_t, _push, _rel
+from ._events import _canonical, _floor_div, _image, _key, _pair_time_t, _push_room, _rel, no_refcount
 
 WALLS = 0
 PERIODIC = 1
@@ -145,7 +145,7 @@ def _fly_alone(i, pos, vel, dt, ylo, yhi, ybc, e_wall):
     return hits
 
 
-@njit(cache=True)
+@no_refcount
 def _query(i, s, t0, jmin, ids, pos, vel, tref, cnt, cstart, ent, ek, nw, head, nodes, grid, dt, lx, ly,
            lz, infl, jump, offset0, d2, ev, evt, ht, hi, meta):
     """Predict collisions of the image s of particle i (from time t0) with the lattice entries.
@@ -172,7 +172,7 @@ def _query(i, s, t0, jmin, ids, pos, vel, tref, cnt, cstart, ent, ek, nw, head, 
     qlo_y = _floor_div(min(py, py + wy * h) - infl - y0, cy)
     qhi_y = _floor_div(max(py, py + wy * h) + infl - y0, cy)
     if qhi_y < 0 or qlo_y > ny - 1:
-        return ev, evt, ht, hi
+        return
     qlo_x = _floor_div(min(px, px + wx * h) - infl, cx)
     qhi_x = _floor_div(max(px, px + wx * h) + infl, cx)
     qlo_z = _floor_div(min(pz, pz + wz * h) - infl, cz)
@@ -199,8 +199,8 @@ def _query(i, s, t0, jmin, ids, pos, vel, tref, cnt, cstart, ent, ek, nw, head, 
                     t = _pair_time_t(_rel(a, b, sa, ma, na, t0, pos, vel, tref, lx, ly, lz, jump,
                                          offset0), d2)
                     if t0 + t <= dt:
-                        ev, evt, ht, hi = _push(ev, evt, ht, hi, meta, t0 + t, a, b, sa, ma, na,
-                                                cnt[a], cnt[b], _key(ids, a, b))
+                        _push_room(ev, evt, ht, hi, meta, t0 + t, a, b, sa, ma, na,
+                                   cnt[a], cnt[b], _key(ids, a, b))
                 if kx < qlo_x or ky < qlo_y or kz < qlo_z:
                     continue
                 q = head[cell]
@@ -213,13 +213,12 @@ def _query(i, s, t0, jmin, ids, pos, vel, tref, cnt, cstart, ent, ek, nw, head, 
                         t = _pair_time_t(_rel(a, b, sa, ma, na, t0, pos, vel, tref, lx, ly, lz,
                                              jump, offset0), d2)
                         if t0 + t <= dt:
-                            ev, evt, ht, hi = _push(ev, evt, ht, hi, meta, t0 + t, a, b, sa, ma, na,
-                                                    cnt[a], cnt[b], _key(ids, a, b))
+                            _push_room(ev, evt, ht, hi, meta, t0 + t, a, b, sa, ma, na,
+                                       cnt[a], cnt[b], _key(ids, a, b))
                     q = nodes[q, 3]
-    return ev, evt, ht, hi
 
 
-@njit(cache=True)
+@no_refcount
 def _query_overflow(i, t0, smax, ovf_list, novf, ids, pos, vel, tref, cnt, dt, lx, ly, lz, jump,
                     offset0, d2, ev, evt, ht, hi, meta):
     """Predict i against every particle whose flight left its recorded box (all images)."""
@@ -255,12 +254,11 @@ def _query_overflow(i, t0, smax, ovf_list, novf, ids, pos, vel, tref, cnt, dt, l
                     t = _pair_time_t(_rel(a, b, sa, ma, na, t0, pos, vel, tref, lx, ly, lz, jump,
                                          offset0), d2)
                     if t0 + t <= dt:
-                        ev, evt, ht, hi = _push(ev, evt, ht, hi, meta, t0 + t, a, b, sa, ma, na,
-                                                cnt[a], cnt[b], _key(ids, a, b))
-    return ev, evt, ht, hi
+                        _push_room(ev, evt, ht, hi, meta, t0 + t, a, b, sa, ma, na,
+                                   cnt[a], cnt[b], _key(ids, a, b))
 
 
-@njit(cache=True)
+@no_refcount
 def _requery_inside(a, t0, ids, pos, vel, tref, cnt, adj_start, adj, nw, head, nodes, grid, ovf_list, meta_ovf,
                   dt, lx, ly, lz, ylo, yhi, infl, jump, offset0, d2, ev, evt, ht, hi, meta):
     """Predictions for particle a after a collision at t0 when the rest of its path lies
@@ -272,15 +270,15 @@ def _requery_inside(a, t0, ids, pos, vel, tref, cnt, adj_start, adj, nw, head, n
     """
     tw = _wall_time(pos[a, 1], vel[a, 1], ylo, yhi)
     if t0 + tw <= dt:
-        ev, evt, ht, hi = _push(ev, evt, ht, hi, meta, t0 + tw, a, -1, 0, 0, 0, cnt[a], 0, _key(ids, a, -1))
+        _push_room(ev, evt, ht, hi, meta, t0 + tw, a, -1, 0, 0, 0, cnt[a], 0, _key(ids, a, -1))
     for q in range(adj_start[a], adj_start[a + 1]):
         j = adj[q, 0]
         a2, b2, sa, ma, na = _canonical(ids, a, j, 0, adj[q, 1] - nw[a, 0] + nw[j, 0],
                                         adj[q, 2] - nw[a, 1] + nw[j, 1])
         t = _pair_time_t(_rel(a2, b2, sa, ma, na, t0, pos, vel, tref, lx, ly, lz, jump, offset0), d2)
         if t0 + t <= dt:
-            ev, evt, ht, hi = _push(ev, evt, ht, hi, meta, t0 + t, a2, b2, sa, ma, na, cnt[a2], cnt[b2],
-                                    _key(ids, a2, b2))
+            _push_room(ev, evt, ht, hi, meta, t0 + t, a2, b2, sa, ma, na, cnt[a2], cnt[b2],
+                       _key(ids, a2, b2))
     if meta_ovf[1] > 0:
         nx = int(grid[0]); ny = int(grid[1]); nz = int(grid[2])
         h = dt - t0
@@ -303,16 +301,15 @@ def _requery_inside(a, t0, ids, pos, vel, tref, cnt, adj_start, adj, nw, head, n
                             t = _pair_time_t(_rel(a2, b2, sa, ma, na, t0, pos, vel, tref, lx, ly, lz, jump,
                                                   offset0), d2)
                             if t0 + t <= dt:
-                                ev, evt, ht, hi = _push(ev, evt, ht, hi, meta, t0 + t, a2, b2, sa, ma, na,
-                                                        cnt[a2], cnt[b2], _key(ids, a2, b2))
+                                _push_room(ev, evt, ht, hi, meta, t0 + t, a2, b2, sa, ma, na,
+                                           cnt[a2], cnt[b2], _key(ids, a2, b2))
                         q = nodes[q, 3]
     if meta_ovf[0] > 0:
-        ev, evt, ht, hi = _query_overflow(a, t0, 0, ovf_list, meta_ovf[0], ids, pos, vel, tref, cnt, dt, lx, ly,
-                                          lz, jump, offset0, d2, ev, evt, ht, hi, meta)
-    return ev, evt, ht, hi
+        _query_overflow(a, t0, 0, ovf_list, meta_ovf[0], ids, pos, vel, tref, cnt, dt, lx, ly,
+                        lz, jump, offset0, d2, ev, evt, ht, hi, meta)
 
 
-@njit(cache=True)
+@no_refcount
 def _requery(a, t0, smax, ids, pos, vel, tref, cnt, wbox, outside, cstart, ent, ek, nw, head, nodes, orng,
              touched, grid, ovf_flag, ovf_list, meta_ovf, dt, lx, ly, lz, ylo, yhi, ybc, infl, jump, offset0,
              d2, ev, evt, ht, hi, meta):
@@ -326,12 +323,11 @@ def _requery(a, t0, smax, ids, pos, vel, tref, cnt, wbox, outside, cstart, ent, 
     if ybc == WALLS:
         tw = _wall_time(pos[a, 1], vel[a, 1], ylo, yhi)
         if t0 + tw <= dt:
-            ev, evt, ht, hi = _push(ev, evt, ht, hi, meta, t0 + tw, a, -1, 0, 0, 0, cnt[a], 0,
-                                    _key(ids, a, -1))
+            _push_room(ev, evt, ht, hi, meta, t0 + tw, a, -1, 0, 0, 0, cnt[a], 0,
+                       _key(ids, a, -1))
     for s in range(-smax, smax + 1):
-        ev, evt, ht, hi = _query(a, s, t0, 0, ids, pos, vel, tref, cnt, cstart, ent, ek, nw, head, nodes,
-                                 grid, dt, lx, ly, lz, infl, jump, offset0, d2, ev, evt, ht, hi,
-                                 meta)
+        _query(a, s, t0, 0, ids, pos, vel, tref, cnt, cstart, ent, ek, nw, head, nodes,
+               grid, dt, lx, ly, lz, infl, jump, offset0, d2, ev, evt, ht, hi, meta)
     if not ovf_flag[a]:
         nx = int(grid[0]); ny = int(grid[1]); nz = int(grid[2])
         h = dt - t0
@@ -370,6 +366,5 @@ def _requery(a, t0, smax, ids, pos, vel, tref, cnt, wbox, outside, cstart, ent, 
                 ovf_list[meta_ovf[0]] = a
                 meta_ovf[0] += 1
     if meta_ovf[0] > 0:
-        ev, evt, ht, hi = _query_overflow(a, t0, smax, ovf_list, meta_ovf[0], ids, pos, vel, tref, cnt,
-                                          dt, lx, ly, lz, jump, offset0, d2, ev, evt, ht, hi, meta)
-    return ev, evt, ht, hi
+        _query_overflow(a, t0, smax, ovf_list, meta_ovf[0], ids, pos, vel, tref, cnt,
+                        dt, lx, ly, lz, jump, offset0, d2, ev, evt, ht, hi, meta)

@@ -18,6 +18,15 @@ import numpy as np
 from numba import njit
 
 
+def no_refcount(fn):
+    """njit (cached) without reference counting, for kernels that allocate nothing and
+    only use the arrays they are given (numba's ``_nrt`` option, which numba uses itself
+    for such kernels). Otherwise every array argument costs a reference-count increment
+    and decrement per call: about 200 ns for a look-up that takes 30 arrays, against
+    40 ns for its work (docs/performance.md)."""
+    return njit(cache=True, _nrt=False)(fn)
+
+
 # ---------------------------------------------------------------------------
 # pair prediction and resolution
 
@@ -56,6 +65,11 @@ def _collide(va, vb, rx, ry, rz, wx, wy, wz, e):
 
 # ---------------------------------------------------------------------------
 # event queue: a binary min-heap of (time, event index)
+
+# the event store's counters in ``meta``: events stored in ``ev`` (their rows are never
+# reused within a step), events queued in the heap (ht, hi), and a flag set when an event
+# was dropped for want of room (_push_room)
+STORED, QUEUED, FULL = 0, 1, 2
 
 
 @njit(cache=True)
@@ -111,26 +125,25 @@ def _heap_pop(ht, hi, ev, size):
 @njit(cache=True, inline="always")
 def _push_fixed(ev, evt, ht, hi, meta, t, a, b, s, mx, mz, ca, cb, key):
     """Store an event and queue it, in arrays known to have room (no reallocation)."""
-    k = meta[0]
+    k = meta[STORED]
     ev[k, 0] = a; ev[k, 1] = b; ev[k, 2] = s; ev[k, 3] = mx; ev[k, 4] = mz
     ev[k, 5] = ca; ev[k, 6] = cb; ev[k, 7] = key
     evt[k] = t
-    _heap_push(ht, hi, ev, meta[1], t, k)
-    meta[0] = k + 1
-    meta[1] += 1
+    _heap_push(ht, hi, ev, meta[QUEUED], t, k)
+    meta[STORED] = k + 1
+    meta[QUEUED] += 1
 
 
 @njit(cache=True, inline="always")
-def _push(ev, evt, ht, hi, meta, t, a, b, s, mx, mz, ca, cb, key):
-    """:func:`_push_fixed` after enlarging the arrays if full; returns the (possibly new) arrays."""
-    if meta[0] >= ev.shape[0]:
-        ev = _grow_i2(ev)
-        evt = _grow_f(evt)
-    if meta[1] >= ht.shape[0]:
-        ht = _grow_f(ht)
-        hi = _grow_f(hi)
+def _push_room(ev, evt, ht, hi, meta, t, a, b, s, mx, mz, ca, cb, key):
+    """:func:`_push_fixed` if the arrays have room; else the event is dropped and
+    meta[FULL] set. The caller then enlarges the arrays and predicts again for the same
+    particle: an event queued twice is harmless (once the first copy is processed the
+    second is stale, its counters no longer match)."""
+    if meta[STORED] >= ev.shape[0] or meta[QUEUED] >= ht.shape[0]:
+        meta[FULL] = 1
+        return
     _push_fixed(ev, evt, ht, hi, meta, t, a, b, s, mx, mz, ca, cb, key)
-    return ev, evt, ht, hi
 
 
 @njit(cache=True, inline="always")

@@ -31,8 +31,8 @@ from numba import njit
 from ._cells import _grid_dims
 from ._collisions import (WALLS, _contained, _fold, _in_window, _query, _requery, _requery_inside,
                           _wall_time)
-from ._events import (_canonical, _collide, _floor_div, _heap_pop, _image, _key, _pair_time_t,
-                      _push_fixed, _rel, _wrapk)
+from ._events import (FULL, QUEUED, _canonical, _collide, _floor_div, _grow_f, _grow_i2, _heap_pop, _image,
+                      _key, _pair_time_t, _push_fixed, _rel, _wrapk, no_refcount)
 
 SKIN = 0.05      # velocity skin of the window boxes, a fraction of max |v| per axis
 RMS_BOUND = 5.0  # cells fit speeds up to this many rms speeds per axis
@@ -235,6 +235,65 @@ def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wc
     On return every particle i sits at pos[i] at time tref[i] with velocity vel[i]
     (the caller moves it on to dt). Returns (status, pair collisions, wall collisions,
     ev, evt, ht, hi): status 0 ok, 1 event cap reached.
+
+    The work is done by :func:`_flight_core`, which allocates nothing (no reference
+    counting, see _events.no_refcount); it returns when the event store is full, and is
+    called again on arrays twice as long.
+    """
+    n = pos.shape[0]
+    meta = np.zeros(META_SIZE, dtype=np.int64)
+    meta_ovf = np.zeros(3, dtype=np.int64)   # linear overflow list, nodes, touched cells
+    need = n + npairs + 16      # room for the events queued before the first look-up
+    if ev.shape[0] < need:
+        ev = np.empty((2 * need, 8), dtype=np.int64)
+        evt = np.empty(2 * need)
+    if ht.shape[0] < need:
+        ht = np.empty(2 * need)
+        hi = np.empty(2 * need, dtype=np.int64)
+    while True:
+        status = _flight_core(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcand, cstart, ent, ek,
+                              head, nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs,
+                              adj_start, adj, grid, ev, evt, ht, hi, meta, meta_ovf, dt, lx, ly, lz, diameter,
+                              ybc, jump, offset0, e_pair, e_wall, max_events)
+        if status != NEED_ROOM:
+            break
+        ev = _grow_i2(ev)
+        evt = _grow_f(evt)
+        ht = _grow_f(ht)
+        hi = _grow_f(hi)
+        meta[FULL] = 0
+    if status != 0:
+        return status, meta[NPP], meta[NWALL], ev, evt, ht, hi
+    # the overflow state back to empty, only for the particles that have some
+    for q in range(meta_ovf[0]):
+        ovf_flag[ovf_list[q]] = False
+    for q in range(meta_ovf[1]):
+        orng[nodes[q, 0], 0] = 0
+        orng[nodes[q, 0], 1] = -1
+    return 0, meta[NPP], meta[NWALL], ev, evt, ht, hi
+
+
+# where _flight_core stands, in ``meta`` after the event store's counters (_events):
+# its phase, the next item of the phase, the number of escaped particles and of those with
+# y images, the collision counts, the events processed, and the particles (a, b) whose
+# look-ups after the last event must be redone (-1: none)
+PHASE, NEXT, NESC, NCAND, NPP, NWALL, NPROC, PEND_A, PEND_B = range(3, 12)
+META_SIZE = 12
+NEED_ROOM = 3           # a status of _flight_core: the event store is full
+START, ESCAPED, IMAGES, EVENTS = range(4)
+
+
+@no_refcount
+def _flight_core(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcand, cstart, ent, ek, head,
+                 nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj, grid,
+                 ev, evt, ht, hi, meta, meta_ovf, dt, lx, ly, lz, diameter, ybc, jump, offset0, e_pair, e_wall,
+                 max_events):
+    """The flight of :func:`_flight_window` in phases (START, ESCAPED, IMAGES, EVENTS).
+
+    Returns 0 when done, 1 when the event cap is reached, NEED_ROOM when the event store
+    is full: a look-up dropped an event (_push_room), and the call after the arrays are
+    enlarged repeats that look-up (the events it had queued are then queued twice, which
+    is harmless) and goes on.
     """
     n = pos.shape[0]
     ylo = 0.5 * diameter
@@ -242,99 +301,122 @@ def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wc
     d2 = diameter * diameter
     infl = 0.5 * diameter * (1.0 + 1e-9)
     smax = 0 if ybc == WALLS else 1
-    meta = np.zeros(2, dtype=np.int64)
-    meta_ovf = np.zeros(3, dtype=np.int64)   # linear overflow list, nodes, touched cells
-    for k in range(touched_count[0]):        # heads of the overflow nodes of the last step
-        head[touched[k]] = -1
-    touched_count[0] = 0
-    need = n + npairs + 16
-    if ev.shape[0] < need:
-        ev = np.empty((2 * need, 8), dtype=np.int64)
-        evt = np.empty(2 * need)
-    if ht.shape[0] < need:
-        ht = np.empty(2 * need)
-        hi = np.empty(2 * need, dtype=np.int64)
-    # --- containment; wall candidates first (a band 1e-9 ly wide around the walls keeps the
-    # prefilter conservative), their events after the loop: the pushes inside it cost more
-    nesc = 0
-    nwc = 0
-    band = 1e-9 * ly
-    for i in range(n):
-        y = pos[i, 1]
-        vy = vel[i, 1]
-        if smax == 0 and (min(y, y + vy * dt) <= ylo + band or max(y, y + vy * dt) >= yhi - band):
-            wcand[nwc] = i
-            nwc += 1
-        inside = not outside[i] and _contained(
-            pos[i, 0] + nw[i, 0] * lx, y, pos[i, 2] + nw[i, 1] * lz, vel[i, 0], vy, vel[i, 2], wbox[i, 0],
-            wbox[i, 1], wbox[i, 2], wbox[i, 3], wbox[i, 4], wbox[i, 5], dt, ylo, yhi, smax, infl)
-        escaped[i] = not inside
-        if not inside:
-            esc[nesc] = i
-            nesc += 1
-    for q in range(nwc):
-        i = wcand[q]
-        tw = _wall_time(pos[i, 1], vel[i, 1], ylo, yhi)
-        if tw <= dt:
-            _push_fixed(ev, evt, ht, hi, meta, tw, i, -1, 0, 0, 0, cnt[i], 0, _key(ids, i, -1))
-    # --- listed pairs of contained particles
-    for q in range(npairs):
-        a = pairs[q, 0]
-        b = pairs[q, 1]
-        if escaped[a] or escaped[b]:
-            continue
-        mx = pairs[q, 2] - nw[a, 0] + nw[b, 0]
-        mz = pairs[q, 3] - nw[a, 1] + nw[b, 1]
-        t = _pair_time_t(_rel(a, b, 0, mx, mz, 0.0, pos, vel, tref, lx, ly, lz, jump, offset0), d2)
-        if t <= dt:
-            _push_fixed(ev, evt, ht, hi, meta, t, a, b, 0, mx, mz, cnt[a], cnt[b], _key(ids, a, b))
-    # --- escaped particles: looked up like a particle after a collision at t = 0 (the
-    # first _requery enters it as overflow nodes; its wall event is already queued)
-    for e in range(nesc):
-        ev, evt, ht, hi = _requery(esc[e], 0.0, smax, ids, pos, vel, tref, cnt, wbox, outside, cstart, ent, ek, nw,
-                                   head, nodes, orng, touched, grid, ovf_flag, ovf_list, meta_ovf, dt,
-                                   lx, ly, lz, ylo, yhi, NO_WALL_EVENT, infl, jump, offset0, d2, ev, evt,
-                                   ht, hi, meta)
-        touched_count[0] = meta_ovf[2]
-    if smax == 1:
+    if meta[PHASE] == START:
+        for k in range(touched_count[0]):        # heads of the overflow nodes of the last step
+            head[touched[k]] = -1
+        touched_count[0] = 0
+        # --- containment; wall candidates first (a band 1e-9 ly wide around the walls keeps
+        # the prefilter conservative), their events after the loop: the pushes inside it
+        # cost more. The caller left room for them and for those of the listed pairs.
+        nesc = 0
+        nwc = 0
+        band = 1e-9 * ly
+        for i in range(n):
+            y = pos[i, 1]
+            vy = vel[i, 1]
+            if smax == 0 and (min(y, y + vy * dt) <= ylo + band or max(y, y + vy * dt) >= yhi - band):
+                wcand[nwc] = i
+                nwc += 1
+            inside = not outside[i] and _contained(
+                pos[i, 0] + nw[i, 0] * lx, y, pos[i, 2] + nw[i, 1] * lz, vel[i, 0], vy, vel[i, 2], wbox[i, 0],
+                wbox[i, 1], wbox[i, 2], wbox[i, 3], wbox[i, 4], wbox[i, 5], dt, ylo, yhi, smax, infl)
+            escaped[i] = not inside
+            if not inside:
+                esc[nesc] = i
+                nesc += 1
+        for q in range(nwc):
+            i = wcand[q]
+            tw = _wall_time(pos[i, 1], vel[i, 1], ylo, yhi)
+            if tw <= dt:
+                _push_fixed(ev, evt, ht, hi, meta, tw, i, -1, 0, 0, 0, cnt[i], 0, _key(ids, i, -1))
+        # --- listed pairs of contained particles
+        for q in range(npairs):
+            a = pairs[q, 0]
+            b = pairs[q, 1]
+            if escaped[a] or escaped[b]:
+                continue
+            mx = pairs[q, 2] - nw[a, 0] + nw[b, 0]
+            mz = pairs[q, 3] - nw[a, 1] + nw[b, 1]
+            t = _pair_time_t(_rel(a, b, 0, mx, mz, 0.0, pos, vel, tref, lx, ly, lz, jump, offset0), d2)
+            if t <= dt:
+                _push_fixed(ev, evt, ht, hi, meta, t, a, b, 0, mx, mz, cnt[a], cnt[b], _key(ids, a, b))
+        meta[NESC] = nesc
+        meta[NEXT] = 0
+        meta[PEND_A] = -1
+        meta[PHASE] = ESCAPED
+    if meta[PHASE] == ESCAPED:
+        # --- escaped particles: looked up like a particle after a collision at t = 0 (the
+        # first _requery enters it as overflow nodes; its wall event is already queued)
+        for e in range(meta[NEXT], meta[NESC]):
+            _requery(esc[e], 0.0, smax, ids, pos, vel, tref, cnt, wbox, outside, cstart, ent, ek, nw, head,
+                     nodes, orng, touched, grid, ovf_flag, ovf_list, meta_ovf, dt, lx, ly, lz, ylo, yhi,
+                     NO_WALL_EVENT, infl, jump, offset0, d2, ev, evt, ht, hi, meta)
+            touched_count[0] = meta_ovf[2]
+            if meta[FULL]:
+                meta[NEXT] = e
+                return NEED_ROOM
         # images of contained i across y: they can only meet the window boxes (those of the
         # contained particles) if their paths reach into [grid[7], grid[8]]; escaped
-        # partners look i up themselves. The candidates are listed first (after the escaped
-        # ones in ``esc``): a loop over all particles that holds the call costs ~100 ns a
-        # particle in numba's reference counting even where the call is skipped.
-        ncand = nesc
-        for i in range(n):
-            if not escaped[i]:
-                y = pos[i, 1]
-                y1 = y + vel[i, 1] * dt
-                if min(y, y1) - infl + ly <= grid[8] or max(y, y1) + infl - ly >= grid[7]:
-                    esc[ncand] = i
-                    ncand += 1
-        for e in range(nesc, ncand):
+        # partners look i up themselves. The candidates are listed after the escaped ones
+        # in ``esc``.
+        ncand = meta[NESC]
+        if smax == 1:
+            for i in range(n):
+                if not escaped[i]:
+                    y = pos[i, 1]
+                    y1 = y + vel[i, 1] * dt
+                    if min(y, y1) - infl + ly <= grid[8] or max(y, y1) + infl - ly >= grid[7]:
+                        esc[ncand] = i
+                        ncand += 1
+        meta[NCAND] = ncand
+        meta[NEXT] = meta[NESC]
+        meta[PHASE] = IMAGES
+    if meta[PHASE] == IMAGES:
+        for e in range(meta[NEXT], meta[NCAND]):
             i = esc[e]
             y = pos[i, 1]
             y1 = y + vel[i, 1] * dt
             for s in (-1, 1):
                 if (s == 1 and min(y, y1) - infl + ly <= grid[8]) or (s == -1 and max(y, y1) + infl - ly >= grid[7]):
-                    ev, evt, ht, hi = _query(i, s, 0.0, i + 1, ids, pos, vel, tref, cnt, cstart, ent, ek, nw,
-                                             head, nodes, grid, dt, lx, ly, lz, infl, jump, offset0, d2,
-                                             ev, evt, ht, hi, meta)
+                    _query(i, s, 0.0, i + 1, ids, pos, vel, tref, cnt, cstart, ent, ek, nw, head, nodes, grid,
+                           dt, lx, ly, lz, infl, jump, offset0, d2, ev, evt, ht, hi, meta)
+            if meta[FULL]:
+                meta[NEXT] = e
+                return NEED_ROOM
+        meta[PHASE] = EVENTS
     # --- events in time order
-    npp = 0
-    nwl = 0
-    nproc = 0
-    while meta[1] > 0:
+    if meta[PEND_A] >= 0:
+        # the look-ups after the last event, cut short by a full store (tref is its time)
+        for c in (meta[PEND_A], meta[PEND_B]):
+            if c < 0:
+                break
+            _repredict(c, tref[c], smax, ids, pos, vel, tref, cnt, wbox, nw, outside, cstart, ent, ek,
+                       head, nodes, orng, touched, touched_count, grid, ovf_flag, ovf_list, meta_ovf,
+                       adj_start, adj, dt, lx, ly, lz, ylo, yhi, ybc, infl, jump, offset0, d2,
+                       ev, evt, ht, hi, meta)
+            if meta[FULL]:
+                if c != meta[PEND_A]:
+                    meta[PEND_A] = c
+                    meta[PEND_B] = -1
+                return NEED_ROOM
+        meta[PEND_A] = -1
+    npp = meta[NPP]
+    nwl = meta[NWALL]
+    nproc = meta[NPROC]
+    status = 0
+    while meta[QUEUED] > 0:
         t = ht[0]
         k = int(hi[0])
-        _heap_pop(ht, hi, ev, meta[1])
-        meta[1] -= 1
+        _heap_pop(ht, hi, ev, meta[QUEUED])
+        meta[QUEUED] -= 1
         a = ev[k, 0]
         b = ev[k, 1]
         if cnt[a] != ev[k, 5] or (b >= 0 and cnt[b] != ev[k, 6]):
             continue
         nproc += 1
         if nproc > max_events:
-            return 1, npp, nwl, ev, evt, ht, hi
+            status = 1
+            break
         ha = t - tref[a]
         pos[a, 0] += vel[a, 0] * ha
         pos[a, 1] += vel[a, 1] * ha
@@ -364,20 +446,34 @@ def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wc
         for c in (a, b):
             if c < 0:
                 break
-            if smax == 0 and _in_window(c, t, pos, vel, wbox, nw, outside, dt, lx, lz, ylo, yhi, smax, infl):
-                ev, evt, ht, hi = _requery_inside(c, t, ids, pos, vel, tref, cnt, adj_start, adj, nw, head,
-                                                  nodes, grid, ovf_list, meta_ovf, dt, lx, ly, lz, ylo, yhi,
-                                                  infl, jump, offset0, d2, ev, evt, ht, hi, meta)
-                continue
-            ev, evt, ht, hi = _requery(c, t, smax, ids, pos, vel, tref, cnt, wbox, outside, cstart, ent, ek, nw,
-                                       head, nodes, orng, touched, grid, ovf_flag, ovf_list, meta_ovf,
-                                       dt, lx, ly, lz, ylo, yhi, ybc, infl, jump, offset0, d2, ev,
-                                       evt, ht, hi, meta)
-            touched_count[0] = meta_ovf[2]
-    # the overflow state back to empty, only for the particles that have some
-    for q in range(meta_ovf[0]):
-        ovf_flag[ovf_list[q]] = False
-    for q in range(meta_ovf[1]):
-        orng[nodes[q, 0], 0] = 0
-        orng[nodes[q, 0], 1] = -1
-    return 0, npp, nwl, ev, evt, ht, hi
+            _repredict(c, t, smax, ids, pos, vel, tref, cnt, wbox, nw, outside, cstart, ent, ek, head, nodes,
+                       orng, touched, touched_count, grid, ovf_flag, ovf_list, meta_ovf, adj_start, adj, dt,
+                       lx, ly, lz, ylo, yhi, ybc, infl, jump, offset0, d2, ev, evt, ht, hi, meta)
+            if meta[FULL]:
+                meta[PEND_A] = c
+                meta[PEND_B] = b if c == a else -1
+                status = NEED_ROOM
+                break
+        if status == NEED_ROOM:
+            break
+    meta[NPP] = npp
+    meta[NWALL] = nwl
+    meta[NPROC] = nproc
+    return status
+
+
+@no_refcount
+def _repredict(c, t, smax, ids, pos, vel, tref, cnt, wbox, nw, outside, cstart, ent, ek, head, nodes, orng,
+               touched, touched_count, grid, ovf_flag, ovf_list, meta_ovf, adj_start, adj, dt, lx, ly, lz, ylo,
+               yhi, ybc, infl, jump, offset0, d2, ev, evt, ht, hi, meta):
+    """The predictions for particle c after its velocity changed at time t: from its listed
+    partners and the overflow nodes when the rest of its path lies in its window box
+    (walls), else from the lattice (_requery)."""
+    if smax == 0 and _in_window(c, t, pos, vel, wbox, nw, outside, dt, lx, lz, ylo, yhi, smax, infl):
+        _requery_inside(c, t, ids, pos, vel, tref, cnt, adj_start, adj, nw, head, nodes, grid, ovf_list,
+                        meta_ovf, dt, lx, ly, lz, ylo, yhi, infl, jump, offset0, d2, ev, evt, ht, hi, meta)
+    else:
+        _requery(c, t, smax, ids, pos, vel, tref, cnt, wbox, outside, cstart, ent, ek, nw, head, nodes, orng,
+                 touched, grid, ovf_flag, ovf_list, meta_ovf, dt, lx, ly, lz, ylo, yhi, ybc, infl, jump,
+                 offset0, d2, ev, evt, ht, hi, meta)
+        touched_count[0] = meta_ovf[2]
