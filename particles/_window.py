@@ -31,8 +31,8 @@ from numba import njit
 from ._cells import _grid_dims
 from ._collisions import (WALLS, _contained, _fold, _in_window, _query, _requery, _requery_inside,
                           _wall_time)
-from ._events import (FULL, QUEUED, _canonical, _collide, _floor_div, _grow_f, _grow_i2, _heap_pop, _image,
-                      _key, _pair_time_t, _push_fixed, _rel, _wrapk, no_refcount)
+from ._events import (FULL, QUEUED, STORED, _canonical, _collide, _floor_div, _grow_f, _grow_i2, _heap_pop,
+                      _image, _key, _pair_time_t, _push_room, _rel, _wrapk, no_refcount)
 
 SKIN = 0.05      # velocity skin of the window boxes, a fraction of max |v| per axis
 RMS_BOUND = 5.0  # cells fit speeds up to this many rms speeds per axis
@@ -237,19 +237,11 @@ def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wc
     ev, evt, ht, hi): status 0 ok, 1 event cap reached.
 
     The work is done by :func:`_flight_core`, which allocates nothing (no reference
-    counting, see _events.no_refcount); it returns when the event store is full, and is
-    called again on arrays twice as long.
+    counting, see _events.no_refcount); it returns when the event store (ev, evt, ht, hi,
+    of any length on entry) is full, and is called again on arrays twice as long.
     """
-    n = pos.shape[0]
     meta = np.zeros(META_SIZE, dtype=np.int64)
     meta_ovf = np.zeros(3, dtype=np.int64)   # linear overflow list, nodes, touched cells
-    need = n + npairs + 16      # room for the events queued before the first look-up
-    if ev.shape[0] < need:
-        ev = np.empty((2 * need, 8), dtype=np.int64)
-        evt = np.empty(2 * need)
-    if ht.shape[0] < need:
-        ht = np.empty(2 * need)
-        hi = np.empty(2 * need, dtype=np.int64)
     while True:
         status = _flight_core(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcand, cstart, ent, ek,
                               head, nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs,
@@ -291,9 +283,9 @@ def _flight_core(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcan
     """The flight of :func:`_flight_window` in phases (START, ESCAPED, IMAGES, EVENTS).
 
     Returns 0 when done, 1 when the event cap is reached, NEED_ROOM when the event store
-    is full: a look-up dropped an event (_push_room), and the call after the arrays are
-    enlarged repeats that look-up (the events it had queued are then queued twice, which
-    is harmless) and goes on.
+    is full: an event was dropped (_push_room). The call after the arrays are enlarged
+    starts the phase START again, or repeats the look-up that was cut (the events it had
+    queued are then queued twice, which is harmless) and goes on.
     """
     n = pos.shape[0]
     ylo = 0.5 * diameter
@@ -307,7 +299,7 @@ def _flight_core(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcan
         touched_count[0] = 0
         # --- containment; wall candidates first (a band 1e-9 ly wide around the walls keeps
         # the prefilter conservative), their events after the loop: the pushes inside it
-        # cost more. The caller left room for them and for those of the listed pairs.
+        # cost more
         nesc = 0
         nwc = 0
         band = 1e-9 * ly
@@ -328,7 +320,7 @@ def _flight_core(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcan
             i = wcand[q]
             tw = _wall_time(pos[i, 1], vel[i, 1], ylo, yhi)
             if tw <= dt:
-                _push_fixed(ev, evt, ht, hi, meta, tw, i, -1, 0, 0, 0, cnt[i], 0, _key(ids, i, -1))
+                _push_room(ev, evt, ht, hi, meta, tw, i, -1, 0, 0, 0, cnt[i], 0, _key(ids, i, -1))
         # --- listed pairs of contained particles
         for q in range(npairs):
             a = pairs[q, 0]
@@ -339,7 +331,11 @@ def _flight_core(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcan
             mz = pairs[q, 3] - nw[a, 1] + nw[b, 1]
             t = _pair_time_t(_rel(a, b, 0, mx, mz, 0.0, pos, vel, tref, lx, ly, lz, jump, offset0), d2)
             if t <= dt:
-                _push_fixed(ev, evt, ht, hi, meta, t, a, b, 0, mx, mz, cnt[a], cnt[b], _key(ids, a, b))
+                _push_room(ev, evt, ht, hi, meta, t, a, b, 0, mx, mz, cnt[a], cnt[b], _key(ids, a, b))
+        if meta[FULL]:          # this phase changes nothing else: it starts again
+            meta[STORED] = 0
+            meta[QUEUED] = 0
+            return NEED_ROOM
         meta[NESC] = nesc
         meta[NEXT] = 0
         meta[PEND_A] = -1

@@ -246,22 +246,102 @@ def test_results_do_not_depend_on_thread_count():
     np.testing.assert_array_equal(ca, cb)
 
 
-def _run_raw(p, tab, s0, nsteps, sort_every, window_steps):
-    """The step loop called directly, with a chosen row sorting and collision window."""
+def _run_raw(p, tab, s0, nsteps, sort_every, window_steps, event_rows=None):
+    """The step loop called directly, with a chosen row sorting and collision window, and
+    optionally an event store (ev, evt, ht, hi) of ``event_rows`` rows to begin with.
+    Returns pos, vel, counts, the Lees-Edwards offset and the grown work arrays."""
     from particles._flowkernel import make_lut
     from particles._kicks import scheme_constants
-    from particles._stepper import _run_steps_serial, new_workspace
+    from particles._stepper import GROWN, WORKSPACE, _run_steps_serial, new_workspace
     knots, coef = tab
     pos, vel = np.array(s0.pos), np.array(s0.vel)
     counts = np.zeros(2, dtype=np.int64)
     ws = new_workspace(s0.n, True, p.lx, p.ly, p.lz, sort_every)
-    status, off, *_ = _run_steps_serial(pos, vel, knots, coef, *make_lut(knots), p.lx, p.ly, p.lz,
-                                        p.diameter, p.dt, *scheme_constants(p.scheme, p.dt, p.tau_v),
-                                        {"walls": 0, "periodic": 1, "lees-edwards": 2}[p.y_boundary],
-                                        p.shear_rate, True, p.restitution, 1.0, p.seed, 0, nsteps, 0.0,
-                                        10 ** 6, sort_every, window_steps, False, counts, tuple(ws))
+    if event_rows is not None:
+        for name in ("ev", "evt", "ht", "hi"):
+            k = WORKSPACE.index(name)
+            ws[k] = np.zeros((event_rows,) + ws[k].shape[1:], dtype=ws[k].dtype)
+    status, off, *grown = _run_steps_serial(pos, vel, knots, coef, *make_lut(knots), p.lx, p.ly, p.lz,
+                                            p.diameter, p.dt, *scheme_constants(p.scheme, p.dt, p.tau_v),
+                                            {"walls": 0, "periodic": 1, "lees-edwards": 2}[p.y_boundary],
+                                            p.shear_rate, True, p.restitution, 1.0, p.seed, 0, nsteps, 0.0,
+                                            10 ** 6, sort_every, window_steps, False, counts, tuple(ws))
     assert status == 0 and counts[0] > 0
-    return pos, vel, counts, off
+    return pos, vel, counts, off, dict(zip(WORKSPACE[-GROWN:], grown))
+
+
+@pytest.mark.parametrize("ybc", ["walls", "periodic"])
+def test_flight_goes_on_when_the_event_store_fills(ybc):
+    """The flight queues events in arrays it cannot enlarge (its kernels run without
+    reference counting); when they are full it returns, and after they are doubled it
+    repeats the cut look-up and goes on (_window._flight_core, NEED_ROOM). A very dense box
+    (phi = 0.12), started from stores of 1, 100 and 300 rows (cut at different points),
+    must give the bits of a store with ample room."""
+    p = EngineParams(lx=15.0, ly=15.0, lz=15.0, diameter=1.0, tau_v=2.0, dt=0.2, y_boundary=ybc, seed=9)
+    tab = uniform_tables(p.ly, 0.0, np.eye(3) * 0.5)
+    s0 = initial_state(p, tab, 800)
+    ref = _run_raw(p, tab, s0, 20, 0, 2, event_rows=100_000)
+    assert len(ref[4]["ev"]) == 100_000                   # never full
+    assert ref[2][0] > 20 * s0.n / 10      # more than 0.1 collisions per particle and step
+    for rows in (1, 100, 300):
+        got = _run_raw(p, tab, s0, 20, 0, 2, event_rows=rows)
+        assert len(got[4]["ev"]) > rows                   # it was full at least once
+        for a, b in zip(got[:4], ref[:4]):
+            np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("ybc, boost", [("walls", 1.0), ("periodic", 1.0), ("walls", 3.0), ("periodic", 3.0)])
+def test_flight_cut_at_any_event_gives_the_same_step(ybc, boost):
+    """One step of the flight in a very dense box, with event stores of r rows for about 450
+    lengths r up to the number the step stores: each cut (in every phase of
+    _window._flight_core) must give the bits of the uncut step. With the velocities boosted after the window was
+    built every particle has left its window box, and the look-ups at the start of the step
+    are cut too."""
+    from particles._flowkernel import make_lut
+    from particles._kicks import scheme_constants
+    from particles._stepper import WORKSPACE, _kick_pass, new_workspace
+    from particles._window import _build_window, _flight_window
+    p = EngineParams(lx=15.0, ly=15.0, lz=15.0, diameter=1.0, tau_v=2.0, dt=0.2, y_boundary=ybc, seed=9)
+    tab = uniform_tables(p.ly, 0.0, np.eye(3) * 0.5)
+    s = advance(initial_state(p, tab, 800), p, tab, 5)[0]
+    ybc_code = {"walls": 0, "periodic": 1}[ybc]
+    w = dict(zip(WORKSPACE, new_workspace(s.n, True, p.lx, p.ly, p.lz, 0)))
+    pos, vel = np.array(s.pos), np.array(s.vel)
+    knots, coef = tab
+    _kick_pass(w["ids"], pos, vel, knots, coef, *make_lut(knots), *scheme_constants(p.scheme, p.dt, p.tau_v),
+               p.seed, s.step)
+    _, _, pairs, npairs, adj = _build_window(w["ids"], pos, vel, w["klo"], w["khi"], w["wbox"], w["nw"],
+                                             w["outside"], w["cstart"], w["ent"], w["ek"], w["ep"], w["pairs"],
+                                             w["adj_start"], w["adj"], w["grid"], 2, p.dt, p.lx, p.ly, p.lz,
+                                             p.diameter, ybc_code)
+    w.update(pos=pos, vel=vel * boost, pairs=pairs, adj=adj)
+
+    def flight(rows):
+        a = {k: np.array(v) for k, v in w.items()}
+        for k in ("ev", "evt", "ht", "hi"):
+            a[k] = np.zeros((rows,) + a[k].shape[1:], dtype=a[k].dtype)
+        out = _flight_window(*(a[k] for k in ("ids", "pos", "vel", "tref", "cnt", "wbox", "nw", "outside",
+                                               "escaped", "esc", "wcand", "cstart", "ent", "ek", "head",
+                                               "nodes", "orng", "touched", "touched_count", "ovf_flag",
+                                               "ovf_list", "pairs")),
+                             npairs, *(a[k] for k in ("adj_start", "adj", "grid", "ev", "evt", "ht", "hi")),
+                             p.dt, p.lx, p.ly, p.lz, p.diameter, ybc_code, 0.0, 0.0, 1.0, 1.0, 10 ** 6)
+        assert out[0] == 0
+        return out[1:3], a["pos"], a["vel"], a["tref"], a["cnt"], len(out[3])
+
+    ref = flight(100_000)
+    assert ref[0][0] > 50 and ref[5] == 100_000
+    top = 1
+    while flight(2 * top)[5] > 2 * top:     # a power of 2 too short, twice which is not
+        top *= 2
+    assert 2 * top >= sum(ref[0])           # every processed event was stored
+    # stores of every length up to 64, then of about 400 lengths up to top
+    for rows in sorted(set(range(1, min(65, top + 1))) | set(range(1, top + 1, max(1, top // 400)))):
+        got = flight(rows)
+        assert got[5] > rows            # it was full, and grew
+        np.testing.assert_array_equal(got[0], ref[0])
+        for a, b in zip(got[1:5], ref[1:5]):
+            np.testing.assert_array_equal(a, b)
 
 
 @pytest.mark.parametrize("ybc, g", [("walls", 0.0), ("lees-edwards", 0.05)])
@@ -272,7 +352,7 @@ def test_results_do_not_depend_on_row_order(ybc, g):
     p, tab = _channel(ybc=ybc, g=g)
     s0 = initial_state(p, tab, 1500)
     out = [_run_raw(p, tab, s0, 30, sort_every, 2) for sort_every in (0, 1, 3)]
-    for pos, vel, counts, off in out[1:]:
+    for pos, vel, counts, off, _ in out[1:]:
         np.testing.assert_array_equal(pos, out[0][0])
         np.testing.assert_array_equal(vel, out[0][1])
         np.testing.assert_array_equal(counts, out[0][2])
@@ -288,7 +368,7 @@ def test_results_do_not_depend_on_the_collision_window(ybc, g):
     s0 = initial_state(p, tab, 1500)
     ref = _run_raw(p, tab, s0, 24, 0, 1)
     for sort_every, k in ((0, 2), (0, 3), (5, 7)):
-        pos, vel, counts, off = _run_raw(p, tab, s0, 24, sort_every, k)
+        pos, vel, counts, off, _ = _run_raw(p, tab, s0, 24, sort_every, k)
         np.testing.assert_array_equal(pos, ref[0])
         np.testing.assert_array_equal(vel, ref[1])
         np.testing.assert_array_equal(counts, ref[2])
