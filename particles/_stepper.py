@@ -148,13 +148,14 @@ def new_workspace(n, collisions, lx, ly, lz, sort_every):
     ncell = max(64, MAX_CELLS_PER_PARTICLE * m) + 1
     nev = 2 * m + 64
     i8 = np.int64
+    i4 = np.int32       # cell indices and counts (at most MAX_CELLS_PER_PARTICLE n cells)
     nx = ny = nz = 1
     if sort_every > 0 and n > 1:
         side = (lx * ly * lz / n) ** (1.0 / 3.0)
         nx, ny, nz = _grid_dims(lx, ly, lz, side, side, side, n)
     ws = dict(ids=np.arange(n), wall_hits=np.zeros(n, i8), tref=np.zeros(m), cnt=np.zeros(m, i8),
-              klo=np.zeros((m, 3), i8), khi=np.zeros((m, 3), i8), cstart=np.zeros(ncell, i8),
-              ent=np.zeros(m, i8), ek=np.zeros((m, 5), i8), ep=np.zeros((m, 6)),
+              klo=np.zeros((m, 3), i4), khi=np.zeros((m, 3), i4), cstart=np.zeros(ncell, i4),
+              ent=np.zeros(m, i4), ek=np.zeros((m, 4), i4), ep=np.zeros((m, 6)),
               ovf_flag=np.zeros(m, np.bool_), ovf_list=np.zeros(m, i8), wbox=np.zeros((m, 6)),
               nw=np.zeros((m, 2), i8), outside=np.zeros(m, np.bool_), escaped=np.zeros(m, np.bool_),
               esc=np.zeros(m, i8), wcand=np.zeros(m, i8), adj_start=np.zeros(m + 1, i8), grid=np.zeros(9),

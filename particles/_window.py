@@ -136,7 +136,7 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
     grid[7] = ybox_lo
     grid[8] = ybox_hi
     # fill (descending i, so a cell lists its entries in ascending order) with each entry's
-    # lower corner, widths (bit 0, 1, 2: 2 cells in x, y, z; OUTSIDE_BIT), id and window box
+    # lower corner, widths (bit 0, 1, 2: 2 cells in x, y, z; OUTSIDE_BIT) and window box
     for i in range(n - 1, -1, -1):
         c = (_wrapk(klo[i, 0], nx) * ny + klo[i, 1]) * nz + _wrapk(klo[i, 2], nz)
         cstart[c + 1] -= 1
@@ -147,7 +147,6 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
         ek[p, 2] = klo[i, 2]
         ek[p, 3] = ((khi[i, 0] - klo[i, 0]) | ((khi[i, 1] - klo[i, 1]) << 1) | ((khi[i, 2] - klo[i, 2]) << 2)
                     | (OUTSIDE_BIT if outside[i] else 0))
-        ek[p, 4] = ids[i]
         for ax in range(6):
             ep[p, ax] = wbox[i, ax]
     for c in range(ncell):
