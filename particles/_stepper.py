@@ -148,7 +148,7 @@ def new_workspace(n, collisions, lx, ly, lz, sort_every):
     ncell = max(64, MAX_CELLS_PER_PARTICLE * m) + 1
     nev = 2 * m + 64
     i8 = np.int64
-    i4 = np.int32       # cell indices and counts (at most MAX_CELLS_PER_PARTICLE n cells)
+    i4 = np.int32       # indices of particles, cells, nodes, pairs and events; wraps
     nx = ny = nz = 1
     if sort_every > 0 and n > 1:
         side = (lx * ly * lz / n) ** (1.0 / 3.0)
@@ -156,14 +156,14 @@ def new_workspace(n, collisions, lx, ly, lz, sort_every):
     ws = dict(ids=np.arange(n), wall_hits=np.zeros(n, i8), tref=np.zeros(m), cnt=np.zeros(m, i8),
               klo=np.zeros((m, 3), i4), khi=np.zeros((m, 3), i4), cstart=np.zeros(ncell, i4),
               ent=np.zeros(m, i4), ek=np.zeros((m, 4), i4), ep=np.zeros((m, 6)),
-              ovf_flag=np.zeros(m, np.bool_), ovf_list=np.zeros(m, i8), wbox=np.zeros((m, 6)),
-              nw=np.zeros((m, 2), i8), outside=np.zeros(m, np.bool_), escaped=np.zeros(m, np.bool_),
-              esc=np.zeros(m, i8), wcand=np.zeros(m, i8), adj_start=np.zeros(m + 1, i8), grid=np.zeros(9),
-              window=np.zeros(2, i8), head=-np.ones(ncell, i8), nodes=np.zeros((8 * m + 64, 4), i8),
-              orng=np.zeros((m, 6), i8), touched=np.zeros(ncell, i8), touched_count=np.zeros(1, i8),
+              ovf_flag=np.zeros(m, np.bool_), ovf_list=np.zeros(m, i4), wbox=np.zeros((m, 6)),
+              nw=np.zeros((m, 2), i4), outside=np.zeros(m, np.bool_), escaped=np.zeros(m, np.bool_),
+              esc=np.zeros(m, i4), wcand=np.zeros(m, i4), adj_start=np.zeros(m + 1, i4), grid=np.zeros(9),
+              window=np.zeros(2, i8), head=-np.ones(ncell, i4), nodes=np.zeros((8 * m + 64, 4), i4),
+              orng=np.zeros((m, 6), i4), touched=np.zeros(ncell, i4), touched_count=np.zeros(1, i8),
               sort_cells=np.zeros(nx * ny * nz + 1, i8), sort_dims=np.array([nx, ny, nz], i8),
-              pairs=np.zeros((2 * m + 16, 4), i8), adj=np.zeros((4 * m + 32, 3), i8),
-              ev=np.zeros((nev, 8), i8), evt=np.zeros(nev), ht=np.zeros(nev), hi=np.zeros(nev, i8))
+              pairs=np.zeros((2 * m + 16, 4), i4), adj=np.zeros((4 * m + 32, 3), i4),
+              ev=np.zeros((nev, 8), i8), evt=np.zeros(nev), ht=np.zeros(nev), hi=np.zeros(nev, i4))
     ws["orng"][:, 1] = -1      # overflow cell ranges: none (upper < lower)
     return [ws[k] for k in WORKSPACE]
 

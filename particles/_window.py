@@ -196,7 +196,7 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
                             npairs += 1
         if npairs <= pairs.shape[0]:
             break
-        pairs = np.empty((2 * npairs, 4), dtype=np.int64)
+        pairs = np.empty((2 * npairs, 4), dtype=pairs.dtype)
     # the list per particle (both directions: partner, image at the window's start)
     for i in range(n + 1):
         adj_start[i] = 0
@@ -206,7 +206,7 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
     for i in range(n):
         adj_start[i + 1] += adj_start[i]
     if adj.shape[0] < 2 * npairs:
-        adj = np.empty((4 * npairs, 3), dtype=np.int64)
+        adj = np.empty((4 * npairs, 3), dtype=adj.dtype)
     for q in range(npairs - 1, -1, -1):
         a = pairs[q, 0]
         b = pairs[q, 1]
