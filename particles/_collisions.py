@@ -26,7 +26,8 @@ import math
 import numpy as np
 from numba import njit
 
-from ._events import _canonical, _floor_div, _image, _key, _pair_time_t, _push_room, _rel, no_refcount
+from ._events import _canonical, _floor_div, _image, _key, _pair_time_t, _push_room, _rel
+from ._jit import no_refcount
 
 WALLS = 0
 PERIODIC = 1

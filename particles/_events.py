@@ -18,14 +18,6 @@ import numpy as np
 from numba import njit
 
 
-def no_refcount(fn):
-    """njit (cached) without reference counting, for kernels that allocate nothing and
-    only use the arrays they are given (numba's ``_nrt`` option, which numba uses itself
-    for such kernels). Otherwise every array argument costs a reference-count increment
-    and decrement per call: about 200 ns for a look-up that takes 30 arrays, against
-    40 ns for its work (docs/performance.md)."""
-    return njit(cache=True, _nrt=False)(fn)
-
 
 # ---------------------------------------------------------------------------
 # pair prediction and resolution

@@ -23,6 +23,7 @@ import math
 from numba import njit, prange
 
 from ._flowkernel import _eval_flow
+from ._jit import no_refcount
 from ._rng import STREAM_KICK, _gauss3
 
 
@@ -75,5 +76,7 @@ def _kick_steps_src(pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, ste
             _kick_one(i, i, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step0 + s)
 
 
-_kick_steps_serial = njit(cache=True)(_kick_steps_src)
-_kick_steps_parallel = njit(parallel=True)(_kick_steps_src)
+# compiled as the engine's kick passes are (_stepper), so that the benchmark compares like
+# with like
+_kick_steps_serial = no_refcount(_kick_steps_src)
+_kick_steps_parallel = no_refcount(_kick_steps_src, parallel=True)

@@ -24,6 +24,7 @@ from numba import njit, prange
 
 from ._cells import MAX_CELLS_PER_PARTICLE, _grid_dims
 from ._collisions import WALLS, _finish_xyz, _fly_alone
+from ._jit import no_refcount
 from ._kicks import _kick_one
 from ._window import _build_window, _flight_window
 
@@ -119,9 +120,9 @@ def _unsort(ids, pos, vel):
         ids[i] = i
 
 
-_kick_pass = njit(cache=True)(_kick_pass_src)
-_free_pass = njit(cache=True)(_free_pass_src)
-_finish_pass = njit(cache=True)(_finish_pass_src)
+_kick_pass = no_refcount(_kick_pass_src)
+_free_pass = no_refcount(_free_pass_src)
+_finish_pass = no_refcount(_finish_pass_src)
 
 
 # the work arrays of the step loop, in the order _run_steps_src unpacks them; the last
@@ -242,8 +243,8 @@ _run_steps_serial = njit(cache=True)(_run_steps_src)
 
 # the same step loop bound to the parallel passes
 _parallel_globals = dict(globals())
-_parallel_globals.update(_kick_pass=njit(parallel=True)(_kick_pass_src),
-                         _free_pass=njit(parallel=True)(_free_pass_src),
-                         _finish_pass=njit(parallel=True)(_finish_pass_src))
+_parallel_globals.update(_kick_pass=no_refcount(_kick_pass_src, parallel=True),
+                         _free_pass=no_refcount(_free_pass_src, parallel=True),
+                         _finish_pass=no_refcount(_finish_pass_src, parallel=True))
 _run_steps_parallel = njit(types.FunctionType(_run_steps_src.__code__, _parallel_globals,
                                               "_run_steps_parallel"))

@@ -32,7 +32,8 @@ from ._cells import _grid_dims
 from ._collisions import (WALLS, _contained, _fold, _in_window, _query, _requery, _requery_inside,
                           _wall_time)
 from ._events import (FULL, QUEUED, STORED, _canonical, _collide, _floor_div, _grow_f, _grow_i2, _heap_pop,
-                      _image, _key, _pair_time_t, _push_room, _rel, _wrapk, no_refcount)
+                      _image, _key, _pair_time_t, _push_room, _rel, _wrapk)
+from ._jit import no_refcount
 
 SKIN = 0.05      # velocity skin of the window boxes, a fraction of max |v| per axis
 RMS_BOUND = 5.0  # cells fit speeds up to this many rms speeds per axis
@@ -236,7 +237,7 @@ def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wc
     ev, evt, ht, hi): status 0 ok, 1 event cap reached.
 
     The work is done by :func:`_flight_core`, which allocates nothing (no reference
-    counting, see _events.no_refcount); it returns when the event store (ev, evt, ht, hi,
+    counting, see _jit.no_refcount); it returns when the event store (ev, evt, ht, hi,
     of any length on entry) is full, and is called again on arrays twice as long.
     """
     meta = np.zeros(META_SIZE, dtype=np.int64)
