@@ -10,7 +10,8 @@ initial state.
 
 :class:`WindowTuner` is a hill climber on the measured cost per particle-step: it runs
 the best k found so far and now and then probes a neighbour (k - 1 or k + 1, in turn),
-moving there when the probe is cheaper by more than the timing noise; after each failed
+moving there when the probe is cheaper by more than the timing noise over two chunks
+running (one lucky timing of a few milliseconds is not enough); after each failed
 probe the next one waits four times as long (at most ``MAX_GAP`` measurements), so a settled
 run spends few steps probing. Only the cost, never a result, depends on its choices.
 """
@@ -49,6 +50,7 @@ class WindowTuner:
         self.wait = MIN_GAP
         self.up = True            # direction of the next probe
         self.warm = False         # the first timing (compilation, first touch) is not used
+        self.first = None         # the first timing of a probe that looked cheaper
 
     def next_k(self):
         """The window length for the next chunk: the best one, or a probe."""
@@ -69,7 +71,15 @@ class WindowTuner:
             self.cost = cost if self.cost is None else 0.5 * (self.cost + cost)
             self.wait -= 1
             return
-        if self.cost is None or cost < (1.0 - MARGIN) * self.cost:   # cheaper: move, keep that way
+        cheaper = self.cost is None or cost < (1.0 - MARGIN) * self.cost
+        if cheaper and self.first is None:      # measure it once more (next_k repeats it)
+            self.first = cost
+            return
+        if self.first is not None:
+            cost = 0.5 * (self.first + cost)
+            cheaper = cost < (1.0 - MARGIN) * self.cost
+            self.first = None
+        if cheaper:                             # move, and keep that way
             self.best = k
             self.cost = cost
             self.gap = MIN_GAP

@@ -40,6 +40,27 @@ def test_follows_a_moving_optimum():
     assert t.best == 5
 
 
+def test_one_cheap_timing_does_not_move_it():
+    """A probe that looks cheaper once (a lucky timing) is measured again, and the tuner
+    moves only if the two together are cheaper."""
+    t = WindowTuner(3)
+    costs = {2: 1.05, 3: 1.0, 4: 1.2}
+    used, lucky = [], True
+    for _ in range(300):
+        k = t.next_k()
+        c = costs[k]
+        if k == 2 and lucky:
+            c, lucky = 0.9, False
+        t.record(k, c)
+        used.append(k)
+    assert not lucky and t.best == 3
+    assert "2,2" in ",".join(map(str, used))       # the lucky probe was repeated
+    # two cheap timings running move it
+    t = WindowTuner(3)
+    _run(t, lambda k: 1.0 + 0.1 * abs(k - 2), 40)
+    assert t.best == 2
+
+
 def test_first_timing_is_ignored():
     """The first chunk includes compilation: its cost must not count."""
     t = WindowTuner(3)
