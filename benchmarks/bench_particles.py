@@ -1,7 +1,7 @@
 """Throughput of the particle engine (issue 4, performance): particle-steps per second.
 
 Run:  .venv/bin/python benchmarks/bench_particles.py [--steps 2000] [--full] [--threads 1 2]
-      [--warmup-tau 3] [--scaling [N ...]]
+      [--warmup-tau 3] [--scaling [N ...]] [--scaling-warmup 500]
 
 Cases: run 13 (N = 8000, phi = 7e-4, d = 105.4/39.3, tau_v = 1018.5) and run 1 (phi = 9.44e-5,
 d = 105.4/76.6, tau_v = 223.2) of Table 1: walls, collisions, dt = 1, box 10 pi delta x
@@ -97,6 +97,8 @@ def main():
     ap.add_argument("--full", action="store_true", help="also time the whole of run 13 (8 tau_v)")
     ap.add_argument("--scaling", type=int, nargs="*", default=None,
                     help="cost per particle-step at these N (run-13 phi, box grown in x and z)")
+    ap.add_argument("--scaling-warmup", type=int, default=500,
+                    help="steps before the timing of --scaling (N = 1e7 takes about 2 s a step)")
     a = ap.parse_args()
     print(f"# {platform.processor() or platform.machine()}, numba {numba.__version__}, "
           f"{numba.config.NUMBA_NUM_THREADS} threads available")
@@ -140,9 +142,9 @@ def main():
             p, tables, s0, _ = setup("run13", 1, n=n)
             steps = max(10, int(4e6 / n))
             stepper = Stepper(p, tables)
-            s0 = run_stepper(s0, p, tables, 500, 10, stepper)[0]
+            s0 = run_stepper(s0, p, tables, a.scaling_warmup, 10, stepper)[0]
             t = best_time(lambda: run_stepper(s0, p, tables, steps, None, stepper), 2)
-            print(f"scaling (run-13 phi, lx = lz x {p.lx / BOX['lx']:.2f}, after 500 steps) N={n}: "
+            print(f"scaling (run-13 phi, lx = lz x {p.lx / BOX['lx']:.2f}, after {a.scaling_warmup} steps) N={n}: "
                   f"{t / (n * steps) * 1e9:.1f} ns per particle-step")
     if a.full:
         p, tables, s0, source = setup("run13", 1)

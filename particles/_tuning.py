@@ -50,7 +50,7 @@ class WindowTuner:
         self.wait = MIN_GAP
         self.up = True            # direction of the next probe
         self.warm = False         # the first timing (compilation, first touch) is not used
-        self.first = None         # the first timing of a probe that looked cheaper
+        self.first = None         # (k, cost) of a probe that looked cheaper once
 
     def next_k(self):
         """The window length for the next chunk: the best one, or a probe."""
@@ -67,18 +67,18 @@ class WindowTuner:
         if not self.warm:
             self.warm = True
             return
+        first, self.first = self.first, None    # a probe timed once goes on only with its k
         if k == self.best:
             self.cost = cost if self.cost is None else 0.5 * (self.cost + cost)
             self.wait -= 1
             return
         cheaper = self.cost is None or cost < (1.0 - MARGIN) * self.cost
-        if cheaper and self.first is None:      # measure it once more (next_k repeats it)
-            self.first = cost
+        if first is not None and first[0] == k:
+            cost = 0.5 * (first[1] + cost)
+            cheaper = self.cost is None or cost < (1.0 - MARGIN) * self.cost
+        elif cheaper:                           # time it once more (next_k repeats it)
+            self.first = (k, cost)
             return
-        if self.first is not None:
-            cost = 0.5 * (self.first + cost)
-            cheaper = cost < (1.0 - MARGIN) * self.cost
-            self.first = None
         if cheaper:                             # move, and keep that way
             self.best = k
             self.cost = cost

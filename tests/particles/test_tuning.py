@@ -61,6 +61,16 @@ def test_one_cheap_timing_does_not_move_it():
     assert t.best == 2
 
 
+def test_any_sequence_of_lengths_is_accepted():
+    """The Stepper's tests drive it with lengths drawn at random (not those it asked for): a
+    probe timed once is then dropped, and the tuner stays usable."""
+    rng = np.random.default_rng(3)
+    t = WindowTuner()
+    for _ in range(500):
+        t.record(int(rng.integers(K_MIN, K_MAX + 1)), float(rng.uniform(1.0, 2.0)))
+        assert K_MIN <= t.next_k() <= K_MAX
+
+
 def test_first_timing_is_ignored():
     """The first chunk includes compilation: its cost must not count."""
     t = WindowTuner(3)
