@@ -188,6 +188,19 @@ class State:
     def n(self):
         return self.pos.shape[0]
 
+    @classmethod
+    def _handed_over(cls, pos, vel, step, le_offset):
+        """A State around arrays the engine made and gives up (no copy; still checked finite:
+        a sum is finite only if every element is, or the full test decides)."""
+        for name, arr in (("pos", pos), ("vel", vel)):
+            if not math.isfinite(arr.sum()) and not np.isfinite(arr).all():
+                raise EngineError(f"the engine produced a {name} that is not finite")
+            arr.setflags(write=False)
+        state = object.__new__(cls)
+        for name, value in (("pos", pos), ("vel", vel), ("step", int(step)), ("le_offset", float(le_offset))):
+            object.__setattr__(state, name, value)
+        return state
+
 
 def _check_tables(tables, ly):
     try:
@@ -403,7 +416,7 @@ class Stepper:
                 break
         if p.y_boundary != "lees-edwards":
             offset = 0.0
-        self._last = State(pos, vel, step, offset)
+        self._last = State._handed_over(pos, vel, step, offset)
         return self._last, counts
 
 

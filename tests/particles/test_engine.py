@@ -60,6 +60,22 @@ def test_state_is_read_only_and_checked():
         State(np.zeros((2, 3)), np.ones((2, 3)), -1)
 
 
+def test_state_handed_over_by_the_engine_is_checked_not_copied():
+    """The engine's own arrays become the returned State without a copy, read-only, and a
+    non-finite value (found by the sum, or by the full test when the sum overflows) raises."""
+    pos, vel = np.zeros((4, 3)), np.ones((4, 3))
+    s = State._handed_over(pos, vel, np.int64(7), 0.5)
+    assert s.pos is pos and s.vel is vel and not vel.flags.writeable
+    assert s.step == 7 and type(s.step) is int and s.le_offset == 0.5 and s.n == 4
+    for bad in (np.nan, np.inf):
+        v = np.ones((4, 3))
+        v[2, 1] = bad
+        with pytest.raises(EngineError, match="vel"):
+            State._handed_over(np.zeros((4, 3)), v, 0, 0.0)
+    huge = np.full((4, 3), 1e308)                 # the sum overflows, every value is finite
+    assert State._handed_over(np.zeros((4, 3)), huge, 0, 0.0).vel is huge
+
+
 def test_tables_must_cover_channel():
     p = EngineParams(lx=10, ly=10, lz=10, diameter=1, tau_v=1, dt=0.1)
     knots, coef = uniform_tables(5.0, 0.0, np.eye(3))
