@@ -193,7 +193,9 @@ class State:
         """A State around arrays the engine made and gives up (no copy; still checked finite:
         a sum is finite only if every element is, or the full test decides)."""
         for name, arr in (("pos", pos), ("vel", vel)):
-            if not math.isfinite(arr.sum()) and not np.isfinite(arr).all():
+            with np.errstate(over="ignore", invalid="ignore"):
+                total = arr.sum()
+            if not math.isfinite(total) and not np.isfinite(arr).all():
                 raise EngineError(f"the engine produced a {name} that is not finite")
             arr.setflags(write=False)
         state = object.__new__(cls)
