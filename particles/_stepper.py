@@ -201,7 +201,8 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
         if events:
             if not kicked:
                 _kick_pass(ids, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step)
-            if window_left == 0:
+            fresh = window_left == 0     # the window starts at this step
+            if fresh:
                 status, window_left, pairs, npairs, adj = _build_window(
                     ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, ep, pairs, adj_start, adj,
                     grid, window_steps, dt, lx, ly, lz, diameter, ybc)
@@ -212,7 +213,7 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
             status, npp, nwall, ev, evt, ht, hi = _flight_window(
                 ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcand, cstart, ent, ek, head,
                 nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj, grid,
-                ev, evt, ht, hi, dt, lx, ly, lz, diameter, ybc, jump, offset, e_pair, e_wall, max_events)
+                ev, evt, ht, hi, dt, lx, ly, lz, diameter, ybc, jump, offset, e_pair, e_wall, max_events, fresh)
             window_left -= 1
             if status != 0:
                 if sorting:

@@ -97,6 +97,10 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
         cstart[c] = 0
     ybox_lo = np.inf
     ybox_hi = -np.inf
+    # the window boxes hold the step boxes of the first step as _contained computes them
+    # (h = dt <= T, skins >= 0), in floating point too: rounding keeps order, so
+    # x + min(0, (vx - d0) T) <= min(x, x + vx dt), and _fold widens with its input. The
+    # flight relies on it (``fresh``); tested.
     for i in range(n):
         nw[i, 0] = 0
         nw[i, 1] = 0
@@ -226,9 +230,11 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
 @njit(cache=True)
 def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcand, cstart, ent, ek, head,
                    nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj, grid,
-                   ev, evt, ht, hi, dt, lx, ly, lz, diameter, ybc, jump, offset0, e_pair, e_wall, max_events):
+                   ev, evt, ht, hi, dt, lx, ly, lz, diameter, ybc, jump, offset0, e_pair, e_wall, max_events,
+                   fresh):
     """Ballistic flight of all particles over dt with exact, time-ordered collisions, within
-    a window built by :func:`_build_window`.
+    a window built by :func:`_build_window`; ``fresh``: the window was built at this step,
+    from these positions and velocities (every particle not outside it is then contained).
 
     On entry tref is 0 (the end-of-step pass resets it) and no particle has overflow
     nodes (``orng`` empty, ``ovf_flag`` off: this function resets them before returning).
@@ -246,7 +252,7 @@ def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wc
         status = _flight_core(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcand, cstart, ent, ek,
                               head, nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs,
                               adj_start, adj, grid, ev, evt, ht, hi, meta, meta_ovf, dt, lx, ly, lz, diameter,
-                              ybc, jump, offset0, e_pair, e_wall, max_events)
+                              ybc, jump, offset0, e_pair, e_wall, max_events, fresh)
         if status != NEED_ROOM:
             break
         ev = _grow_i2(ev)
@@ -279,7 +285,7 @@ START, ESCAPED, IMAGES, EVENTS = range(4)
 def _flight_core(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcand, cstart, ent, ek, head,
                  nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj, grid,
                  ev, evt, ht, hi, meta, meta_ovf, dt, lx, ly, lz, diameter, ybc, jump, offset0, e_pair, e_wall,
-                 max_events):
+                 max_events, fresh):
     """The flight of :func:`_flight_window` in phases (START, ESCAPED, IMAGES, EVENTS).
 
     Returns 0 when done, 1 when the event cap is reached, NEED_ROOM when the event store
@@ -309,9 +315,11 @@ def _flight_core(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcan
             if smax == 0 and (min(y, y + vy * dt) <= ylo + band or max(y, y + vy * dt) >= yhi - band):
                 wcand[nwc] = i
                 nwc += 1
-            inside = not outside[i] and _contained(
+            # in a fresh window the step box lies in the window box by construction, in floating
+            # point too (_build_window; tested)
+            inside = not outside[i] and (fresh or _contained(
                 pos[i, 0] + nw[i, 0] * lx, y, pos[i, 2] + nw[i, 1] * lz, vel[i, 0], vy, vel[i, 2], wbox[i, 0],
-                wbox[i, 1], wbox[i, 2], wbox[i, 3], wbox[i, 4], wbox[i, 5], dt, ylo, yhi, smax, infl)
+                wbox[i, 1], wbox[i, 2], wbox[i, 3], wbox[i, 4], wbox[i, 5], dt, ylo, yhi, smax, infl))
             escaped[i] = not inside
             if not inside:
                 esc[nesc] = i

@@ -287,6 +287,43 @@ def _run_raw(p, tab, s0, nsteps, sort_every, window_steps, event_rows=None):
 
 
 @pytest.mark.parametrize("ybc", ["walls", "periodic"])
+def test_fresh_window_boxes_contain_the_first_step(ybc):
+    """The flight skips the containment test in the first step of a window (``fresh``): every
+    particle not outside the window must pass it there, in floating point. Velocities of
+    every scale (1e-12 to 10 d per step, zeros and signed zeros), particles on the walls,
+    windows of 1 to 8 steps and time steps from 1e-3 to 10."""
+    from particles._collisions import _contained
+    from particles._stepper import WORKSPACE, new_workspace
+    from particles._window import _build_window
+    rng = np.random.default_rng(11)
+    ly, d = 200.0, 1.0
+    ylo, yhi = 0.5 * d, ly - 0.5 * d
+    infl = 0.5 * d * (1.0 + 1e-9)
+    ybc_code = {"walls": 0, "periodic": 1}[ybc]
+    checked = 0
+    for trial in range(24):
+        n = 400
+        dt = float(10.0 ** rng.uniform(-3, 1))
+        pos = np.column_stack([rng.uniform(0, 600.0, n), rng.uniform(ylo, yhi, n), rng.uniform(0, 500.0, n)])
+        pos[:20, 1] = ylo
+        pos[20:40, 1] = yhi
+        vel = rng.standard_normal((n, 3)) * 10.0 ** rng.uniform(-12, 1, (n, 1)) / dt
+        vel[40:60] = 0.0
+        vel[60:70] = -0.0
+        w = dict(zip(WORKSPACE, new_workspace(n, True, 600.0, ly, 500.0, 0)))
+        k = int(rng.integers(1, 9))
+        status, _, _, _, _ = _build_window(w["ids"], pos, vel, w["klo"], w["khi"], w["wbox"], w["nw"],
+                                           w["outside"], w["cstart"], w["ent"], w["ek"], w["ep"], w["pairs"],
+                                           w["adj_start"], w["adj"], w["grid"], k, dt, 600.0, ly, 500.0, d,
+                                           ybc_code)
+        assert status == 0
+        for i in np.flatnonzero(~w["outside"]):
+            assert _contained(*pos[i], *vel[i], *w["wbox"][i], dt, ylo, yhi, 0 if ybc == "walls" else 1, infl)
+            checked += 1
+    assert checked > 5000
+
+
+@pytest.mark.parametrize("ybc", ["walls", "periodic"])
 def test_flight_goes_on_when_the_event_store_fills(ybc):
     """The flight queues events in arrays it cannot enlarge (its kernels run without
     reference counting); when they are full it returns, and after they are doubled it
@@ -341,7 +378,8 @@ def test_flight_cut_at_any_event_gives_the_same_step(ybc, boost):
                                                "nodes", "orng", "touched", "touched_count", "ovf_flag",
                                                "ovf_list", "pairs")),
                              npairs, *(a[k] for k in ("adj_start", "adj", "grid", "ev", "evt", "ht", "hi")),
-                             p.dt, p.lx, p.ly, p.lz, p.diameter, ybc_code, 0.0, 0.0, 1.0, 1.0, 10 ** 6)
+                             p.dt, p.lx, p.ly, p.lz, p.diameter, ybc_code, 0.0, 0.0, 1.0, 1.0, 10 ** 6,
+                             boost == 1.0)
         assert out[0] == 0
         return out[1:3], a["pos"], a["vel"], a["tref"], a["cnt"], len(out[3])
 
