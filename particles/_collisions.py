@@ -158,7 +158,9 @@ def _query(i, s, t0, jmin, ids, pos, vel, tref, cnt, cstart, ent, ek, nw, head, 
     Entries are those of the window's start (see _window.py; ``nw`` counts the periodic
     wraps since). Overflow nodes hang from every cell their box touches and are scanned in [qlo, qhi]
     (a pair may be predicted twice there: the events are identical). Entries j < jmin and
-    j == i are skipped.
+    j == i are skipped. The look-ups allocate nothing: events go to the store through
+    _push_room, which drops them and sets meta[FULL] when it is full (the flight then
+    enlarges it and repeats the look-up).
     """
     nx = int(grid[0]); ny = int(grid[1]); nz = int(grid[2])
     cx = grid[3]; cy = grid[4]; cz = grid[5]; y0 = grid[6]  # inverse cell sizes
