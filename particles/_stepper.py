@@ -135,7 +135,7 @@ GROWN = 6
 
 
 def new_workspace(n, collisions, lx, ly, lz, sort_every):
-    """The work arrays of the step loop for n particles (about 1 kB per particle with
+    """The work arrays of the step loop for n particles (about 650 B per particle with
     collisions), a list in the order of WORKSPACE.
 
     They are kept between calls (engine.Stepper): fresh memory costs page faults on every

@@ -320,7 +320,7 @@ def test_fresh_window_boxes_contain_the_first_step(ybc):
         for i in np.flatnonzero(~w["outside"]):
             assert _contained(*pos[i], *vel[i], *w["wbox"][i], dt, ylo, yhi, 0 if ybc == "walls" else 1, infl)
             checked += 1
-    assert checked > 5000
+    assert checked > 5000       # of 9600: most particles are inside their windows, so the check bites
 
 
 @pytest.mark.parametrize("ybc", ["walls", "periodic"])
