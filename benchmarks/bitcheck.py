@@ -8,11 +8,13 @@ Nine configurations (the run-13 set-up of Table 1 with the Couette model, at N =
 periodic and Lees-Edwards boxes with row sorting; a very dense periodic box; walls without
 collisions) are advanced, each in one call and in a Stepper's calls of 7, 1, 13 and 10 steps,
 and the final positions, velocities, collision counts and Lees-Edwards offsets compared with
-np.array_equal. An optimisation that is not meant to change a result must pass. About a
+np.array_equal. An optimisation that is not meant to change a result must pass, with
+``--threads 2`` too (results do not depend on the number of threads). About a
 minute with a warm numba cache. FILE holds the results of the code that saved it; keep it
 outside the repository.
 """
 import argparse
+import dataclasses
 import sys
 import time
 
@@ -51,9 +53,10 @@ def cases():
     return out
 
 
-def results():
+def results(threads=1):
     res = {}
     for name, p, t, s0, nsteps in cases():
+        p = dataclasses.replace(p, threads=threads)
         t0 = time.perf_counter()
         s, c = advance(s0, p, t, nsteps)
         stepper, s2, c2, left, j = Stepper(p, t), s0, np.zeros(2, dtype=np.int64), nsteps, 0
@@ -74,8 +77,10 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("mode", choices=("save", "check"))
     ap.add_argument("file")
+    ap.add_argument("--threads", type=int, default=1,
+                    help="threads of the runs (results do not depend on it: check against a save with 1)")
     a = ap.parse_args()
-    res = results()
+    res = results(a.threads)
     if a.mode == "save":
         np.savez(a.file, **res)
         print(f"saved {len(res)} arrays to {a.file}")

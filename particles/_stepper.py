@@ -26,7 +26,7 @@ from ._cells import MAX_CELLS_PER_PARTICLE, _grid_dims
 from ._collisions import WALLS, _finish_xyz, _fly_alone
 from ._jit import no_refcount
 from ._kicks import _kick_one
-from ._window import _build_window, _flight_window
+from ._window import _build_window, _build_window_parallel, _flight_window
 
 
 SORT_MIN = 20000
@@ -244,7 +244,8 @@ _run_steps_serial = njit(cache=True)(_run_steps_src)
 
 # the same step loop bound to the parallel passes
 _parallel_globals = dict(globals())
-_parallel_globals.update(_kick_pass=no_refcount(_kick_pass_src, parallel=True),
+_parallel_globals.update(_build_window=_build_window_parallel,
+                         _kick_pass=no_refcount(_kick_pass_src, parallel=True),
                          _free_pass=no_refcount(_free_pass_src, parallel=True),
                          _finish_pass=no_refcount(_finish_pass_src, parallel=True))
 _run_steps_parallel = njit(types.FunctionType(_run_steps_src.__code__, _parallel_globals,

@@ -26,7 +26,9 @@ start into those of the present positions.
 Wall units. fastmath is off: the prediction relies on inf and exact comparisons.
 """
 import numpy as np
-from numba import njit
+import types
+
+from numba import get_num_threads, njit, prange
 
 from ._cells import _grid_dims
 from ._collisions import (WALLS, _contained, _fold, _in_window, _query, _requery, _requery_inside,
@@ -95,46 +97,13 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
     ncell = nx * ny * nz
     for c in range(ncell + 1):
         cstart[c] = 0
+    _box_pass(pos, vel, klo, khi, wbox, nw, outside, nx, ny, nz, cx, cy, cz, y0, d0, d1, d2_, T, infl,
+              ylo, yhi, smax)
     ybox_lo = np.inf
     ybox_hi = -np.inf
-    # the window boxes hold the step boxes of the first step as _contained computes them
-    # (h = dt <= T, skins >= 0), in floating point too: rounding keeps order, so
-    # x + min(0, (vx - d0) T) <= min(x, x + vx dt), and _fold widens with its input. The
-    # flight relies on it (``fresh``); tested.
     for i in range(n):
-        nw[i, 0] = 0
-        nw[i, 1] = 0
-        outside[i] = False
-        x = pos[i, 0]; y = pos[i, 1]; z = pos[i, 2]
-        vx = vel[i, 0]; vy = vel[i, 1]; vz = vel[i, 2]
-        xa = x + min(0.0, (vx - d0) * T) - infl
-        xb = x + max(0.0, (vx + d0) * T) + infl
-        ya = y + min(0.0, (vy - d1) * T)
-        yb = y + max(0.0, (vy + d1) * T)
-        if smax == 0:
-            ya, yb = _fold(ya, yb, ylo, yhi)
-        ya -= infl
-        yb += infl
-        za = z + min(0.0, (vz - d2_) * T) - infl
-        zb = z + max(0.0, (vz + d2_) * T) + infl
-        ybox_lo = min(ybox_lo, ya)
-        ybox_hi = max(ybox_hi, yb)
-        wbox[i, 0] = xa; wbox[i, 1] = xb; wbox[i, 2] = ya; wbox[i, 3] = yb; wbox[i, 4] = za; wbox[i, 5] = zb
-        klo[i, 0] = _floor_div(xa, cx)
-        khi[i, 0] = _floor_div(xb, cx)
-        klo[i, 1] = max(_floor_div(ya - y0, cy), 0)
-        khi[i, 1] = min(_floor_div(yb - y0, cy), ny - 1)
-        klo[i, 2] = _floor_div(za, cz)
-        khi[i, 2] = _floor_div(zb, cz)
-        if (khi[i, 0] - klo[i, 0] > 1 or khi[i, 1] - klo[i, 1] > 1 or khi[i, 2] - klo[i, 2] > 1
-                or klo[i, 0] < -1 or klo[i, 0] >= nx or klo[i, 2] < -1 or klo[i, 2] >= nz):
-            # wider than a cell (faster than the bounds) or out of the lattice: outside the
-            # window; its entry (one cell) only gives spare predictions
-            outside[i] = True
-            klo[i, 0] = min(max(klo[i, 0], -1), nx - 1)
-            klo[i, 2] = min(max(klo[i, 2], -1), nz - 1)
-            for ax in range(3):
-                khi[i, ax] = klo[i, ax]
+        ybox_lo = min(ybox_lo, wbox[i, 2])
+        ybox_hi = max(ybox_hi, wbox[i, 3])
         cstart[(_wrapk(klo[i, 0], nx) * ny + klo[i, 1]) * nz + _wrapk(klo[i, 2], nz) + 1] += 1
     for c in range(ncell):
         cstart[c + 1] += cstart[c]
@@ -157,51 +126,23 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
     for c in range(ncell):
         cstart[c] = cstart[c + 1]
     cstart[ncell] = n
-    # --- pairs: boxes overlap only if their lower corners are neighbour cells; each (pair,
-    # image) once: the same cell (later entries) or a half shell of offsets, where o = +1
-    # needs the box in front to span 2 cells and o = -1 the one behind
-    npairs = 0
+    # --- pairs, in chunks of the entries (one per thread in the parallel binding), each
+    # into its own rows of ``pairs``, then packed in chunk order: the list does not depend
+    # on the number of chunks
+    nchunk = _scan_chunks()
+    counts = np.zeros(nchunk, dtype=np.int64)
     while True:
-        npairs = 0
-        for p in range(n):
-            if ek[p, 3] & OUTSIDE_BIT:
-                continue
-            kix = ek[p, 0]; kiy = ek[p, 1]; kiz = ek[p, 2]; wi = ek[p, 3]
-            # p's window box in locals (numba reloads array elements after every store)
-            xa = ep[p, 0]; xb = ep[p, 1]; ya = ep[p, 2]; yb = ep[p, 3]; za = ep[p, 4]; zb = ep[p, 5]
-            for ox in range(2):
-                if ox == 1 and not (wi & 1):
-                    continue
-                kx = kix + ox
-                cxn = _wrapk(kx, nx)
-                for oy in range(-1 if ox == 1 else 0, 2 if wi & 2 else 1):
-                    ky = kiy + oy
-                    if ky < 0 or ky >= ny:
-                        continue
-                    for oz in range(-1 if ox == 1 or oy == 1 else 0, 2 if wi & 4 else 1):
-                        kz = kiz + oz
-                        need = (2 if oy < 0 else 0) | (4 if oz < 0 else 0)
-                        cell = (cxn * ny + ky) * nz + _wrapk(kz, nz)
-                        q0 = p + 1 if (ox == 0 and oy == 0 and oz == 0) else cstart[cell]
-                        for q in range(q0, cstart[cell + 1]):
-                            if ek[q, 3] & (need | OUTSIDE_BIT) != need:
-                                continue
-                            mx = _image(kx, ek[q, 0], nx)
-                            mz = _image(kz, ek[q, 2], nz)
-                            # the window boxes themselves must overlap (q shifted by the image)
-                            sx = mx * lx
-                            sz = mz * lz
-                            if (xa > ep[q, 1] + sx or ep[q, 0] + sx > xb or ya > ep[q, 3] or ep[q, 2] > yb
-                                    or za > ep[q, 5] + sz or ep[q, 4] + sz > zb):
-                                continue
-                            if npairs < pairs.shape[0]:
-                                a, b, sa, ma, na = _canonical(ids, ent[p], ent[q], 0, mx, mz)
-                                pairs[npairs, 0] = a; pairs[npairs, 1] = b
-                                pairs[npairs, 2] = ma; pairs[npairs, 3] = na
-                            npairs += 1
-        if npairs <= pairs.shape[0]:
+        _scan_pairs(n, ids, ent, ek, ep, cstart, pairs, counts, nx, ny, nz, lx, lz)
+        cap = pairs.shape[0] // nchunk
+        if counts.max() < cap:
             break
-        pairs = np.empty((2 * npairs, 4), dtype=pairs.dtype)
+        pairs = np.empty((2 * nchunk * (counts.max() + 1), 4), dtype=pairs.dtype)
+    npairs = counts[0]
+    for j in range(1, nchunk):
+        for r in range(j * cap, j * cap + counts[j]):
+            for c in range(4):
+                pairs[npairs, c] = pairs[r, c]
+            npairs += 1
     # the list per particle (both directions: partner, image at the window's start)
     for i in range(n + 1):
         adj_start[i] = 0
@@ -225,6 +166,117 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
         adj_start[i] = adj_start[i + 1]
     adj_start[n] = 2 * npairs
     return 0, k, pairs, npairs, adj
+
+
+def _box_pass_src(pos, vel, klo, khi, wbox, nw, outside, nx, ny, nz, cx, cy, cz, y0, d0, d1, d2_, T, infl,
+                  ylo, yhi, smax):
+    """Window box of every particle, its lower and upper cells, and whether it is outside
+    the window (wider than a cell or off the lattice); resets the wraps."""
+    for i in prange(pos.shape[0]):
+        nw[i, 0] = 0
+        nw[i, 1] = 0
+        x = pos[i, 0]; y = pos[i, 1]; z = pos[i, 2]
+        vx = vel[i, 0]; vy = vel[i, 1]; vz = vel[i, 2]
+        xa = x + min(0.0, (vx - d0) * T) - infl
+        xb = x + max(0.0, (vx + d0) * T) + infl
+        ya = y + min(0.0, (vy - d1) * T)
+        yb = y + max(0.0, (vy + d1) * T)
+        if smax == 0:
+            ya, yb = _fold(ya, yb, ylo, yhi)
+        ya -= infl
+        yb += infl
+        za = z + min(0.0, (vz - d2_) * T) - infl
+        zb = z + max(0.0, (vz + d2_) * T) + infl
+        wbox[i, 0] = xa; wbox[i, 1] = xb; wbox[i, 2] = ya; wbox[i, 3] = yb; wbox[i, 4] = za; wbox[i, 5] = zb
+        kx0 = _floor_div(xa, cx); kx1 = _floor_div(xb, cx)
+        ky0 = max(_floor_div(ya - y0, cy), 0); ky1 = min(_floor_div(yb - y0, cy), ny - 1)
+        kz0 = _floor_div(za, cz); kz1 = _floor_div(zb, cz)
+        out = (kx1 - kx0 > 1 or ky1 - ky0 > 1 or kz1 - kz0 > 1
+               or kx0 < -1 or kx0 >= nx or kz0 < -1 or kz0 >= nz)
+        if out:
+            # wider than a cell (faster than the bounds) or out of the lattice: outside the
+            # window; its entry (one cell) only gives spare predictions
+            kx0 = min(max(kx0, -1), nx - 1)
+            kz0 = min(max(kz0, -1), nz - 1)
+            kx1 = kx0; ky1 = ky0; kz1 = kz0
+        outside[i] = out
+        klo[i, 0] = kx0; klo[i, 1] = ky0; klo[i, 2] = kz0
+        khi[i, 0] = kx1; khi[i, 1] = ky1; khi[i, 2] = kz1
+
+
+def _scan_pairs_src(n, ids, ent, ek, ep, cstart, pairs, counts, nx, ny, nz, lx, lz):
+    """The pairs of overlapping window boxes, with their image, of the n entries of each of
+    ``counts.shape[0]`` chunks into its own rows of ``pairs`` (as many rows each); the
+    number found in ``counts`` (all of them are written when it is below the rows).
+
+    Boxes overlap only if their lower corners are neighbour cells; each (pair, image) once:
+    the same cell (later entries) or a half shell of offsets, where o = +1 needs the box in
+    front to span 2 cells and o = -1 the one behind. Branch-free where the outcome is
+    unpredictable: the tests of an entry are combined, and the pair is written before it is
+    known to count (into the next row, which a later pair overwrites)."""
+    nchunk = counts.shape[0]
+    rows = pairs.shape[0] // nchunk
+    for j in prange(nchunk):
+        base = j * rows
+        last = rows - 1
+        found = 0
+        for p in range(j * n // nchunk, (j + 1) * n // nchunk):
+            wi = ek[p, 3]
+            if wi & OUTSIDE_BIT:
+                continue
+            kix = ek[p, 0]; kiy = ek[p, 1]; kiz = ek[p, 2]
+            # p's window box in locals (numba reloads array elements after every store)
+            xa = ep[p, 0]; xb = ep[p, 1]; ya = ep[p, 2]; yb = ep[p, 3]; za = ep[p, 4]; zb = ep[p, 5]
+            ip = ent[p]
+            for ox in range(2):
+                if ox == 1 and not (wi & 1):
+                    continue
+                kx = kix + ox
+                cxn = _wrapk(kx, nx)
+                for oy in range(-1 if ox == 1 else 0, 2 if wi & 2 else 1):
+                    ky = kiy + oy
+                    if ky < 0 or ky >= ny:
+                        continue
+                    for oz in range(-1 if ox == 1 or oy == 1 else 0, 2 if wi & 4 else 1):
+                        kz = kiz + oz
+                        need = (2 if oy < 0 else 0) | (4 if oz < 0 else 0)
+                        mask = need | OUTSIDE_BIT
+                        cell = (cxn * ny + ky) * nz + _wrapk(kz, nz)
+                        q0 = p + 1 if (ox == 0 and oy == 0 and oz == 0) else cstart[cell]
+                        for q in range(q0, cstart[cell + 1]):
+                            # the image: kx - kq is -nx, 0 or nx (nx, nz >= 2)
+                            dx = kx - ek[q, 0]
+                            dz = kz - ek[q, 2]
+                            mx = (dx > 0) - (dx < 0)
+                            mz = (dz > 0) - (dz < 0)
+                            sx = mx * lx
+                            sz = mz * lz
+                            # the window boxes themselves must overlap (q shifted by the image)
+                            hit = (((ek[q, 3] & mask) == need) & (xa <= ep[q, 1] + sx) & (ep[q, 0] + sx <= xb)
+                                   & (ya <= ep[q, 3]) & (ep[q, 2] <= yb) & (za <= ep[q, 5] + sz)
+                                   & (ep[q, 4] + sz <= zb))
+                            iq = ent[q]
+                            swap = ids[ip] > ids[iq]      # the smaller id first (_canonical)
+                            r = base + min(found, last)
+                            pairs[r, 0] = iq if swap else ip
+                            pairs[r, 1] = ip if swap else iq
+                            pairs[r, 2] = -mx if swap else mx
+                            pairs[r, 3] = -mz if swap else mz
+                            found += hit
+        counts[j] = found
+
+
+def _one_chunk():
+    return 1
+
+
+def _chunk_per_thread():
+    return 4 * get_num_threads()
+
+
+_box_pass = no_refcount(_box_pass_src)
+_scan_pairs = no_refcount(_scan_pairs_src)
+_scan_chunks = njit(cache=True)(_one_chunk)
 
 
 @njit(cache=True)
@@ -481,3 +533,11 @@ def _repredict(c, t, smax, ids, pos, vel, tref, cnt, wbox, nw, outside, cstart, 
                  touched, grid, ovf_flag, ovf_list, meta_ovf, dt, lx, ly, lz, ylo, yhi, ybc, infl, jump,
                  offset0, d2, ev, evt, ht, hi, meta)
         touched_count[0] = meta_ovf[2]
+
+
+# the window build bound to the parallel box pass and scan (the step loop's parallel binding)
+_build_window_parallel = njit(types.FunctionType(
+    _build_window.py_func.__code__,
+    dict(globals(), _box_pass=no_refcount(_box_pass_src, parallel=True),
+         _scan_pairs=no_refcount(_scan_pairs_src, parallel=True), _scan_chunks=njit(_chunk_per_thread)),
+    "_build_window_parallel"))
