@@ -127,7 +127,7 @@ _finish_pass = no_refcount(_finish_pass_src)
 
 # the work arrays of the step loop, in the order _run_steps_src unpacks them; the last
 # GROWN are enlarged by the loop when full (returned, and put back by the caller)
-WORKSPACE = ("ids", "wall_hits", "tref", "cnt", "klo", "khi", "cstart", "ent", "ek", "ep", "ovf_flag",
+WORKSPACE = ("ids", "wall_hits", "tref", "cnt", "klo", "khi", "cstart", "ent", "ek", "ovf_flag",
              "ovf_list", "wbox", "nw", "outside", "escaped", "esc", "wcand", "adj_start", "grid", "window",
              "head", "nodes", "orng", "touched", "touched_count", "sort_cells", "sort_dims",
              "pairs", "adj", "ev", "evt", "ht", "hi")
@@ -135,7 +135,7 @@ GROWN = 6
 
 
 def new_workspace(n, collisions, lx, ly, lz, sort_every):
-    """The work arrays of the step loop for n particles (about 650 B per particle with
+    """The work arrays of the step loop for n particles (about 610 B per particle with
     collisions), a list in the order of WORKSPACE.
 
     They are kept between calls (engine.Stepper): fresh memory costs page faults on every
@@ -156,7 +156,7 @@ def new_workspace(n, collisions, lx, ly, lz, sort_every):
         nx, ny, nz = _grid_dims(lx, ly, lz, side, side, side, n)
     ws = dict(ids=np.arange(n), wall_hits=np.zeros(n, i8), tref=np.zeros(m), cnt=np.zeros(m, i8),
               klo=np.zeros((m, 3), i4), khi=np.zeros((m, 3), i4), cstart=np.zeros(ncell, i4),
-              ent=np.zeros(m, i4), ek=np.zeros((m, 4), i4), ep=np.zeros((m, 6)),
+              ent=np.zeros(m, i4), ek=np.zeros((m, 4), i4),
               ovf_flag=np.zeros(m, np.bool_), ovf_list=np.zeros(m, i4), wbox=np.zeros((m, 6)),
               nw=np.zeros((m, 2), i4), outside=np.zeros(m, np.bool_), escaped=np.zeros(m, np.bool_),
               esc=np.zeros(m, i4), wcand=np.zeros(m, i4), adj_start=np.zeros(m + 1, i4), grid=np.zeros(9),
@@ -176,7 +176,7 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
 
     With ``resume`` the collision window of the last call goes on (pos and vel must be
     where that call left them; ``window`` keeps its pairs and steps left)."""
-    (ids, wall_hits, tref, cnt, klo, khi, cstart, ent, ek, ep, ovf_flag, ovf_list, wbox, nw, outside,
+    (ids, wall_hits, tref, cnt, klo, khi, cstart, ent, ek, ovf_flag, ovf_list, wbox, nw, outside,
      escaped, esc, wcand, adj_start, grid, window, head, nodes, orng, touched, touched_count, sort_cells,
      sort_dims, pairs, adj, ev, evt, ht, hi) = ws
     n = pos.shape[0]
@@ -204,7 +204,7 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
             fresh = window_left == 0     # the window starts at this step
             if fresh:
                 status, window_left, pairs, npairs, adj = _build_window(
-                    ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, ep, pairs, adj_start, adj,
+                    ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, pairs, adj_start, adj,
                     grid, window_steps, dt, lx, ly, lz, diameter, ybc)
                 if status != 0:
                     if sorting:

@@ -44,7 +44,7 @@ OUTSIDE_BIT = 8      # in an entry's widths (bits 0-2: 2 cells in x, y, z): outs
 
 
 @njit(cache=True)
-def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, ep, pairs, adj_start, adj,
+def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, pairs, adj_start, adj,
                   grid, ksteps, dt, lx, ly, lz, diameter, ybc):
     """Lattice and pair list of a window of up to ``ksteps`` steps.
 
@@ -110,7 +110,8 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
     grid[7] = ybox_lo
     grid[8] = ybox_hi
     # fill (descending i, so a cell lists its entries in ascending order) with each entry's
-    # lower corner, widths (bit 0, 1, 2: 2 cells in x, y, z; OUTSIDE_BIT) and window box
+    # lower corner and widths (bit 0, 1, 2: 2 cells in x, y, z; OUTSIDE_BIT); its window
+    # box is read through ``ent`` (a copy in cell order cost more than it saved)
     for i in range(n - 1, -1, -1):
         c = (_wrapk(klo[i, 0], nx) * ny + klo[i, 1]) * nz + _wrapk(klo[i, 2], nz)
         cstart[c + 1] -= 1
@@ -121,8 +122,6 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
         ek[p, 2] = klo[i, 2]
         ek[p, 3] = ((khi[i, 0] - klo[i, 0]) | ((khi[i, 1] - klo[i, 1]) << 1) | ((khi[i, 2] - klo[i, 2]) << 2)
                     | (OUTSIDE_BIT if outside[i] else 0))
-        for ax in range(6):
-            ep[p, ax] = wbox[i, ax]
     for c in range(ncell):
         cstart[c] = cstart[c + 1]
     cstart[ncell] = n
@@ -132,7 +131,7 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, e
     nchunk = _scan_chunks()
     counts = np.zeros(nchunk, dtype=np.int64)
     while True:
-        _scan_pairs(n, ids, ent, ek, ep, cstart, pairs, counts, nx, ny, nz, lx, lz)
+        _scan_pairs(n, ids, ent, ek, wbox, cstart, pairs, counts, nx, ny, nz, lx, lz)
         cap = pairs.shape[0] // nchunk
         if counts.max() < cap:
             break
@@ -204,7 +203,7 @@ def _box_pass_src(pos, vel, klo, khi, wbox, nw, outside, nx, ny, nz, cx, cy, cz,
         khi[i, 0] = kx1; khi[i, 1] = ky1; khi[i, 2] = kz1
 
 
-def _scan_pairs_src(n, ids, ent, ek, ep, cstart, pairs, counts, nx, ny, nz, lx, lz):
+def _scan_pairs_src(n, ids, ent, ek, wbox, cstart, pairs, counts, nx, ny, nz, lx, lz):
     """The pairs of overlapping window boxes, with their image, of the n entries of each of
     ``counts.shape[0]`` chunks into its own rows of ``pairs`` (as many rows each); the
     number found in ``counts`` (all of them are written when it is below the rows).
@@ -225,9 +224,9 @@ def _scan_pairs_src(n, ids, ent, ek, ep, cstart, pairs, counts, nx, ny, nz, lx, 
             if wi & OUTSIDE_BIT:
                 continue
             kix = ek[p, 0]; kiy = ek[p, 1]; kiz = ek[p, 2]
-            # p's window box in locals (numba reloads array elements after every store)
-            xa = ep[p, 0]; xb = ep[p, 1]; ya = ep[p, 2]; yb = ep[p, 3]; za = ep[p, 4]; zb = ep[p, 5]
             ip = ent[p]
+            # p's window box in locals (numba reloads array elements after every store)
+            xa = wbox[ip, 0]; xb = wbox[ip, 1]; ya = wbox[ip, 2]; yb = wbox[ip, 3]; za = wbox[ip, 4]; zb = wbox[ip, 5]
             for ox in range(2):
                 if ox == 1 and not (wi & 1):
                     continue
@@ -244,6 +243,7 @@ def _scan_pairs_src(n, ids, ent, ek, ep, cstart, pairs, counts, nx, ny, nz, lx, 
                         cell = (cxn * ny + ky) * nz + _wrapk(kz, nz)
                         q0 = p + 1 if (ox == 0 and oy == 0 and oz == 0) else cstart[cell]
                         for q in range(q0, cstart[cell + 1]):
+                            iq = ent[q]
                             # the image: kx - kq is -nx, 0 or nx (nx, nz >= 2)
                             dx = kx - ek[q, 0]
                             dz = kz - ek[q, 2]
@@ -252,10 +252,9 @@ def _scan_pairs_src(n, ids, ent, ek, ep, cstart, pairs, counts, nx, ny, nz, lx, 
                             sx = mx * lx
                             sz = mz * lz
                             # the window boxes themselves must overlap (q shifted by the image)
-                            hit = (((ek[q, 3] & mask) == need) & (xa <= ep[q, 1] + sx) & (ep[q, 0] + sx <= xb)
-                                   & (ya <= ep[q, 3]) & (ep[q, 2] <= yb) & (za <= ep[q, 5] + sz)
-                                   & (ep[q, 4] + sz <= zb))
-                            iq = ent[q]
+                            hit = (((ek[q, 3] & mask) == need) & (xa <= wbox[iq, 1] + sx) & (wbox[iq, 0] + sx <= xb)
+                                   & (ya <= wbox[iq, 3]) & (wbox[iq, 2] <= yb) & (za <= wbox[iq, 5] + sz)
+                                   & (wbox[iq, 4] + sz <= zb))
                             swap = ids[ip] > ids[iq]      # the smaller id first (_canonical)
                             r = base + min(found, last)
                             pairs[r, 0] = iq if swap else ip

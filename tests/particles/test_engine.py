@@ -313,7 +313,7 @@ def test_fresh_window_boxes_contain_the_first_step(ybc):
         w = dict(zip(WORKSPACE, new_workspace(n, True, 600.0, ly, 500.0, 0)))
         k = int(rng.integers(1, 9))
         status, _, _, _, _ = _build_window(w["ids"], pos, vel, w["klo"], w["khi"], w["wbox"], w["nw"],
-                                           w["outside"], w["cstart"], w["ent"], w["ek"], w["ep"], w["pairs"],
+                                           w["outside"], w["cstart"], w["ent"], w["ek"], w["pairs"],
                                            w["adj_start"], w["adj"], w["grid"], k, dt, 600.0, ly, 500.0, d,
                                            ybc_code)
         assert status == 0
@@ -364,7 +364,7 @@ def test_flight_cut_at_any_event_gives_the_same_step(ybc, boost):
     _kick_pass(w["ids"], pos, vel, knots, coef, *make_lut(knots), *scheme_constants(p.scheme, p.dt, p.tau_v),
                p.seed, s.step)
     _, _, pairs, npairs, adj = _build_window(w["ids"], pos, vel, w["klo"], w["khi"], w["wbox"], w["nw"],
-                                             w["outside"], w["cstart"], w["ent"], w["ek"], w["ep"], w["pairs"],
+                                             w["outside"], w["cstart"], w["ent"], w["ek"], w["pairs"],
                                              w["adj_start"], w["adj"], w["grid"], 2, p.dt, p.lx, p.ly, p.lz,
                                              p.diameter, ybc_code)
     w.update(pos=pos, vel=vel * boost, pairs=pairs, adj=adj)
