@@ -11,8 +11,10 @@ magnitudes (U = 0.27 (y - ly/2), tau_v^2 D = (190, 27, 33, -47)). For each case 
 count, in the same process: the engine end to end (a Stepper, as particles.simulate drives it)
 from the initial state and in the statistically steady state (after --warmup-tau tau_v, the
 warm-up of section 4), in one call and in calls of 10 steps (simulate's sampling interval);
-and a bare numba loop of the kicks alone with the same RNG (positions frozen). Then the
-whole of run 13 (8 tau_v) on one thread. The window-length tuner (particles/_tuning.py)
+and a bare numba loop of the kicks alone with the same RNG (positions frozen); with more
+than one thread also the rate per core. Then the whole of run 13 (8 tau_v) on one thread,
+with its ratio to the bare loop of the same run. --scaling times the engine and the bare loop
+at each N. The window-length tuner (particles/_tuning.py)
 starts afresh for the runs from the initial state and for the whole run; the steady-state
 runs use a Stepper whose tuner has settled over 500 steps of the steady state. Timings on a shared machine are noisy: take the best of
 --repeat runs.
@@ -102,6 +104,7 @@ def main():
     a = ap.parse_args()
     print(f"# {platform.processor() or platform.machine()}, numba {numba.__version__}, "
           f"{numba.config.NUMBA_NUM_THREADS} threads available")
+    kick_rate = {}     # particle-steps per second of the bare loop, by (run, threads)
     for name in RUNS:
         p1, tables, s0, source = setup(name, 1)
         warm = int(round(a.warmup_tau * p1.tau_v / p1.dt))
@@ -124,6 +127,7 @@ def main():
             vel = np.array(s0.vel)
             kick(pos, vel, knots, coef, lut, inv, cd, cn, 1, 0, 2)
             t_kick = best_time(lambda: kick(pos, vel, knots, coef, lut, inv, cd, cn, 1, 0, a.steps), a.repeat)
+            kick_rate[name, th] = ps / t_kick
             print(f"  threads={th}: kicks {ps / t_kick:.3e} particle-steps/s (bare loop)")
             for label, start, every, stepper in (("initial state, one call", s0, None, None),
                                                  ("steady state, one call", s_warm, None, settled),
@@ -134,7 +138,8 @@ def main():
                     out["r"] = run_stepper(start, p, tables, a.steps, every, stepper)
                 t_eng = best_time(run, a.repeat)
                 s1, c, k = out["r"]
-                print(f"    {label:26s} engine {ps / t_eng:.3e} particle-steps/s ({t_eng:.3f} s for "
+                per_core = f" ({ps / t_eng / th:.3e} per core)" if th > 1 else ""
+                print(f"    {label:26s} engine {ps / t_eng:.3e} particle-steps/s{per_core} ({t_eng:.3f} s for "
                       f"{a.steps} steps; ratio {t_kick / t_eng:.2f} of the kicks; window {k}; "
                       f"collisions pp={c[0]} wall={c[1]}; min gap/d={min_gap_over_d(s1, p):.4f})")
     if a.scaling is not None:
@@ -144,8 +149,15 @@ def main():
             stepper = Stepper(p, tables)
             s0 = run_stepper(s0, p, tables, a.scaling_warmup, 10, stepper)[0]
             t = best_time(lambda: run_stepper(s0, p, tables, steps, None, stepper), 2)
+            knots, coef = tables
+            lut, inv = make_lut(knots)
+            cd, cn = scheme_constants(p.scheme, p.dt, p.tau_v)
+            pos, vel = np.array(s0.pos), np.array(s0.vel)
+            _kick_steps_serial(pos, vel, knots, coef, lut, inv, cd, cn, 1, 0, 1)
+            t_kick = best_time(lambda: _kick_steps_serial(pos, vel, knots, coef, lut, inv, cd, cn, 1, 0, steps), 2)
             print(f"scaling (run-13 phi, lx = lz x {p.lx / BOX['lx']:.2f}, after {a.scaling_warmup} steps) N={n}: "
-                  f"{t / (n * steps) * 1e9:.1f} ns per particle-step")
+                  f"{t / (n * steps) * 1e9:.1f} ns per particle-step (bare kicks {t_kick / (n * steps) * 1e9:.1f}, "
+                  f"ratio {t_kick / t:.2f})")
     if a.full:
         p, tables, s0, source = setup("run13", 1)
         nsteps = int(round(8 * p.tau_v / p.dt))
@@ -154,8 +166,10 @@ def main():
             s, c, k = run_stepper(s0, p, tables, nsteps, every)
             t = time.perf_counter() - t
             how = "one call" if every is None else f"calls of {every}"
+            ratio = f", ratio {nsteps * s0.n / t / kick_rate['run13', 1]:.2f} of the kicks" \
+                if ("run13", 1) in kick_rate else ""
             print(f"run13 whole (8 tau_v = {nsteps} steps, N={s0.n}, 1 thread, {how}): {t:.2f} s "
-                  f"({nsteps * s0.n / t:.3e} particle-steps/s); collisions pp={c[0]} wall={c[1]}; "
+                  f"({nsteps * s0.n / t:.3e} particle-steps/s{ratio}); collisions pp={c[0]} wall={c[1]}; "
                   f"min gap/d={min_gap_over_d(s, p):.4f}; window at the end {k}")
 
 
