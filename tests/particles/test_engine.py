@@ -286,6 +286,61 @@ def _run_raw(p, tab, s0, nsteps, sort_every, window_steps, event_rows=None):
     return pos, vel, counts, off, dict(zip(WORKSPACE[-GROWN:], grown))
 
 
+def _pairs_brute_force(wbox, outside, lx, lz):
+    """Every (a < b, image of b in x and z) whose window boxes overlap, neither outside."""
+    found = set()
+    inside = np.flatnonzero(~outside)
+    for ia, a in enumerate(inside):
+        for b in inside[ia + 1:]:
+            for mx in (-1, 0, 1):
+                for mz in (-1, 0, 1):
+                    sx, sz = mx * lx, mz * lz
+                    if (wbox[a, 0] <= wbox[b, 1] + sx and wbox[b, 0] + sx <= wbox[a, 1]
+                            and wbox[a, 2] <= wbox[b, 3] and wbox[b, 2] <= wbox[a, 3]
+                            and wbox[a, 4] <= wbox[b, 5] + sz and wbox[b, 4] + sz <= wbox[a, 5]):
+                        found.add((a, b, mx, mz))
+    return found
+
+
+@pytest.mark.parametrize("ybc, n, box, k", [("walls", 900, (40.0, 20.0, 30.0), 3),
+                                            ("periodic", 1500, (40.0, 30.0, 30.0), 1),
+                                            ("walls", 1500, (300.0, 60.0, 200.0), 6)])
+def test_pair_list_matches_brute_force_in_any_chunks(ybc, n, box, k):
+    """The half-shell scan of _build_window (branch-free per entry, in chunks) lists exactly
+    the pairs and images whose window boxes overlap, found here over all pairs and images;
+    scanned in 1 to 13 chunks of any capacity it packs the same list, and a pair store of
+    one row is regrown to hold it."""
+    from particles._stepper import WORKSPACE, new_workspace
+    from particles._window import _build_window, _scan_pairs
+    lx, ly, lz = box
+    p = EngineParams(lx=lx, ly=ly, lz=lz, diameter=1.0, tau_v=2.0, dt=0.3, y_boundary=ybc, seed=5)
+    tab = uniform_tables(ly, 0.0, np.eye(3) * 0.8)
+    s = initial_state(p, tab, n)
+    pos, vel = np.array(s.pos), np.array(s.vel)
+    vel[:5] *= 12.0         # a few faster than the cells: outside the window, in no pair
+    ybc_code = {"walls": 0, "periodic": 1}[ybc]
+    w = dict(zip(WORKSPACE, new_workspace(n, True, lx, ly, lz, 0)))
+    w["pairs"] = np.zeros((1, 4), dtype=np.int32)
+    status, _, pairs, npairs, _ = _build_window(w["ids"], pos, vel, w["klo"], w["khi"], w["wbox"], w["nw"],
+                                                w["outside"], w["cstart"], w["ent"], w["ek"], w["pairs"],
+                                                w["adj_start"], w["adj"], w["grid"], k, p.dt, lx, ly, lz, 1.0,
+                                                ybc_code)
+    assert status == 0 and npairs > 20 and w["outside"][:5].any()
+    listed = [tuple(int(v) for v in row) for row in pairs[:npairs]]
+    assert len(set(listed)) == npairs               # each (pair, image) once
+    assert set(listed) == _pairs_brute_force(w["wbox"], w["outside"][:n], lx, lz)
+    nx, ny, nz = (int(v) for v in w["grid"][:3])
+    for nchunk in (1, 2, 3, 7, 13):
+        rows = nchunk * (npairs + 1)
+        store = np.full((rows, 4), -7, dtype=np.int32)
+        counts = np.zeros(nchunk, dtype=np.int64)
+        _scan_pairs(n, w["ids"], w["ent"], w["ek"], w["wbox"], w["cstart"], store, counts, nx, ny, nz, lx, lz)
+        assert counts.sum() == npairs
+        cap = rows // nchunk
+        packed = np.concatenate([store[j * cap:j * cap + counts[j]] for j in range(nchunk)])
+        np.testing.assert_array_equal(packed, pairs[:npairs])
+
+
 @pytest.mark.parametrize("ybc", ["walls", "periodic"])
 def test_fresh_window_boxes_contain_the_first_step(ybc):
     """The flight skips the containment test in the first step of a window (``fresh``): every
