@@ -35,8 +35,14 @@ def test_psd_factor_reproduces_D_for_any_rank(entries, rank):
     L = _lower(_chol3_psd(*_sym6(D)))
     assert np.all(np.isfinite(L))
     scale = max(np.abs(D).max(), 1e-300)
-    # a rank-deficient D loses at most ~sqrt(1e-12) of its scale in the clamped pivots
-    np.testing.assert_allclose(L @ L.T, D, atol=2e-6 * scale)
+    # Pivots below 1e-12 of the scale S are clamped to zero, which loses at most
+    # sqrt(1e-12) S. A pivot p kept just above it carries the rounding of its cancellation,
+    # about eps S, into the next column divided by p: up to eps S / 1e-12 ~ 2e-4 S in the
+    # worst case (hypothesis found 2.1e-6 S, with p = 1.6e-10 S). Well-conditioned D are
+    # reproduced to rounding.
+    if np.linalg.eigvalsh(D)[0] >= 1e-6 * scale:
+        np.testing.assert_allclose(L @ L.T, D, rtol=0, atol=1e-9 * scale)
+    np.testing.assert_allclose(L @ L.T, D, rtol=0, atol=2.5e-4 * scale)
 
 
 @pytest.mark.parametrize("D", [
