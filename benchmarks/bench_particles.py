@@ -29,7 +29,7 @@ import numpy as np
 
 from particles._flowkernel import make_lut
 from particles._kicks import _kick_steps_parallel, _kick_steps_serial, scheme_constants
-from particles.engine import EngineParams, Stepper, advance, initial_state, min_gap_over_d, uniform_tables
+from particles.engine import EngineParams, Stepper, initial_state, min_gap_over_d, uniform_tables
 
 DELTA = 52.7
 BOX = dict(lx=10 * math.pi * DELTA, ly=2 * DELTA, lz=4 * math.pi * DELTA)

@@ -33,8 +33,8 @@ from numba import get_num_threads, njit, prange
 from ._cells import _grid_dims
 from ._collisions import (WALLS, _contained, _fold, _in_window, _query, _requery, _requery_inside,
                           _wall_time)
-from ._events import (FULL, QUEUED, STORED, _canonical, _collide, _floor_div, _grow_f, _grow_i2, _heap_pop,
-                      _image, _key, _pair_time_t, _push_room, _rel, _wrapk)
+from ._events import (FULL, QUEUED, STORED, _collide, _floor_div, _grow_f, _grow_i2, _heap_pop, _key,
+                      _pair_time_t, _push_room, _rel, _wrapk)
 from ._jit import no_refcount
 
 SKIN = 0.05      # velocity skin of the window boxes, a fraction of max |v| per axis
