@@ -89,7 +89,9 @@ class EngineParams:
         Kick: exact OU step for frozen U, D, or eq. (2.10) with the force of eq. (2.11).
     seed : int in [0, 2**64)
     threads : int >= 1
-        prange threads for the kicks (results do not depend on it).
+        prange threads for the kicks, the end-of-step pass and the window build's box
+        pass and pair scan (results do not depend on it; the first call with more than
+        one thread compiles the parallel kernels, about 20 s).
     """
     lx: float
     ly: float
