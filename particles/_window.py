@@ -25,9 +25,9 @@ start into those of the present positions.
 
 Wall units. fastmath is off: the prediction relies on inf and exact comparisons.
 """
-import numpy as np
 import types
 
+import numpy as np
 from numba import get_num_threads, njit, prange
 
 from ._cells import _grid_dims
@@ -170,7 +170,12 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, p
 def _box_pass_src(pos, vel, klo, khi, wbox, nw, outside, nx, ny, nz, cx, cy, cz, y0, d0, d1, d2_, T, infl,
                   ylo, yhi, smax):
     """Window box of every particle, its lower and upper cells, and whether it is outside
-    the window (wider than a cell or off the lattice); resets the wraps."""
+    the window (wider than a cell or off the lattice); resets the wraps.
+
+    The window boxes hold the step boxes of the window's first step as _contained computes
+    them (h = dt <= T, skins >= 0), in floating point too: rounding keeps order, so
+    x + min(0, (vx - d0) T) <= min(x, x + vx dt), and _fold widens with its input. The
+    flight relies on it (``fresh``); tested."""
     for i in prange(pos.shape[0]):
         nw[i, 0] = 0
         nw[i, 1] = 0
@@ -367,7 +372,7 @@ def _flight_core(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcan
                 wcand[nwc] = i
                 nwc += 1
             # in a fresh window the step box lies in the window box by construction, in floating
-            # point too (_build_window; tested)
+            # point too (_box_pass; tested)
             inside = not outside[i] and (fresh or _contained(
                 pos[i, 0] + nw[i, 0] * lx, y, pos[i, 2] + nw[i, 1] * lz, vel[i, 0], vy, vel[i, 2], wbox[i, 0],
                 wbox[i, 1], wbox[i, 2], wbox[i, 3], wbox[i, 4], wbox[i, 5], dt, ylo, yhi, smax, infl))
