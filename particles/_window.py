@@ -208,6 +208,26 @@ def _box_pass_src(pos, vel, klo, khi, wbox, nw, outside, nx, ny, nz, cx, cy, cz,
         khi[i, 0] = kx1; khi[i, 1] = ky1; khi[i, 2] = kz1
 
 
+@njit(cache=True, inline="always")
+def _scan_entry(q, need, mz, kx, ip, xa, xb, ya, yb, za, zb, ids, ent, ek, wbox, pairs, r, lx, lz):
+    """Entry q against p's window box [xa, xb] x [ya, yb] x [za, zb] (p's cell kx in x;
+    q's widths must hold ``need``; z image mz): the pair, smaller id first (_canonical),
+    is written into row r whatever the outcome; returns whether it counts."""
+    iq = ent[q]
+    dx = kx - ek[q, 0]
+    mx = (dx > 0) - (dx < 0)        # kx - kq is -nx, 0 or nx (nx >= 2)
+    sx = mx * lx
+    sz = mz * lz
+    hit = (((ek[q, 3] & (need | OUTSIDE_BIT)) == need) & (xa <= wbox[iq, 1] + sx) & (wbox[iq, 0] + sx <= xb)
+           & (ya <= wbox[iq, 3]) & (wbox[iq, 2] <= yb) & (za <= wbox[iq, 5] + sz) & (wbox[iq, 4] + sz <= zb))
+    swap = ids[ip] > ids[iq]
+    pairs[r, 0] = iq if swap else ip
+    pairs[r, 1] = ip if swap else iq
+    pairs[r, 2] = -mx if swap else mx
+    pairs[r, 3] = -mz if swap else mz
+    return hit
+
+
 def _scan_pairs_src(n, ids, ent, ek, wbox, cstart, pairs, counts, nx, ny, nz, lx, lz):
     """The pairs of overlapping window boxes, with their image, of the n entries of each of
     ``counts.shape[0]`` chunks into its own rows of ``pairs`` (as many rows each); the
@@ -215,9 +235,12 @@ def _scan_pairs_src(n, ids, ent, ek, wbox, cstart, pairs, counts, nx, ny, nz, lx
 
     Boxes overlap only if their lower corners are neighbour cells; each (pair, image) once:
     the same cell (later entries) or a half shell of offsets, where o = +1 needs the box in
-    front to span 2 cells and o = -1 the one behind. Branch-free where the outcome is
-    unpredictable: the tests of an entry are combined, and the pair is written before it is
-    known to count (into the next row, which a later pair overwrites)."""
+    front to span 2 cells and o = -1 the one behind. The cells of a column (ox, oy) that do
+    not wrap in z are adjacent, so their entries are read as one range (then q's z image is
+    1 exactly when its lower corner is -1, in cell nz - 1, and q lies in the cell below p's
+    when its corner is kz - 1 >= 0). Branch-free where the outcome is unpredictable: the tests of an entry are
+    combined, and the pair is written before it is known to count (into the next row, which
+    a later pair overwrites)."""
     nchunk = counts.shape[0]
     rows = pairs.shape[0] // nchunk
     for j in prange(nchunk):
@@ -232,6 +255,7 @@ def _scan_pairs_src(n, ids, ent, ek, wbox, cstart, pairs, counts, nx, ny, nz, lx
             ip = ent[p]
             # p's window box in locals (numba reloads array elements after every store)
             xa = wbox[ip, 0]; xb = wbox[ip, 1]; ya = wbox[ip, 2]; yb = wbox[ip, 3]; za = wbox[ip, 4]; zb = wbox[ip, 5]
+            ozhi = 1 if wi & 4 else 0
             for ox in range(2):
                 if ox == 1 and not (wi & 1):
                     continue
@@ -241,32 +265,26 @@ def _scan_pairs_src(n, ids, ent, ek, wbox, cstart, pairs, counts, nx, ny, nz, lx
                     ky = kiy + oy
                     if ky < 0 or ky >= ny:
                         continue
-                    for oz in range(-1 if ox == 1 or oy == 1 else 0, 2 if wi & 4 else 1):
+                    needy = 2 if oy < 0 else 0
+                    ozlo = -1 if ox == 1 or oy == 1 else 0
+                    col = (cxn * ny + ky) * nz
+                    if kiz + ozlo >= 0 and kiz + ozhi < nz:
+                        q0 = p + 1 if (ox == 0 and oy == 0) else cstart[col + kiz + ozlo]
+                        for q in range(q0, cstart[col + kiz + ozhi + 1]):
+                            kq = ek[q, 2]
+                            below = kq == kiz - 1 and kq >= 0       # q's cell is kiz - 1
+                            found += _scan_entry(q, needy | (4 if below else 0), 1 if kq < 0 else 0, kx, ip,
+                                                 xa, xb, ya, yb, za, zb, ids, ent, ek, wbox, pairs,
+                                                 base + min(found, last), lx, lz)
+                        continue
+                    for oz in range(ozlo, ozhi + 1):    # the column wraps in z: cell by cell
                         kz = kiz + oz
-                        need = (2 if oy < 0 else 0) | (4 if oz < 0 else 0)
-                        mask = need | OUTSIDE_BIT
-                        cell = (cxn * ny + ky) * nz + _wrapk(kz, nz)
-                        q0 = p + 1 if (ox == 0 and oy == 0 and oz == 0) else cstart[cell]
-                        for q in range(q0, cstart[cell + 1]):
-                            iq = ent[q]
-                            # the image: kx - kq is -nx, 0 or nx (nx, nz >= 2)
-                            dx = kx - ek[q, 0]
+                        q0 = p + 1 if (ox == 0 and oy == 0 and oz == 0) else cstart[col + _wrapk(kz, nz)]
+                        for q in range(q0, cstart[col + _wrapk(kz, nz) + 1]):
                             dz = kz - ek[q, 2]
-                            mx = (dx > 0) - (dx < 0)
-                            mz = (dz > 0) - (dz < 0)
-                            sx = mx * lx
-                            sz = mz * lz
-                            # the window boxes themselves must overlap (q shifted by the image)
-                            hit = (((ek[q, 3] & mask) == need) & (xa <= wbox[iq, 1] + sx) & (wbox[iq, 0] + sx <= xb)
-                                   & (ya <= wbox[iq, 3]) & (wbox[iq, 2] <= yb) & (za <= wbox[iq, 5] + sz)
-                                   & (wbox[iq, 4] + sz <= zb))
-                            swap = ids[ip] > ids[iq]      # the smaller id first (_canonical)
-                            r = base + min(found, last)
-                            pairs[r, 0] = iq if swap else ip
-                            pairs[r, 1] = ip if swap else iq
-                            pairs[r, 2] = -mx if swap else mx
-                            pairs[r, 3] = -mz if swap else mz
-                            found += hit
+                            found += _scan_entry(q, needy | (4 if oz < 0 else 0), (dz > 0) - (dz < 0), kx, ip,
+                                                 xa, xb, ya, yb, za, zb, ids, ent, ek, wbox, pairs,
+                                                 base + min(found, last), lx, lz)
         counts[j] = found
 
 

@@ -304,7 +304,8 @@ def _pairs_brute_force(wbox, outside, lx, lz):
 
 @pytest.mark.parametrize("ybc, n, box, k", [("walls", 900, (40.0, 20.0, 30.0), 3),
                                             ("periodic", 1500, (40.0, 30.0, 30.0), 1),
-                                            ("walls", 1500, (300.0, 60.0, 200.0), 6)])
+                                            ("walls", 1500, (300.0, 60.0, 200.0), 6),
+                                            ("walls", 600, (30.0, 20.0, 25.0), 4)])  # 2 cells in z
 def test_pair_list_matches_brute_force_in_any_chunks(ybc, n, box, k):
     """The half-shell scan of _build_window (branch-free per entry, in chunks) lists exactly
     the pairs and images whose window boxes overlap, found here over all pairs and images;
