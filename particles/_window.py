@@ -238,9 +238,9 @@ def _scan_pairs_src(n, ids, ent, ek, wbox, cstart, pairs, counts, nx, ny, nz, lx
     front to span 2 cells and o = -1 the one behind. The cells of a column (ox, oy) that do
     not wrap in z are adjacent, so their entries are read as one range (then q's z image is
     1 exactly when its lower corner is -1, in cell nz - 1, and q lies in the cell below p's
-    when its corner is kz - 1 >= 0). Branch-free where the outcome is unpredictable: the tests of an entry are
-    combined, and the pair is written before it is known to count (into the next row, which
-    a later pair overwrites)."""
+    when its corner is kz - 1 >= 0). Branch-free where the outcome is unpredictable: the
+    tests of an entry are combined, and the pair is written before it is known to count
+    (into the next row, which a later pair overwrites)."""
     nchunk = counts.shape[0]
     rows = pairs.shape[0] // nchunk
     for j in prange(nchunk):
