@@ -309,8 +309,8 @@ def _pairs_brute_force(wbox, outside, lx, lz):
 def test_pair_list_matches_brute_force_in_any_chunks(ybc, n, box, k):
     """The half-shell scan of _build_window (branch-free per entry, in chunks) lists exactly
     the pairs and images whose window boxes overlap, found here over all pairs and images;
-    scanned in 1 to 13 chunks of any capacity it packs the same list, and a pair store of
-    one row is regrown to hold it."""
+    scanned in 1 to 13 chunks (each with room for the whole list) it packs the same list,
+    and a pair store of one row is regrown to hold it."""
     from particles._stepper import WORKSPACE, new_workspace
     from particles._window import _build_window, _scan_pairs
     lx, ly, lz = box
