@@ -18,7 +18,6 @@ import numpy as np
 from numba import njit
 
 
-
 # ---------------------------------------------------------------------------
 # pair prediction and resolution
 

@@ -326,7 +326,7 @@ def test_pair_list_matches_brute_force_in_any_chunks(ybc, n, box, k):
                                                 w["outside"], w["cstart"], w["ent"], w["ek"], w["pairs"],
                                                 w["adj_start"], w["adj"], w["grid"], k, p.dt, lx, ly, lz, 1.0,
                                                 ybc_code)
-    assert status == 0 and npairs > 20 and w["outside"][:5].any()
+    assert status == 0 and npairs > 20 and w["outside"][:5].any()    # so that the comparison bites
     listed = [tuple(int(v) for v in row) for row in pairs[:npairs]]
     assert len(set(listed)) == npairs               # each (pair, image) once
     assert set(listed) == _pairs_brute_force(w["wbox"], w["outside"][:n], lx, lz)
