@@ -12,8 +12,8 @@ count, in the same process: the engine end to end (a Stepper, as particles.simul
 from the initial state and in the statistically steady state (after --warmup-tau tau_v, the
 warm-up of section 4), in one call and in calls of 10 steps (simulate's sampling interval);
 and a bare numba loop of the kicks alone with the same RNG (positions frozen); with more
-than one thread also the rate per core. Then the whole of run 13 (8 tau_v) on one thread,
-with its ratio to the bare loop of the same run. --scaling times the engine and the bare loop
+than one thread also the rate per core. Then (--full) the whole of run 13 (8 tau_v) on each
+thread count, with its ratio to the bare loop of the same run. --scaling times the engine and the bare loop
 at each N. The window-length tuner (particles/_tuning.py)
 starts afresh for the runs from the initial state and for the whole run; the steady-state
 runs use a Stepper whose tuner has settled over 500 steps of the steady state. Timings on a shared machine are noisy: take the best of
@@ -159,19 +159,25 @@ def main():
                   f"{t / (n * steps) * 1e9:.1f} ns per particle-step (bare kicks {t_kick / (n * steps) * 1e9:.1f}, "
                   f"ratio {t_kick / t:.2f})")
     if a.full:
-        p, tables, s0, source = setup("run13", 1)
-        nsteps = int(round(8 * p.tau_v / p.dt))
-        for every in (None, 10):
-            t = time.perf_counter()
-            s, c, k = run_stepper(s0, p, tables, nsteps, every)
-            t = time.perf_counter() - t
-            how = "one call" if every is None else f"calls of {every}"
-            ratio = f", ratio {nsteps * s0.n / t / kick_rate['run13', 1]:.2f} of the kicks" \
-                if ("run13", 1) in kick_rate else ""
-            print(f"run13 whole (8 tau_v = {nsteps} steps, N={s0.n}, 1 thread, {how}): {t:.2f} s "
-                  f"({nsteps * s0.n / t:.3e} particle-steps/s{ratio}); collisions pp={c[0]} wall={c[1]}; "
-                  f"min gap/d={min_gap_over_d(s, p):.4f}; window at the end {k}")
-
+        p1, tables, s0, source = setup("run13", 1)
+        nsteps = int(round(8 * p1.tau_v / p1.dt))
+        for th in a.threads:
+            p = EngineParams(**{**{f: getattr(p1, f) for f in p1.__dataclass_fields__}, "threads": th})
+            if th > 1:
+                numba.set_num_threads(th)
+            run_stepper(s0, p, tables, 2)                      # compile / warm
+            for every in (None, 10):
+                t = time.perf_counter()
+                s, c, k = run_stepper(s0, p, tables, nsteps, every)
+                t = time.perf_counter() - t
+                how = "one call" if every is None else f"calls of {every}"
+                rate = nsteps * s0.n / t
+                per_core = f", {rate / th:.3e} per core" if th > 1 else ""
+                ratio = f", ratio {rate / kick_rate['run13', th]:.2f} of the kicks" \
+                    if ("run13", th) in kick_rate else ""
+                print(f"run13 whole (8 tau_v = {nsteps} steps, N={s0.n}, {th} thread(s), {how}): {t:.2f} s "
+                      f"({rate:.3e} particle-steps/s{per_core}{ratio}); collisions pp={c[0]} wall={c[1]}; "
+                      f"min gap/d={min_gap_over_d(s, p):.4f}; window at the end {k}")
 
 if __name__ == "__main__":
     main()
