@@ -128,7 +128,7 @@ _finish_pass = no_refcount(_finish_pass_src)
 # the work arrays of the step loop, in the order _run_steps_src unpacks them; the last
 # GROWN are enlarged by the loop when full (returned, and put back by the caller)
 WORKSPACE = ("ids", "wall_hits", "tref", "cnt", "klo", "khi", "cstart", "ent", "ek", "ovf_flag",
-             "ovf_list", "wbox", "nw", "outside", "escaped", "esc", "wcand", "adj_start", "grid", "window",
+             "ovf_list", "wbox", "ebox", "nw", "outside", "escaped", "esc", "wcand", "adj_start", "grid", "window",
              "head", "nodes", "orng", "touched", "touched_count", "sort_cells", "sort_dims",
              "pairs", "adj", "ev", "evt", "ht", "hi")
 GROWN = 6
@@ -158,6 +158,7 @@ def new_workspace(n, collisions, lx, ly, lz, sort_every):
               klo=np.zeros((m, 3), i4), khi=np.zeros((m, 3), i4), cstart=np.zeros(ncell, i4),
               ent=np.zeros(m, i4), ek=np.zeros((m, 4), i4),
               ovf_flag=np.zeros(m, np.bool_), ovf_list=np.zeros(m, i4), wbox=np.zeros((m, 6)),
+              ebox=np.zeros((m, 6)),
               nw=np.zeros((m, 2), i4), outside=np.zeros(m, np.bool_), escaped=np.zeros(m, np.bool_),
               esc=np.zeros(m, i4), wcand=np.zeros(m, i4), adj_start=np.zeros(m + 1, i4), grid=np.zeros(9),
               window=np.zeros(2, i8), head=-np.ones(ncell, i4), nodes=np.zeros((8 * m + 64, 4), i4),
@@ -176,7 +177,7 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
 
     With ``resume`` the collision window of the last call goes on (pos and vel must be
     where that call left them; ``window`` keeps its pairs and steps left)."""
-    (ids, wall_hits, tref, cnt, klo, khi, cstart, ent, ek, ovf_flag, ovf_list, wbox, nw, outside,
+    (ids, wall_hits, tref, cnt, klo, khi, cstart, ent, ek, ovf_flag, ovf_list, wbox, ebox, nw, outside,
      escaped, esc, wcand, adj_start, grid, window, head, nodes, orng, touched, touched_count, sort_cells,
      sort_dims, pairs, adj, ev, evt, ht, hi) = ws
     n = pos.shape[0]
@@ -204,7 +205,7 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
             fresh = window_left == 0     # the window starts at this step
             if fresh:
                 status, window_left, pairs, npairs, adj = _build_window(
-                    ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, pairs, adj_start, adj,
+                    ids, pos, vel, klo, khi, wbox, ebox, nw, outside, cstart, ent, ek, pairs, adj_start, adj,
                     grid, window_steps, dt, lx, ly, lz, diameter, ybc)
                 if status != 0:
                     if sorting:

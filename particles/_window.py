@@ -44,7 +44,7 @@ OUTSIDE_BIT = 8      # in an entry's widths (bits 0-2: 2 cells in x, y, z): outs
 
 
 @njit(cache=True)
-def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, pairs, adj_start, adj,
+def _build_window(ids, pos, vel, klo, khi, wbox, ebox, nw, outside, cstart, ent, ek, pairs, adj_start, adj,
                   grid, ksteps, dt, lx, ly, lz, diameter, ybc):
     """Lattice and pair list of a window of up to ``ksteps`` steps.
 
@@ -110,8 +110,9 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, p
     grid[7] = ybox_lo
     grid[8] = ybox_hi
     # fill (descending i, so a cell lists its entries in ascending order) with each entry's
-    # lower corner and widths (bit 0, 1, 2: 2 cells in x, y, z; OUTSIDE_BIT); its window
-    # box is read through ``ent`` (a copy in cell order cost more than it saved)
+    # lower corner and widths (bit 0, 1, 2: 2 cells in x, y, z; OUTSIDE_BIT); the serial
+    # scan reads its window box through ``ent`` (a copy in cell order costs more than it
+    # saves), the parallel one from a copy (_copy_entry_boxes)
     for i in range(n - 1, -1, -1):
         c = (_wrapk(klo[i, 0], nx) * ny + klo[i, 1]) * nz + _wrapk(klo[i, 2], nz)
         cstart[c + 1] -= 1
@@ -130,8 +131,10 @@ def _build_window(ids, pos, vel, klo, khi, wbox, nw, outside, cstart, ent, ek, p
     # on the number of chunks
     nchunk = _scan_chunks()
     counts = np.zeros(nchunk, dtype=np.int64)
+    by_entry = _copy_entry_boxes(n, ent, wbox, ebox)
+    boxes = ebox if by_entry else wbox
     while True:
-        _scan_pairs(n, ids, ent, ek, wbox, cstart, pairs, counts, nx, ny, nz, lx, lz)
+        _scan_pairs(n, ids, ent, ek, boxes, by_entry, cstart, pairs, counts, nx, ny, nz, lx, lz)
         cap = pairs.shape[0] // nchunk
         if counts.max() < cap:
             break
@@ -209,17 +212,19 @@ def _box_pass_src(pos, vel, klo, khi, wbox, nw, outside, nx, ny, nz, cx, cy, cz,
 
 
 @njit(cache=True, inline="always")
-def _scan_entry(q, need, mz, kx, ip, xa, xb, ya, yb, za, zb, ids, ent, ek, wbox, pairs, r, lx, lz):
+def _scan_entry(q, need, mz, kx, ip, xa, xb, ya, yb, za, zb, ids, ent, ek, boxes, by_entry, pairs, r, lx, lz):
     """Entry q against p's window box [xa, xb] x [ya, yb] x [za, zb] (p's cell kx in x;
-    q's widths must hold ``need``; z image mz): the pair, smaller id first (_canonical),
-    is written into row r whatever the outcome; returns whether it counts."""
+    q's widths must hold ``need``; z image mz; q's box is row q of ``boxes`` if
+    ``by_entry``, else row ent[q]): the pair, smaller id first (_canonical), is written
+    into row r whatever the outcome; returns whether it counts."""
     iq = ent[q]
+    bq = q if by_entry else iq
     dx = kx - ek[q, 0]
     mx = (dx > 0) - (dx < 0)        # kx - kq is -nx, 0 or nx (nx >= 2)
     sx = mx * lx
     sz = mz * lz
-    hit = (((ek[q, 3] & (need | OUTSIDE_BIT)) == need) & (xa <= wbox[iq, 1] + sx) & (wbox[iq, 0] + sx <= xb)
-           & (ya <= wbox[iq, 3]) & (wbox[iq, 2] <= yb) & (za <= wbox[iq, 5] + sz) & (wbox[iq, 4] + sz <= zb))
+    hit = (((ek[q, 3] & (need | OUTSIDE_BIT)) == need) & (xa <= boxes[bq, 1] + sx) & (boxes[bq, 0] + sx <= xb)
+           & (ya <= boxes[bq, 3]) & (boxes[bq, 2] <= yb) & (za <= boxes[bq, 5] + sz) & (boxes[bq, 4] + sz <= zb))
     swap = ids[ip] > ids[iq]        # _canonical written with selects: its branches cost 2.5 ns per build
     pairs[r, 0] = iq if swap else ip
     pairs[r, 1] = ip if swap else iq
@@ -228,10 +233,11 @@ def _scan_entry(q, need, mz, kx, ip, xa, xb, ya, yb, za, zb, ids, ent, ek, wbox,
     return hit
 
 
-def _scan_pairs_src(n, ids, ent, ek, wbox, cstart, pairs, counts, nx, ny, nz, lx, lz):
+def _scan_pairs_src(n, ids, ent, ek, boxes, by_entry, cstart, pairs, counts, nx, ny, nz, lx, lz):
     """The pairs of overlapping window boxes, with their image, of the n entries of each of
     ``counts.shape[0]`` chunks into its own rows of ``pairs`` (as many rows each); the
-    number found in ``counts`` (all of them are written when it is below the rows).
+    number found in ``counts`` (all of them are written when it is below the rows). The
+    window box of entry q is row q of ``boxes`` if ``by_entry``, else row ent[q].
 
     Boxes overlap only if their lower corners are neighbour cells; each (pair, image) once:
     the same cell (later entries) or a half shell of offsets, where o = +1 needs the box in
@@ -254,7 +260,9 @@ def _scan_pairs_src(n, ids, ent, ek, wbox, cstart, pairs, counts, nx, ny, nz, lx
             kix = ek[p, 0]; kiy = ek[p, 1]; kiz = ek[p, 2]
             ip = ent[p]
             # p's window box in locals (numba reloads array elements after every store)
-            xa = wbox[ip, 0]; xb = wbox[ip, 1]; ya = wbox[ip, 2]; yb = wbox[ip, 3]; za = wbox[ip, 4]; zb = wbox[ip, 5]
+            bp = p if by_entry else ip
+            xa = boxes[bp, 0]; xb = boxes[bp, 1]; ya = boxes[bp, 2]; yb = boxes[bp, 3]; za = boxes[bp, 4]
+            zb = boxes[bp, 5]
             ozhi = 1 if wi & 4 else 0
             for ox in range(2):
                 if ox == 1 and not (wi & 1):
@@ -274,7 +282,7 @@ def _scan_pairs_src(n, ids, ent, ek, wbox, cstart, pairs, counts, nx, ny, nz, lx
                             kq = ek[q, 2]
                             below = kq == kiz - 1 and kq >= 0       # q's cell is kiz - 1
                             found += _scan_entry(q, needy | (4 if below else 0), 1 if kq < 0 else 0, kx, ip,
-                                                 xa, xb, ya, yb, za, zb, ids, ent, ek, wbox, pairs,
+                                                 xa, xb, ya, yb, za, zb, ids, ent, ek, boxes, by_entry, pairs,
                                                  base + min(found, last), lx, lz)
                         continue
                     for oz in range(ozlo, ozhi + 1):    # the column wraps in z: cell by cell
@@ -283,7 +291,7 @@ def _scan_pairs_src(n, ids, ent, ek, wbox, cstart, pairs, counts, nx, ny, nz, lx
                         for q in range(q0, cstart[col + _wrapk(kz, nz) + 1]):
                             dz = kz - ek[q, 2]
                             found += _scan_entry(q, needy | (4 if oz < 0 else 0), (dz > 0) - (dz < 0), kx, ip,
-                                                 xa, xb, ya, yb, za, zb, ids, ent, ek, wbox, pairs,
+                                                 xa, xb, ya, yb, za, zb, ids, ent, ek, boxes, by_entry, pairs,
                                                  base + min(found, last), lx, lz)
         counts[j] = found
 
@@ -296,9 +304,28 @@ def _chunk_per_thread():
     return 4 * get_num_threads()
 
 
+@njit(cache=True)
+def _boxes_by_particle(n, ent, wbox, ebox):
+    """The serial scan reads the window boxes through the entries (returns False)."""
+    return False
+
+
+def _copy_entry_boxes_src(n, ent, wbox, ebox):
+    """The window boxes in the lattice's entry order, for the parallel scan (returns True):
+    each of its chunks then reads rows of its own instead of rows all over ``wbox``, which
+    the box pass wrote on all threads. On this machine a row written on one core costs about
+    20 ns to read on another at random."""
+    for p in prange(n):
+        i = ent[p]
+        for c in range(6):
+            ebox[p, c] = wbox[i, c]
+    return True
+
+
 _box_pass = no_refcount(_box_pass_src)
 _scan_pairs = no_refcount(_scan_pairs_src)
 _scan_chunks = njit(cache=True)(_one_chunk)
+_copy_entry_boxes = _boxes_by_particle
 
 
 @njit(cache=True)
@@ -561,5 +588,6 @@ def _repredict(c, t, smax, ids, pos, vel, tref, cnt, wbox, nw, outside, cstart, 
 _build_window_parallel = njit(types.FunctionType(
     _build_window.py_func.__code__,
     dict(globals(), _box_pass=no_refcount(_box_pass_src, parallel=True),
-         _scan_pairs=no_refcount(_scan_pairs_src, parallel=True), _scan_chunks=njit(_chunk_per_thread)),
+         _scan_pairs=no_refcount(_scan_pairs_src, parallel=True), _scan_chunks=njit(_chunk_per_thread),
+         _copy_entry_boxes=njit(parallel=True)(_copy_entry_boxes_src)),
     "_build_window_parallel"))

@@ -309,8 +309,9 @@ def _pairs_brute_force(wbox, outside, lx, lz):
 def test_pair_list_matches_brute_force_in_any_chunks(ybc, n, box, k):
     """The half-shell scan of _build_window (branch-free per entry, in chunks) lists exactly
     the pairs and images whose window boxes overlap, found here over all pairs and images;
-    scanned in 1 to 13 chunks (each with room for the whole list) it packs the same list,
-    and a pair store of one row is regrown to hold it."""
+    scanned in 1 to 13 chunks (each with room for the whole list), with the boxes read
+    through the entries or from a copy in entry order, it packs the same list, and a pair
+    store of one row is regrown to hold it."""
     from particles._stepper import WORKSPACE, new_workspace
     from particles._window import _build_window, _scan_pairs
     lx, ly, lz = box
@@ -322,7 +323,7 @@ def test_pair_list_matches_brute_force_in_any_chunks(ybc, n, box, k):
     ybc_code = {"walls": 0, "periodic": 1}[ybc]
     w = dict(zip(WORKSPACE, new_workspace(n, True, lx, ly, lz, 0)))
     w["pairs"] = np.zeros((1, 4), dtype=np.int32)
-    status, _, pairs, npairs, _ = _build_window(w["ids"], pos, vel, w["klo"], w["khi"], w["wbox"], w["nw"],
+    status, _, pairs, npairs, _ = _build_window(w["ids"], pos, vel, w["klo"], w["khi"], w["wbox"], w["ebox"], w["nw"],
                                                 w["outside"], w["cstart"], w["ent"], w["ek"], w["pairs"],
                                                 w["adj_start"], w["adj"], w["grid"], k, p.dt, lx, ly, lz, 1.0,
                                                 ybc_code)
@@ -331,11 +332,12 @@ def test_pair_list_matches_brute_force_in_any_chunks(ybc, n, box, k):
     assert len(set(listed)) == npairs               # each (pair, image) once
     assert set(listed) == _pairs_brute_force(w["wbox"], w["outside"][:n], lx, lz)
     nx, ny, nz = (int(v) for v in w["grid"][:3])
-    for nchunk in (1, 2, 3, 7, 13):
+    for nchunk, by_entry in ((1, False), (2, True), (3, False), (7, True), (13, False)):
         rows = nchunk * (npairs + 1)
         store = np.full((rows, 4), -7, dtype=np.int32)
         counts = np.zeros(nchunk, dtype=np.int64)
-        _scan_pairs(n, w["ids"], w["ent"], w["ek"], w["wbox"], w["cstart"], store, counts, nx, ny, nz, lx, lz)
+        boxes = w["wbox"][w["ent"]] if by_entry else w["wbox"]     # the parallel scan's copy
+        _scan_pairs(n, w["ids"], w["ent"], w["ek"], boxes, by_entry, w["cstart"], store, counts, nx, ny, nz, lx, lz)
         assert counts.sum() == npairs
         cap = rows // nchunk
         packed = np.concatenate([store[j * cap:j * cap + counts[j]] for j in range(nchunk)])
@@ -368,7 +370,7 @@ def test_fresh_window_boxes_contain_the_first_step(ybc):
         vel[60:70] = -0.0
         w = dict(zip(WORKSPACE, new_workspace(n, True, 600.0, ly, 500.0, 0)))
         k = int(rng.integers(1, 9))
-        status, _, _, _, _ = _build_window(w["ids"], pos, vel, w["klo"], w["khi"], w["wbox"], w["nw"],
+        status, _, _, _, _ = _build_window(w["ids"], pos, vel, w["klo"], w["khi"], w["wbox"], w["ebox"], w["nw"],
                                            w["outside"], w["cstart"], w["ent"], w["ek"], w["pairs"],
                                            w["adj_start"], w["adj"], w["grid"], k, dt, 600.0, ly, 500.0, d,
                                            ybc_code)
@@ -419,7 +421,7 @@ def test_flight_cut_at_any_event_gives_the_same_step(ybc, boost):
     knots, coef = tab
     _kick_pass(w["ids"], pos, vel, knots, coef, *make_lut(knots), *scheme_constants(p.scheme, p.dt, p.tau_v),
                p.seed, s.step)
-    _, _, pairs, npairs, adj = _build_window(w["ids"], pos, vel, w["klo"], w["khi"], w["wbox"], w["nw"],
+    _, _, pairs, npairs, adj = _build_window(w["ids"], pos, vel, w["klo"], w["khi"], w["wbox"], w["ebox"], w["nw"],
                                              w["outside"], w["cstart"], w["ent"], w["ek"], w["pairs"],
                                              w["adj_start"], w["adj"], w["grid"], 2, p.dt, p.lx, p.ly, p.lz,
                                              p.diameter, ybc_code)
