@@ -26,7 +26,7 @@ from ._cells import MAX_CELLS_PER_PARTICLE, _grid_dims
 from ._collisions import WALLS, _finish_xyz, _fly_alone
 from ._jit import no_refcount
 from ._kicks import _kick_one
-from ._window import _build_window, _build_window_parallel, _flight_window
+from ._window import _build_window, _build_window_parallel, _flag_pass_src, _flight_window, _no_flags
 
 
 SORT_MIN = 20000
@@ -121,6 +121,7 @@ def _unsort(ids, pos, vel):
 
 
 _kick_pass = no_refcount(_kick_pass_src)
+_flag_pass = _no_flags      # the serial flight computes its containment flags itself
 _free_pass = no_refcount(_free_pass_src)
 _finish_pass = no_refcount(_finish_pass_src)
 
@@ -128,7 +129,7 @@ _finish_pass = no_refcount(_finish_pass_src)
 # the work arrays of the step loop, in the order _run_steps_src unpacks them; the last
 # GROWN are enlarged by the loop when full (returned, and put back by the caller)
 WORKSPACE = ("ids", "wall_hits", "tref", "cnt", "klo", "khi", "cstart", "ent", "ek", "ovf_flag",
-             "ovf_list", "wbox", "ebox", "nw", "outside", "escaped", "esc", "wcand", "adj_start", "grid", "window",
+             "ovf_list", "wbox", "ebox", "nw", "outside", "escaped", "wflag", "esc", "wcand", "adj_start", "grid", "window",
              "head", "nodes", "orng", "touched", "touched_count", "sort_cells", "sort_dims",
              "pairs", "adj", "ev", "evt", "ht", "hi")
 GROWN = 6
@@ -160,6 +161,7 @@ def new_workspace(n, collisions, lx, ly, lz, sort_every):
               ovf_flag=np.zeros(m, np.bool_), ovf_list=np.zeros(m, i4), wbox=np.zeros((m, 6)),
               ebox=np.zeros((m, 6)),
               nw=np.zeros((m, 2), i4), outside=np.zeros(m, np.bool_), escaped=np.zeros(m, np.bool_),
+              wflag=np.zeros(m, np.bool_),
               esc=np.zeros(m, i4), wcand=np.zeros(m, i4), adj_start=np.zeros(m + 1, i4), grid=np.zeros(9),
               window=np.zeros(2, i8), head=-np.ones(ncell, i4), nodes=np.zeros((8 * m + 64, 4), i4),
               orng=np.zeros((m, 6), i4), touched=np.zeros(ncell, i4), touched_count=np.zeros(1, i8),
@@ -178,7 +180,7 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
     With ``resume`` the collision window of the last call goes on (pos and vel must be
     where that call left them; ``window`` keeps its pairs and steps left)."""
     (ids, wall_hits, tref, cnt, klo, khi, cstart, ent, ek, ovf_flag, ovf_list, wbox, ebox, nw, outside,
-     escaped, esc, wcand, adj_start, grid, window, head, nodes, orng, touched, touched_count, sort_cells,
+     escaped, wflag, esc, wcand, adj_start, grid, window, head, nodes, orng, touched, touched_count, sort_cells,
      sort_dims, pairs, adj, ev, evt, ht, hi) = ws
     n = pos.shape[0]
     ylo = 0.5 * diameter
@@ -211,10 +213,13 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
                     if sorting:
                         _unsort(ids, pos, vel)
                     return status, offset, pairs, adj, ev, evt, ht, hi
+            flagged = _flag_pass(pos, vel, wbox, nw, outside, escaped, wflag, dt, lx, ly, lz, diameter, ybc,
+                                 fresh)
             status, npp, nwall, ev, evt, ht, hi = _flight_window(
-                ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcand, cstart, ent, ek, head,
+                ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, wflag, esc, wcand, cstart, ent, ek, head,
                 nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj, grid,
-                ev, evt, ht, hi, dt, lx, ly, lz, diameter, ybc, jump, offset, e_pair, e_wall, max_events, fresh)
+                ev, evt, ht, hi, dt, lx, ly, lz, diameter, ybc, jump, offset, e_pair, e_wall, max_events, fresh,
+                flagged)
             window_left -= 1
             if status != 0:
                 if sorting:
@@ -246,6 +251,7 @@ _run_steps_serial = njit(cache=True)(_run_steps_src)
 # the same step loop bound to the parallel passes
 _parallel_globals = dict(globals())
 _parallel_globals.update(_build_window=_build_window_parallel,
+                         _flag_pass=no_refcount(_flag_pass_src, parallel=True),
                          _kick_pass=no_refcount(_kick_pass_src, parallel=True),
                          _free_pass=no_refcount(_free_pass_src, parallel=True),
                          _finish_pass=no_refcount(_finish_pass_src, parallel=True))

@@ -328,14 +328,53 @@ _scan_chunks = njit(cache=True)(_one_chunk)
 _copy_entry_boxes = _boxes_by_particle
 
 
+@njit(cache=True, inline="always")
+def _step_flags(i, pos, vel, wbox, nw, outside, dt, lx, ly, lz, ylo, yhi, smax, infl, fresh):
+    """(may i meet a wall in this step, is i contained): the wall test is conservative by a
+    band 1e-9 ly wide around the walls; in a fresh window the step box lies in the window
+    box by construction, in floating point too (_box_pass; tested)."""
+    band = 1e-9 * ly
+    y = pos[i, 1]
+    vy = vel[i, 1]
+    wc = smax == 0 and (min(y, y + vy * dt) <= ylo + band or max(y, y + vy * dt) >= yhi - band)
+    inside = not outside[i] and (fresh or _contained(
+        pos[i, 0] + nw[i, 0] * lx, y, pos[i, 2] + nw[i, 1] * lz, vel[i, 0], vy, vel[i, 2], wbox[i, 0],
+        wbox[i, 1], wbox[i, 2], wbox[i, 3], wbox[i, 4], wbox[i, 5], dt, ylo, yhi, smax, infl))
+    return wc, inside
+
+
 @njit(cache=True)
-def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcand, cstart, ent, ek, head,
-                   nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj, grid,
-                   ev, evt, ht, hi, dt, lx, ly, lz, diameter, ybc, jump, offset0, e_pair, e_wall, max_events,
-                   fresh):
+def _no_flags(pos, vel, wbox, nw, outside, escaped, wflag, dt, lx, ly, lz, diameter, ybc, fresh):
+    """The serial flight computes the flags itself (returns False)."""
+    return False
+
+
+def _flag_pass_src(pos, vel, wbox, nw, outside, escaped, wflag, dt, lx, ly, lz, diameter, ybc, fresh):
+    """_step_flags of every particle into (wflag, escaped), for the parallel binding
+    (returns True): each thread tests the rows it moved in the end-of-step pass, and the
+    flight only lists the flags (on two threads its containment pass, reading rows the
+    other core wrote, was a fifth of the step)."""
+    smax = 0 if ybc == WALLS else 1
+    ylo = 0.5 * diameter
+    yhi = ly - 0.5 * diameter
+    infl = 0.5 * diameter * (1.0 + 1e-9)
+    for i in prange(pos.shape[0]):
+        wc, inside = _step_flags(i, pos, vel, wbox, nw, outside, dt, lx, ly, lz, ylo, yhi, smax, infl, fresh)
+        wflag[i] = wc
+        escaped[i] = not inside
+    return True
+
+
+@njit(cache=True)
+def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, wflag, esc, wcand, cstart, ent, ek,
+                   head, nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj,
+                   grid, ev, evt, ht, hi, dt, lx, ly, lz, diameter, ybc, jump, offset0, e_pair, e_wall,
+                   max_events, fresh, flagged):
     """Ballistic flight of all particles over dt with exact, time-ordered collisions, within
     a window built by :func:`_build_window`; ``fresh``: the window was built at this step,
-    from these positions and velocities (every particle not outside it is then contained).
+    from these positions and velocities (every particle not outside it is then contained);
+    ``flagged``: ``escaped`` and ``wflag`` already hold :func:`_step_flags` of every
+    particle (the parallel binding's _flag_pass).
 
     On entry tref is 0 (the end-of-step pass resets it) and no particle has overflow
     nodes (``orng`` empty, ``ovf_flag`` off: this function resets them before returning).
@@ -350,10 +389,10 @@ def _flight_window(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wc
     meta = np.zeros(META_SIZE, dtype=np.int64)
     meta_ovf = np.zeros(3, dtype=np.int64)   # linear overflow list, nodes, touched cells
     while True:
-        status = _flight_core(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcand, cstart, ent, ek,
-                              head, nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs,
-                              adj_start, adj, grid, ev, evt, ht, hi, meta, meta_ovf, dt, lx, ly, lz, diameter,
-                              ybc, jump, offset0, e_pair, e_wall, max_events, fresh)
+        status = _flight_core(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, wflag, esc, wcand, cstart,
+                              ent, ek, head, nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs,
+                              npairs, adj_start, adj, grid, ev, evt, ht, hi, meta, meta_ovf, dt, lx, ly, lz,
+                              diameter, ybc, jump, offset0, e_pair, e_wall, max_events, fresh, flagged)
         if status != NEED_ROOM:
             break
         ev = _grow_i2(ev)
@@ -383,10 +422,10 @@ START, ESCAPED, IMAGES, EVENTS = range(4)
 
 
 @no_refcount
-def _flight_core(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcand, cstart, ent, ek, head,
-                 nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj, grid,
-                 ev, evt, ht, hi, meta, meta_ovf, dt, lx, ly, lz, diameter, ybc, jump, offset0, e_pair, e_wall,
-                 max_events, fresh):
+def _flight_core(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, wflag, esc, wcand, cstart, ent, ek,
+                 head, nodes, orng, touched, touched_count, ovf_flag, ovf_list, pairs, npairs, adj_start, adj,
+                 grid, ev, evt, ht, hi, meta, meta_ovf, dt, lx, ly, lz, diameter, ybc, jump, offset0, e_pair,
+                 e_wall, max_events, fresh, flagged):
     """The flight of :func:`_flight_window` in phases (START, ESCAPED, IMAGES, EVENTS).
 
     Returns 0 when done, 1 when the event cap is reached, NEED_ROOM when the event store
@@ -404,27 +443,29 @@ def _flight_core(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, esc, wcan
         for k in range(touched_count[0]):        # heads of the overflow nodes of the last step
             head[touched[k]] = -1
         touched_count[0] = 0
-        # --- containment; wall candidates first (a band 1e-9 ly wide around the walls keeps
-        # the prefilter conservative), their events after the loop: the pushes inside it
-        # cost more
+        # --- containment and wall candidates (_step_flags), listed; the wall events after the
+        # loop: the pushes inside it cost more
         nesc = 0
         nwc = 0
-        band = 1e-9 * ly
-        for i in range(n):
-            y = pos[i, 1]
-            vy = vel[i, 1]
-            if smax == 0 and (min(y, y + vy * dt) <= ylo + band or max(y, y + vy * dt) >= yhi - band):
-                wcand[nwc] = i
-                nwc += 1
-            # in a fresh window the step box lies in the window box by construction, in floating
-            # point too (_box_pass; tested)
-            inside = not outside[i] and (fresh or _contained(
-                pos[i, 0] + nw[i, 0] * lx, y, pos[i, 2] + nw[i, 1] * lz, vel[i, 0], vy, vel[i, 2], wbox[i, 0],
-                wbox[i, 1], wbox[i, 2], wbox[i, 3], wbox[i, 4], wbox[i, 5], dt, ylo, yhi, smax, infl))
-            escaped[i] = not inside
-            if not inside:
-                esc[nesc] = i
-                nesc += 1
+        if flagged:
+            for i in range(n):
+                if wflag[i]:
+                    wcand[nwc] = i
+                    nwc += 1
+                if escaped[i]:
+                    esc[nesc] = i
+                    nesc += 1
+        else:
+            for i in range(n):
+                wc, inside = _step_flags(i, pos, vel, wbox, nw, outside, dt, lx, ly, lz, ylo, yhi, smax, infl,
+                                         fresh)
+                if wc:
+                    wcand[nwc] = i
+                    nwc += 1
+                escaped[i] = not inside
+                if not inside:
+                    esc[nesc] = i
+                    nesc += 1
         for q in range(nwc):
             i = wcand[q]
             tw = _wall_time(pos[i, 1], vel[i, 1], ylo, yhi)

@@ -1,6 +1,7 @@
 """The engine against theory/: stationary OU statistics, uniform shear, restarts, threads."""
 import math
 
+import numba
 import numpy as np
 import pytest
 from scipy import linalg, stats
@@ -407,11 +408,12 @@ def test_flight_cut_at_any_event_gives_the_same_step(ybc, boost):
     lengths r up to the number the step stores: each cut (in every phase of
     _window._flight_core) must give the bits of the uncut step. With the velocities boosted after the window was
     built every particle has left its window box, and the look-ups at the start of the step
-    are cut too."""
+    are cut too. The flags of the parallel binding's _flag_pass (here compiled serially) give
+    the same step."""
     from particles._flowkernel import make_lut
     from particles._kicks import scheme_constants
     from particles._stepper import WORKSPACE, _kick_pass, new_workspace
-    from particles._window import _build_window, _flight_window
+    from particles._window import _build_window, _flag_pass_src, _flight_window
     p = EngineParams(lx=15.0, ly=15.0, lz=15.0, diameter=1.0, tau_v=2.0, dt=0.2, y_boundary=ybc, seed=9)
     tab = uniform_tables(p.ly, 0.0, np.eye(3) * 0.5)
     s = advance(initial_state(p, tab, 800), p, tab, 5)[0]
@@ -427,17 +429,24 @@ def test_flight_cut_at_any_event_gives_the_same_step(ybc, boost):
                                              p.diameter, ybc_code)
     w.update(pos=pos, vel=vel * boost, pairs=pairs, adj=adj)
 
-    def flight(rows):
+    flag_pass = numba.njit(_flag_pass_src)
+
+    def flight(rows, flagged=False):
         a = {k: np.array(v) for k, v in w.items()}
         for k in ("ev", "evt", "ht", "hi"):
             a[k] = np.zeros((rows,) + a[k].shape[1:], dtype=a[k].dtype)
+        if flagged:
+            a["escaped"][:] = False
+            a["wflag"][:] = False
+            flag_pass(*(a[k] for k in ("pos", "vel", "wbox", "nw", "outside", "escaped", "wflag")), p.dt, p.lx,
+                      p.ly, p.lz, p.diameter, ybc_code, boost == 1.0)
         out = _flight_window(*(a[k] for k in ("ids", "pos", "vel", "tref", "cnt", "wbox", "nw", "outside",
-                                               "escaped", "esc", "wcand", "cstart", "ent", "ek", "head",
+                                               "escaped", "wflag", "esc", "wcand", "cstart", "ent", "ek", "head",
                                                "nodes", "orng", "touched", "touched_count", "ovf_flag",
                                                "ovf_list", "pairs")),
                              npairs, *(a[k] for k in ("adj_start", "adj", "grid", "ev", "evt", "ht", "hi")),
                              p.dt, p.lx, p.ly, p.lz, p.diameter, ybc_code, 0.0, 0.0, 1.0, 1.0, 10 ** 6,
-                             boost == 1.0)
+                             boost == 1.0, flagged)
         assert out[0] == 0
         return out[1:3], a["pos"], a["vel"], a["tref"], a["cnt"], len(out[3])
 
@@ -449,7 +458,7 @@ def test_flight_cut_at_any_event_gives_the_same_step(ybc, boost):
     assert 2 * top >= sum(ref[0])           # every processed event was stored
     # stores of every length up to 64, then of about 400 lengths up to top
     for rows in sorted(set(range(1, min(65, top + 1))) | set(range(1, top + 1, max(1, top // 400)))):
-        got = flight(rows)
+        got = flight(rows, flagged=rows % 2 == 0)
         assert got[5] > rows            # it was full, and grew
         np.testing.assert_array_equal(got[0], ref[0])
         for a, b in zip(got[1:5], ref[1:5]):
