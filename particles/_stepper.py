@@ -137,7 +137,8 @@ GROWN = 6
 
 def new_workspace(n, collisions, lx, ly, lz, sort_every):
     """The work arrays of the step loop for n particles (about 610 B per particle with
-    collisions), a list in the order of WORKSPACE.
+    collisions; 660 allocated, ``ebox`` and ``wflag`` only touched with threads), a list
+    in the order of WORKSPACE.
 
     They are kept between calls (engine.Stepper): fresh memory costs page faults on every
     call, 2 ms for 8000 particles, as much as 2-3 time steps. Between calls they satisfy

@@ -89,9 +89,10 @@ class EngineParams:
         Kick: exact OU step for frozen U, D, or eq. (2.10) with the force of eq. (2.11).
     seed : int in [0, 2**64)
     threads : int >= 1
-        prange threads for the kicks, the end-of-step pass and the window build's box
-        pass and pair scan (results do not depend on it; the first call with more than
-        one thread compiles the parallel kernels, about 20 s).
+        prange threads for the kicks, the end-of-step pass, the containment flags of
+        the flight and the window build's box pass and pair scan (results do not depend
+        on it; the first call with more than one thread compiles the parallel kernels,
+        about 25 s).
     """
     lx: float
     ly: float
@@ -302,7 +303,7 @@ class Stepper:
     """:func:`advance` for many calls with the same parameters, keeping what can be kept.
 
     It validates the parameters and tables once, keeps the work arrays of the collision
-    engine (about 610 B per particle) between calls, so that fresh memory is not paged in
+    engine (about 610 B per particle, 660 with threads) between calls, so that fresh memory is not paged in
     on every call (2 ms for 8000 particles, 2-3 time steps of run 13), and times the steps
     to choose the length of the collision window (``_tuning.WindowTuner``). The results
     are those of :func:`advance`, bit for bit: none of this changes a number. Calls from
