@@ -3,8 +3,9 @@
 The per-particle passes (kick; kick + flight without pair collisions; the end-of-step
 move) are loops over ``prange``. Each source is compiled twice: serial with cache=True,
 and parallel=True (not cached, see STYLE.md). The step loop itself is one source too:
-the parallel variant is the same code object bound to the parallel passes. Each
-iteration writes only its own particle and its random numbers depend only on (seed,
+the parallel variant is the same code object bound to the parallel passes (and to a pass
+that computes the flight's containment flags, which the serial flight computes itself).
+Each iteration writes only its own particle and its random numbers depend only on (seed,
 particle, step), so both variants give bit-identical results.
 
 Rows are reordered in space every ``sort_every`` steps (0: never; the engine uses
@@ -129,8 +130,8 @@ _finish_pass = no_refcount(_finish_pass_src)
 # the work arrays of the step loop, in the order _run_steps_src unpacks them; the last
 # GROWN are enlarged by the loop when full (returned, and put back by the caller)
 WORKSPACE = ("ids", "wall_hits", "tref", "cnt", "klo", "khi", "cstart", "ent", "ek", "ovf_flag",
-             "ovf_list", "wbox", "ebox", "nw", "outside", "escaped", "wflag", "esc", "wcand", "adj_start", "grid", "window",
-             "head", "nodes", "orng", "touched", "touched_count", "sort_cells", "sort_dims",
+             "ovf_list", "wbox", "ebox", "nw", "outside", "escaped", "wflag", "esc", "wcand", "adj_start",
+             "grid", "window", "head", "nodes", "orng", "touched", "touched_count", "sort_cells", "sort_dims",
              "pairs", "adj", "ev", "evt", "ht", "hi")
 GROWN = 6
 
@@ -181,8 +182,8 @@ def _run_steps_src(pos, vel, knots, coef, lut, inv, lx, ly, lz, diameter, dt, c_
     With ``resume`` the collision window of the last call goes on (pos and vel must be
     where that call left them; ``window`` keeps its pairs and steps left)."""
     (ids, wall_hits, tref, cnt, klo, khi, cstart, ent, ek, ovf_flag, ovf_list, wbox, ebox, nw, outside,
-     escaped, wflag, esc, wcand, adj_start, grid, window, head, nodes, orng, touched, touched_count, sort_cells,
-     sort_dims, pairs, adj, ev, evt, ht, hi) = ws
+     escaped, wflag, esc, wcand, adj_start, grid, window, head, nodes, orng, touched, touched_count,
+     sort_cells, sort_dims, pairs, adj, ev, evt, ht, hi) = ws
     n = pos.shape[0]
     ylo = 0.5 * diameter
     yhi = ly - 0.5 * diameter

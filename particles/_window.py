@@ -313,8 +313,8 @@ def _boxes_by_particle(n, ent, wbox, ebox):
 def _copy_entry_boxes_src(n, ent, wbox, ebox):
     """The window boxes in the lattice's entry order, for the parallel scan (returns True):
     each of its chunks then reads rows of its own instead of rows all over ``wbox``, which
-    the box pass wrote on all threads. On this machine a row written on one core costs about
-    20 ns to read on another at random."""
+    the box pass wrote on all threads: on the 2-core machine of docs/performance.md a row
+    written on one core costs about 20 ns to read on the other at random."""
     for p in prange(n):
         i = ent[p]
         for c in range(6):
@@ -630,5 +630,5 @@ _build_window_parallel = njit(types.FunctionType(
     _build_window.py_func.__code__,
     dict(globals(), _box_pass=no_refcount(_box_pass_src, parallel=True),
          _scan_pairs=no_refcount(_scan_pairs_src, parallel=True), _scan_chunks=njit(_chunk_per_thread),
-         _copy_entry_boxes=njit(parallel=True)(_copy_entry_boxes_src)),
+         _copy_entry_boxes=no_refcount(_copy_entry_boxes_src, parallel=True)),
     "_build_window_parallel"))

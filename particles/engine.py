@@ -303,10 +303,11 @@ class Stepper:
     """:func:`advance` for many calls with the same parameters, keeping what can be kept.
 
     It validates the parameters and tables once, keeps the work arrays of the collision
-    engine (about 610 B per particle, 660 with threads) between calls, so that fresh memory is not paged in
-    on every call (2 ms for 8000 particles, 2-3 time steps of run 13), and times the steps
-    to choose the length of the collision window (``_tuning.WindowTuner``). The results
-    are those of :func:`advance`, bit for bit: none of this changes a number. Calls from
+    engine (about 610 B per particle, 660 with threads) between calls, so that fresh
+    memory is not paged in on every call (2 ms for 8000 particles, 2-3 time steps of run
+    13), and times the steps to choose the length of the collision window
+    (``_tuning.WindowTuner``). The results are those of :func:`advance`, bit for bit:
+    none of this changes a number. Calls from
     several threads wait for one another (the work arrays are shared): for parallel runs
     use one Stepper per run.
 
