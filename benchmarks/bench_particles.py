@@ -13,11 +13,11 @@ from the initial state and in the statistically steady state (after --warmup-tau
 warm-up of section 4), in one call and in calls of 10 steps (simulate's sampling interval);
 and a bare numba loop of the kicks alone with the same RNG (positions frozen); with more
 than one thread also the rate per core. Then (--full) the whole of run 13 (8 tau_v) on each
-thread count, with its ratio to the bare loop of the same run. --scaling times the engine and the bare loop
-at each N. The window-length tuner (particles/_tuning.py)
-starts afresh for the runs from the initial state and for the whole run; the steady-state
-runs use a Stepper whose tuner has settled over 500 steps of the steady state. Timings on a shared machine are noisy: take the best of
---repeat runs.
+thread count, with its ratio to the bare loop of the same run. --scaling times the engine
+and the bare loop at each N. The window-length tuner (particles/_tuning.py) starts afresh
+for the runs from the initial state and for the whole run; the steady-state runs use a
+Stepper whose tuner has settled over 500 steps of the steady state. Timings on a shared
+machine are noisy: take the best of --repeat runs.
 """
 import argparse
 import math
@@ -178,6 +178,7 @@ def main():
                 print(f"run13 whole (8 tau_v = {nsteps} steps, N={s0.n}, {th} thread(s), {how}): {t:.2f} s "
                       f"({rate:.3e} particle-steps/s{per_core}{ratio}); collisions pp={c[0]} wall={c[1]}; "
                       f"min gap/d={min_gap_over_d(s, p):.4f}; window at the end {k}")
+
 
 if __name__ == "__main__":
     main()

@@ -287,6 +287,11 @@ def _run_raw(p, tab, s0, nsteps, sort_every, window_steps, event_rows=None):
     return pos, vel, counts, off, dict(zip(WORKSPACE[-GROWN:], grown))
 
 
+# the work arrays of _window._build_window, in the order of its arguments after (ids, pos, vel)
+_BUILD_ARRAYS = ("klo", "khi", "wbox", "ebox", "nw", "outside", "cstart", "ent", "ek", "pairs", "adj_start",
+                 "adj", "grid")
+
+
 def _pairs_brute_force(wbox, outside, lx, lz):
     """Every (a < b, image of b in x and z) whose window boxes overlap, neither outside."""
     found = set()
@@ -324,10 +329,8 @@ def test_pair_list_matches_brute_force_in_any_chunks(ybc, n, box, k):
     ybc_code = {"walls": 0, "periodic": 1}[ybc]
     w = dict(zip(WORKSPACE, new_workspace(n, True, lx, ly, lz, 0)))
     w["pairs"] = np.zeros((1, 4), dtype=np.int32)
-    status, _, pairs, npairs, _ = _build_window(w["ids"], pos, vel, w["klo"], w["khi"], w["wbox"], w["ebox"], w["nw"],
-                                                w["outside"], w["cstart"], w["ent"], w["ek"], w["pairs"],
-                                                w["adj_start"], w["adj"], w["grid"], k, p.dt, lx, ly, lz, 1.0,
-                                                ybc_code)
+    status, _, pairs, npairs, _ = _build_window(w["ids"], pos, vel, *(w[a] for a in _BUILD_ARRAYS), k, p.dt,
+                                                lx, ly, lz, 1.0, ybc_code)
     assert status == 0 and npairs > 20 and w["outside"][:5].any()    # so that the comparison bites
     listed = [tuple(int(v) for v in row) for row in pairs[:npairs]]
     assert len(set(listed)) == npairs               # each (pair, image) once
@@ -338,7 +341,8 @@ def test_pair_list_matches_brute_force_in_any_chunks(ybc, n, box, k):
         store = np.full((rows, 4), -7, dtype=np.int32)
         counts = np.zeros(nchunk, dtype=np.int64)
         boxes = w["wbox"][w["ent"]] if by_entry else w["wbox"]     # the parallel scan's copy
-        _scan_pairs(n, w["ids"], w["ent"], w["ek"], boxes, by_entry, w["cstart"], store, counts, nx, ny, nz, lx, lz)
+        _scan_pairs(n, w["ids"], w["ent"], w["ek"], boxes, by_entry, w["cstart"], store, counts, nx, ny, nz,
+                    lx, lz)
         assert counts.sum() == npairs
         cap = rows // nchunk
         packed = np.concatenate([store[j * cap:j * cap + counts[j]] for j in range(nchunk)])
@@ -371,10 +375,8 @@ def test_fresh_window_boxes_contain_the_first_step(ybc):
         vel[60:70] = -0.0
         w = dict(zip(WORKSPACE, new_workspace(n, True, 600.0, ly, 500.0, 0)))
         k = int(rng.integers(1, 9))
-        status, _, _, _, _ = _build_window(w["ids"], pos, vel, w["klo"], w["khi"], w["wbox"], w["ebox"], w["nw"],
-                                           w["outside"], w["cstart"], w["ent"], w["ek"], w["pairs"],
-                                           w["adj_start"], w["adj"], w["grid"], k, dt, 600.0, ly, 500.0, d,
-                                           ybc_code)
+        status, _, _, _, _ = _build_window(w["ids"], pos, vel, *(w[a] for a in _BUILD_ARRAYS), k, dt, 600.0,
+                                           ly, 500.0, d, ybc_code)
         assert status == 0
         for i in np.flatnonzero(~w["outside"]):
             assert _contained(*pos[i], *vel[i], *w["wbox"][i], dt, ylo, yhi, 0 if ybc == "walls" else 1, infl)
@@ -423,10 +425,8 @@ def test_flight_cut_at_any_event_gives_the_same_step(ybc, boost):
     knots, coef = tab
     _kick_pass(w["ids"], pos, vel, knots, coef, *make_lut(knots), *scheme_constants(p.scheme, p.dt, p.tau_v),
                p.seed, s.step)
-    _, _, pairs, npairs, adj = _build_window(w["ids"], pos, vel, w["klo"], w["khi"], w["wbox"], w["ebox"], w["nw"],
-                                             w["outside"], w["cstart"], w["ent"], w["ek"], w["pairs"],
-                                             w["adj_start"], w["adj"], w["grid"], 2, p.dt, p.lx, p.ly, p.lz,
-                                             p.diameter, ybc_code)
+    _, _, pairs, npairs, adj = _build_window(w["ids"], pos, vel, *(w[a] for a in _BUILD_ARRAYS), 2, p.dt,
+                                             p.lx, p.ly, p.lz, p.diameter, ybc_code)
     w.update(pos=pos, vel=vel * boost, pairs=pairs, adj=adj)
 
     flag_pass = numba.njit(_flag_pass_src)
@@ -436,10 +436,8 @@ def test_flight_cut_at_any_event_gives_the_same_step(ybc, boost):
         for k in ("ev", "evt", "ht", "hi"):
             a[k] = np.zeros((rows,) + a[k].shape[1:], dtype=a[k].dtype)
         if flagged:
-            a["escaped"][:] = False
-            a["wflag"][:] = False
-            flag_pass(*(a[k] for k in ("pos", "vel", "wbox", "nw", "outside", "escaped", "wflag")), p.dt, p.lx,
-                      p.ly, p.lz, p.diameter, ybc_code, boost == 1.0)
+            flag_pass(*(a[k] for k in ("pos", "vel", "wbox", "nw", "outside", "escaped", "wflag")), p.dt,
+                      p.lx, p.ly, p.lz, p.diameter, ybc_code, boost == 1.0)
         out = _flight_window(*(a[k] for k in ("ids", "pos", "vel", "tref", "cnt", "wbox", "nw", "outside",
                                                "escaped", "wflag", "esc", "wcand", "cstart", "ent", "ek", "head",
                                                "nodes", "orng", "touched", "touched_count", "ovf_flag",
