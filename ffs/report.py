@@ -689,6 +689,8 @@ def write_report(paths, report, figures=None, title="ffs report", note=None):
               "printed in Goswami & Kumaran (2010, Part 2). Wall units. Cells `a / b (c)` read *printed / "
               "ours (relative difference)*. Core = y/delta in [0.8, 1.2].\n")
     md.append("## Runs\n")
+    md.append("`wall s`: the whole of each run, numba compilation included; `particle-steps/s`: the step "
+              "loop alone, of the first member (summary key `step_seconds`).\n")
     md.append(_runs_table(cases))
     md.append("\n## Profiles across the channel (figs. 4-6, 9-11, 14-16)\n")
     for reg, p in prof.items():

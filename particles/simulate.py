@@ -115,15 +115,19 @@ def simulate(cfg: SimulationConfig, progress=None) -> SimulationResult:
 
     n_warm, n_samp, every = cfg.warmup_steps, cfg.sample_steps, cfg.sample_every
     core_lo, core_hi = cfg.core
-    bar = _progress_bar(n_warm + n_samp, progress, f"ffs seed {cfg.seed}")
     stepper = eng.Stepper(params, tables)
+    state, _ = stepper.advance(state, 0)   # compiles (or loads) the step loop, outside step_seconds
+    step_seconds = 0.0                     # time in the step loop (warm-up and sampling)
+    bar = _progress_bar(n_warm + n_samp, progress, f"ffs seed {cfg.seed}")
 
     # 1. warm-up, with the pilot pass over its second half
     pilot = BinnedMoments(core_lo, core_hi, cfg.core_bins)
     pilot.shift = _shift(flow, pilot.centres)
     pilot_from = n_warm // 2
     for k, done in _chunks(n_warm, every):
+        t = time.perf_counter()
         state, _ = stepper.advance(state, k)
+        step_seconds += time.perf_counter() - t
         if done > pilot_from:
             pilot.add(state.pos, state.vel)
         if bar is not None:
@@ -142,7 +146,9 @@ def simulate(cfg: SimulationConfig, progress=None) -> SimulationResult:
     hist = CoreHistograms(core_lo, core_hi, ref_a, ref_b, y_ref, sigma, cfg.hist_width, cfg.hist_bins)
     counts = np.zeros(2, dtype=np.int64)
     for i, (k, done) in enumerate(_chunks(n_samp, every)):
+        t = time.perf_counter()
         state, c = stepper.advance(state, k)
+        step_seconds += time.perf_counter() - t
         counts += np.asarray(c, dtype=np.int64)
         prof.add(state.pos, state.vel)
         core.add(state.pos, state.vel, block=i * blocks // n_snap)
@@ -156,7 +162,8 @@ def simulate(cfg: SimulationConfig, progress=None) -> SimulationResult:
 
     profiles = _profiles(cfg, prof)
     histograms = _histograms(hist)
-    summary = _summary(cfg, core, hist, counts, n_samp, min_gap, wall, n * (n_warm + n_samp), n_snap)
+    summary = _summary(cfg, core, hist, counts, n_samp, min_gap, wall, step_seconds, n * (n_warm + n_samp),
+                       n_snap)
     metadata = _metadata(cfg, wall)
     return SimulationResult(cfg, profiles, histograms, summary, metadata)
 
@@ -236,7 +243,7 @@ def _sem(x):
     return x.std(axis=0, ddof=1) / math.sqrt(x.shape[0])
 
 
-def _summary(cfg, core, hist, counts, n_samp, min_gap, wall, particle_steps, n_snap):
+def _summary(cfg, core, hist, counts, n_samp, min_gap, wall, step_seconds, particle_steps, n_snap):
     n = cfg.n_particles
     T = n_samp * cfg.dt
     mom = core.pooled_moments()
@@ -270,7 +277,8 @@ def _summary(cfg, core, hist, counts, n_samp, min_gap, wall, particle_steps, n_s
         "particles": n,
         "volume_fraction": cfg.phi,
         "sampled_time": T,
-        "particle_steps_per_second": particle_steps / wall if wall > 0 else None,
+        "step_seconds": float(step_seconds),
+        "particle_steps_per_second": particle_steps / step_seconds if step_seconds > 0 else None,
     }
 
 

@@ -104,6 +104,9 @@ def test_summary_keys_and_json(couette_walls):
     cfg = couette_walls.config
     assert s["particle_steps"] == cfg.n_particles * (cfg.warmup_steps + cfg.sample_steps)
     assert isinstance(s["particle_steps"], int) and s["wall_seconds"] > 0
+    # the step loop's time is part of the run's, and the rate is measured on it
+    assert 0 < s["step_seconds"] < s["wall_seconds"]
+    assert s["particle_steps_per_second"] == pytest.approx(s["particle_steps"] / s["step_seconds"], rel=1e-12)
     assert s["min_gap_over_d"] >= 1 - 1e-9  # collisions on: no overlap
     T = cfg.sample_steps * cfg.dt
     n_pp, n_pw = s["collisions"]["particle_particle"], s["collisions"]["particle_wall"]
