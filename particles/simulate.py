@@ -115,10 +115,10 @@ def simulate(cfg: SimulationConfig, progress=None) -> SimulationResult:
 
     n_warm, n_samp, every = cfg.warmup_steps, cfg.sample_steps, cfg.sample_every
     core_lo, core_hi = cfg.core
+    bar = _progress_bar(n_warm + n_samp, progress, f"ffs seed {cfg.seed}")
     stepper = eng.Stepper(params, tables)
     state, _ = stepper.advance(state, 0)   # compiles (or loads) the step loop, outside step_seconds
     step_seconds = 0.0                     # time in the step loop (warm-up and sampling)
-    bar = _progress_bar(n_warm + n_samp, progress, f"ffs seed {cfg.seed}")
 
     # 1. warm-up, with the pilot pass over its second half
     pilot = BinnedMoments(core_lo, core_hi, cfg.core_bins)
