@@ -352,8 +352,8 @@ def _no_flags(pos, vel, wbox, nw, outside, escaped, wflag, dt, lx, ly, lz, diame
 def _flag_pass_src(pos, vel, wbox, nw, outside, escaped, wflag, dt, lx, ly, lz, diameter, ybc, fresh):
     """_step_flags of every particle into (wflag, escaped), for the parallel binding
     (returns True): each thread tests the rows it moved in the end-of-step pass, and the
-    flight only lists the flags (on two threads its containment pass, reading rows the
-    other core wrote, was a fifth of the step)."""
+    flight only lists the flags (on two threads the flight, whose containment loop read
+    rows the other core wrote, was a fifth of the step)."""
     smax = 0 if ybc == WALLS else 1
     ylo = 0.5 * diameter
     yhi = ly - 0.5 * diameter
@@ -447,6 +447,8 @@ def _flight_core(ids, pos, vel, tref, cnt, wbox, nw, outside, escaped, wflag, es
         # loop: the pushes inside it cost more
         nesc = 0
         nwc = 0
+        # two loops, not one pass of flags for both bindings: a flag pass before the serial
+        # flight made it slower (docs/performance.md, session 5)
         if flagged:
             for i in range(n):
                 if wflag[i]:
