@@ -9,9 +9,11 @@ CubicSpline``, not-a-knot ends); a uniform flow is one interval with U linear
 arrays the numba engine evaluates (layout in docs/configuration.md and the engine contract).
 
 Every Flow is checked when built: knots strictly increasing and covering [0, ly], values
-finite, and D symmetric positive semi-definite at every knot and on a grid of 16 points per
-interval between them (a zero eigenvalue is allowed, a negative one is an error naming the
-first bad y and the profile row).
+finite, and D symmetric positive semi-definite everywhere in y: at every knot, on a grid of 16
+points per interval, and where each of the seven principal minors of D (polynomials in y on
+each interval) is least, which makes the check exact (a symmetric matrix is PSD exactly when
+all its principal minors are >= 0). A zero eigenvalue is allowed; a negative one is an error
+naming the first bad y and the profile row.
 
 Wall units throughout.
 """
@@ -227,9 +229,67 @@ class Flow:
         ys = k[:-1, None] + x
         rows = np.broadcast_to(self.rows[:-1, None], ys.shape)
         _check_psd_at(ys.ravel(), vals.reshape(-1, 6), rows.ravel(), self.source, between=True, scale=scale)
+        # the grid can miss a dip between its points: D is PSD on an interval exactly when its
+        # seven principal minors are >= 0 there, so D is also checked where each of them is least
+        it, t = _minor_extrema(self._coef[:, 1:, :] * h[:, None, None] ** np.arange(4))
+        order = np.argsort(k[it] + h[it] * t, kind="stable")
+        it, x = it[order], (h[it] * t)[order]
+        _check_psd_at(k[it] + x, _polyval(self._coef[it, 1:], x[:, None]), self.rows[it], self.source,
+                      between=True, scale=scale)
 
     def __repr__(self):
         return f"Flow({self.source}, {self._knots.size} knots on [{self._knots[0]:g}, {self._knots[-1]:g}])"
+
+
+def _polymul(a, b):
+    """Products of polynomials row by row: (M, p) and (M, q) ascending powers -> (M, p + q - 1)."""
+    out = np.zeros((a.shape[0], a.shape[1] + b.shape[1] - 1))
+    for j in range(a.shape[1]):
+        out[:, j:j + b.shape[1]] += a[:, j:j + 1] * b
+    return out
+
+
+def _polysub(a, b):
+    """Differences of polynomials row by row (ascending powers, padded to the longer)."""
+    out = np.zeros((a.shape[0], max(a.shape[1], b.shape[1])))
+    out[:, :a.shape[1]] += a
+    out[:, :b.shape[1]] -= b
+    return out
+
+
+def _roots_in_unit_interval(c):
+    """(row, t) of the real roots t in (0, 1) of each polynomial row of c (M, n + 1), ascending
+    powers; leading terms below 1e-10 of a row's largest are dropped (on [0, 1] they change
+    nothing, but they spoil the companion matrix). Roots with small imaginary parts (near-double
+    roots come out so) are kept: a spare point costs nothing."""
+    keep = np.abs(c) > 1e-10 * np.max(np.abs(c), axis=1, keepdims=True)
+    deg = np.where(keep.any(axis=1), c.shape[1] - 1 - np.argmax(keep[:, ::-1], axis=1), 0)
+    rows, ts = [np.empty(0, dtype=np.intp)], [np.empty(0)]
+    for n in np.unique(deg[deg > 0]):
+        r = np.nonzero(deg == n)[0]
+        comp = np.zeros((r.size, n, n))                  # companion matrices of the monic rows
+        comp[:, np.arange(1, n), np.arange(n - 1)] = 1.0
+        comp[:, :, -1] = -c[r, :n] / c[r, n:n + 1]
+        z = np.linalg.eigvals(comp)
+        ok = (np.abs(z.imag) < 1e-3) & (z.real > 0.0) & (z.real < 1.0)
+        rows.append(np.broadcast_to(r[:, None], z.shape)[ok])
+        ts.append(z.real[ok])
+    return np.concatenate(rows), np.concatenate(ts)
+
+
+def _minor_extrema(c):
+    """(interval, t) of the points t in (0, 1) where one of the seven principal minors of D has a
+    zero derivative: with the ends, where each minor is least on its interval. ``c`` (M, 6, 4):
+    the cubics of [xx, yy, zz, xy, xz, yz] in t = x / h of each interval, ascending powers (in t
+    the roots are well conditioned whatever h)."""
+    xx, yy, zz, xy, xz, yz = np.moveaxis(np.asarray(c), 1, 0)
+    mul, sub = _polymul, _polysub
+    cof_xx = sub(mul(yy, zz), mul(yz, yz))
+    minors = (xx, yy, zz, sub(mul(xx, yy), mul(xy, xy)), sub(mul(xx, zz), mul(xz, xz)), cof_xx,
+              sub(sub(mul(xx, cof_xx), mul(xy, sub(mul(xy, zz), mul(yz, xz)))),
+                  mul(xz, sub(mul(yy, xz), mul(xy, yz)))))
+    found = [_roots_in_unit_interval(m[:, 1:] * np.arange(1, m.shape[1])) for m in minors]   # derivatives
+    return np.concatenate([f[0] for f in found]), np.concatenate([f[1] for f in found])
 
 
 def _check_psd_at(y, d6, rows, source, between, scale=None):

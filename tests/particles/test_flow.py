@@ -77,6 +77,41 @@ def test_not_psd_between_knots_is_caught():
         Flow.from_arrays(y, z, d_xx, z, z, z, ly=LY)
 
 
+def _dip(kind, depth, y=np.arange(4.0)):
+    """Columns at y of a profile on the knots y = 0..3 whose smallest eigenvalue is -depth at
+    y = 1.5 and > 0 at the knots and at the 16 grid points per interval of the first check,
+    through a diagonal component, a 2x2 minor or only the determinant (D = [[1, a, a], [a, 1, a],
+    [a, a, 1]] has the eigenvalues 1 + 2a and 1 - a, twice). The not-a-knot spline reproduces
+    these quadratics exactly."""
+    q = 0.5 * (y - 1.5) ** 2
+    one, z = np.ones_like(y), np.zeros_like(y)
+    if kind == "diagonal":
+        return dict(y=y, U=z, D_xx=2 * q - depth, D_yy=one, D_zz=one, D_xy=z)
+    if kind == "2x2 minor":
+        return dict(y=y, U=z, D_xx=one, D_yy=one, D_zz=one, D_xy=1 + depth - q)
+    a = -0.5 - depth / 2 + q
+    return dict(y=y, U=z, D_xx=one, D_yy=one, D_zz=one, D_xy=a, D_xz=a, D_yz=a)
+
+
+@pytest.mark.parametrize("kind", ["diagonal", "2x2 minor", "determinant"])
+def test_not_psd_between_grid_points_is_caught(kind):
+    grid = np.linspace(0.0, 3.0, 3 * 17 + 1)      # the knots and the grid of the first check
+    c = _dip(kind, 1e-4, grid)
+    d = np.zeros((grid.size, 3, 3))
+    for (i, j), key in {(0, 0): "D_xx", (1, 1): "D_yy", (2, 2): "D_zz", (0, 1): "D_xy", (0, 2): "D_xz",
+                        (1, 2): "D_yz"}.items():
+        d[:, i, j] = d[:, j, i] = c.get(key, 0.0)
+    assert np.linalg.eigvalsh(d)[:, 0].min() > 0.0     # the premise: the grid sees no dip
+    with pytest.raises(ValueError, match=r"at y = 1\.5 \(between rows 2 and 3.*eigenvalue -0\.0001 < 0"):
+        Flow.from_arrays(**_dip(kind, 1e-4), ly=3.0)
+
+
+@pytest.mark.parametrize("kind", ["diagonal", "2x2 minor", "determinant"])
+def test_psd_profile_touching_zero_between_knots_is_accepted(kind):
+    w = np.linalg.eigvalsh(Flow.from_arrays(**_dip(kind, 0.0), ly=3.0).diffusion(1.5))
+    assert abs(w[0]) < 1e-12                           # a zero eigenvalue is allowed
+
+
 @pytest.mark.parametrize("y, match", [
     (np.linspace(1.0, LY, 5), "must cover the channel"),
     (np.linspace(0.0, LY - 1, 5), "must cover the channel"),
