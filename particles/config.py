@@ -39,6 +39,9 @@ SCHEMES = ("exact", "euler")
 #: Random sequential addition of hard spheres jams at a volume fraction of about 0.38; a
 #: request above this cannot be placed by the random initial placement.
 PLACEMENT_LIMIT = 0.38
+#: The most of the whole box the random initial placement tries to fill
+#: (particles.engine.initial_state refuses more, whatever the volume left to the centres).
+RANDOM_FILL_LIMIT = 0.35
 
 
 class ConfigError(ValueError):
@@ -251,11 +254,16 @@ class SimulationConfig:
             s("volume_fraction", _real("volume_fraction", self.volume_fraction, lo=0.0, lo_open=True, hi=1.0, hi_open=True))
             if self.n_particles < 1:
                 raise _err("volume_fraction", f"{self.volume_fraction:g} gives no particle in this box")
-        phi_free = self.n_particles * math.pi * d ** 3 / 6.0 / self._free_volume()
+        key = "n" if self.n is not None else "volume_fraction"
+        filled = self.n_particles * math.pi * d ** 3 / 6.0
+        phi_free = filled / self._free_volume()
         if phi_free > PLACEMENT_LIMIT:
-            key = "n" if self.n is not None else "volume_fraction"
             raise _err(key, f"{self.n_particles} particles of diameter {d:g} fill {phi_free:.3g} of the volume "
                             f"available to their centres; random placement cannot exceed about {PLACEMENT_LIMIT}")
+        if filled / (self.lx * self.ly * self.lz) > RANDOM_FILL_LIMIT:
+            raise _err(key, f"{self.n_particles} particles of diameter {d:g} fill "
+                            f"{filled / (self.lx * self.ly * self.lz):.3g} of the box; random placement fills at "
+                            f"most {RANDOM_FILL_LIMIT}")
         _bool("collisions", self.collisions)
         s("restitution", _real("restitution", self.restitution, lo=0.0, hi=1.0))
         s("wall_restitution", _real("wall_restitution", self.wall_restitution, lo=0.0, hi=1.0))
@@ -302,6 +310,9 @@ class SimulationConfig:
         if self.seed >= 2 ** 63:
             raise _err("seed", f"must be < 2**63, got {self.seed}")
         _choice("scheme", self.scheme, SCHEMES)
+        if self.scheme == "euler" and not dt < 2.0 * self.tau_v:
+            raise _err("dt", f"must be < 2 tau_v = {2.0 * self.tau_v:g} with scheme = 'euler' (eq. 2.10 is unstable "
+                             f"otherwise), got {dt:g}")
         _int("threads", self.threads, lo=1)
         _int("sample_every", self.sample_every, lo=1)
         _int("bins", self.bins, lo=1)
@@ -359,7 +370,11 @@ class SimulationConfig:
 
     def replace(self, **changes) -> "SimulationConfig":
         """A copy with some fields changed (validated again)."""
-        return SimulationConfig(**{**self.to_dict(), **changes})
+        fields = self.to_dict()
+        unknown = sorted(set(changes) - set(fields))
+        if unknown:
+            raise _err(unknown[0], f"unknown field (the fields are {', '.join(fields)})")
+        return SimulationConfig(**{**fields, **changes})
 
     # ------------------------------------------------------------------ TOML
     def to_dict(self) -> dict:

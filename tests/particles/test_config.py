@@ -37,6 +37,9 @@ def _csv(path, y, rows=None):
     (dict(n=2.5), "[particles] n", "integer"),
     (dict(n=None, volume_fraction=0.37), "[particles] volume_fraction", "random placement"),
     (dict(n=None, volume_fraction=1.5), "[particles] volume_fraction", "< 1.0"),
+    # 0.36 of the box is 0.379 of the centres' volume, but more than initial_state fills
+    (dict(n=None, volume_fraction=0.36), "[particles] volume_fraction", "fills at most 0.35"),
+    (dict(scheme="euler", dt=20.0), "[run] dt", "< 2 tau_v"),
     (dict(D={"xx": 1.0, "yy": 1.0, "xy": 2.0}), "[fluid] D", "eigenvalue -1"),
     (dict(D={"xx": -1.0}), "[fluid] D", "eigenvalue -1"),
     (dict(D={"qq": 1.0}), "[fluid] D", "unknown component 'qq'"),
@@ -69,6 +72,13 @@ def test_bad_field_is_named_with_reason(change, where, reason):
         SimulationConfig(**{**BASE, **change})
     assert str(e.value).startswith(where), str(e.value)
     assert reason in str(e.value), str(e.value)
+
+
+def test_replace_names_an_unknown_field():
+    cfg = SimulationConfig(**BASE)
+    with pytest.raises(ConfigError, match=r"^tau: unknown field"):
+        cfg.replace(tau=1.0)
+    assert cfg.replace(tau_v=5.0).tau_v == 5.0
 
 
 def test_config_error_is_a_value_error_and_exported():
