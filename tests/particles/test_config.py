@@ -66,6 +66,7 @@ def _csv(path, y, rows=None):
     (dict(core_bins=1), "[output] core_bins", ">= 2"),
     (dict(hist_width=0.0), "[output] hist_width", "> 0"),
     (dict(D_scale={"yy": -1.0}), "[fluid] D_scale", "must be >= 0"),
+    (dict(D_scale={"xy": 3.0}), "[fluid] D_scale", "not positive semi-definite"),   # D_xy^2 > D_xx D_yy
 ])
 def test_bad_field_is_named_with_reason(change, where, reason):
     with pytest.raises(ConfigError) as e:
