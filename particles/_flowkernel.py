@@ -12,22 +12,6 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, inline="always")
-def _find_interval(knots, y):
-    """Index i with knots[i] <= y < knots[i+1], clamped to [0, K-2] (bisection)."""
-    lo = 0
-    hi = knots.shape[0] - 2
-    if y >= knots[hi]:
-        return hi
-    while lo < hi:
-        mid = (lo + hi + 1) >> 1
-        if knots[mid] <= y:
-            lo = mid
-        else:
-            hi = mid - 1
-    return lo
-
-
 def make_lut(knots):
     """Look-up table for the interval search: (lut, inv_width).
 
