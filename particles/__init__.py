@@ -6,6 +6,8 @@ Public API (the contract of API.md)::
     res = particles.simulate(cfg)
     res.summary(); res.profiles; res.to_netcdf(path); particles.SimulationResult.from_netcdf(path)
     ens = particles.run_ensemble(cfg, n_ensembles, processes=1)
+    res.final_state.save(path); particles.State.load(path)       # the particle state, bit for bit
+    particles.simulate(cfg.replace(warmup=0.0), initial_state=res.final_state)   # continues the run
 
 Wall units throughout (length nu/u*, time nu/u*^2).
 """
@@ -15,7 +17,15 @@ from .results import EnsembleResult, SimulationResult
 from .simulate import run_ensemble, simulate
 
 __all__ = ["ConfigError", "SimulationConfig", "Flow", "SimulationResult", "EnsembleResult", "simulate",
-           "run_ensemble", "default_config_path"]
+           "run_ensemble", "default_config_path", "State"]
+
+
+def __getattr__(name):
+    if name == "State":  # particles.engine.State, imported on first use (the engine loads numba)
+        from .engine import State
+
+        return State
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def default_config_path():

@@ -25,7 +25,10 @@ Examples
 >>> s1.step, bool(min_gap_over_d(s1, p) >= 1.0)
 (10, True)
 """
+import dataclasses
+import json
 import math
+import os
 import threading
 import time
 from dataclasses import dataclass
@@ -45,7 +48,7 @@ Y_BOUNDARIES = {"walls": 0, "periodic": 1, "lees-edwards": 2}
 SCHEMES = ("exact", "euler")
 
 __all__ = ["EngineParams", "State", "Stepper", "initial_state", "advance", "min_gap_over_d",
-           "evaluate_flow", "uniform_tables"]
+           "evaluate_flow", "uniform_tables", "load_checkpoint"]
 
 
 def _positive(value, name):
@@ -157,7 +160,10 @@ def _frozen_array(a, name, n=None):
 
 @dataclass(frozen=True, slots=True)
 class State:
-    """Everything needed to resume a run exactly.
+    """Everything needed to resume a run exactly (with the same EngineParams and tables).
+
+    :meth:`save` / :meth:`load` write it to and read it from a netCDF file, bit for bit
+    (docs/particles.md, section 4).
 
     Parameters
     ----------
@@ -205,6 +211,154 @@ class State:
         for name, value in (("pos", pos), ("vel", vel), ("step", int(step)), ("le_offset", float(le_offset))):
             object.__setattr__(state, name, value)
         return state
+
+    def __reduce__(self):  # unpickled through the constructor: arrays read-only again
+        return (State, (self.pos, self.vel, self.step, self.le_offset))
+
+    # ------------------------------------------------------------------ files
+    def to_dataset(self, params=None, tables=None):
+        """The state as an xarray.Dataset (the layout of :meth:`save`)."""
+        import xarray as xr
+
+        from .results import _version
+
+        ds = xr.Dataset({
+            "pos": (("particle", "component"), np.array(self.pos), {"long_name": "particle position"}),
+            "vel": (("particle", "component"), np.array(self.vel), {"long_name": "particle velocity"}),
+            "step": ((), np.int64(self.step), {"long_name": "time steps done (counter of the random numbers)"}),
+            "le_offset": ((), np.float64(self.le_offset), {"long_name": "Lees-Edwards x shift of the image above"}),
+        })
+        ds.attrs = {"format": STATE_FORMAT, "ffs_version": _version("ffs")}
+        if params is not None:
+            if not isinstance(params, EngineParams):
+                raise ValueError(f"params must be an EngineParams, got {type(params).__name__}")
+            if self.le_offset >= params.lx:
+                raise ValueError(f"le_offset must lie in [0, lx = {params.lx}), got {self.le_offset}")
+            ds.attrs["params_json"] = json.dumps(dataclasses.asdict(params))
+        if tables is not None:
+            knots, coef = _check_tables(tables, params.ly if params is not None else None)
+            ds["table_knots"] = (("knot",), knots, {"long_name": "flow table knots (y)"})
+            ds["table_coef"] = (("interval", "table_field", "power"), coef,
+                                {"long_name": "flow table coefficients [U, D_xx, D_yy, D_zz, D_xy, D_xz, D_yz]"})
+        for name in ds.variables:
+            ds[name].encoding["_FillValue"] = None
+        return ds
+
+    def save(self, path, params=None, tables=None):
+        """Write the state to one netCDF-4 file (h5netcdf), atomically; returns the path.
+
+        pos and vel are stored as float64 (bit-exact), with step, le_offset and the ffs
+        version. Give ``params`` (EngineParams) and ``tables`` (the flow tables) to store what
+        else a bit-exact continuation needs; :func:`load_checkpoint` returns all three.
+        """
+        from .results import _atomic
+
+        ds = self.to_dataset(params, tables)
+        return _atomic(path, lambda tmp: ds.to_netcdf(tmp, mode="w", engine="h5netcdf"))
+
+    @classmethod
+    def from_dataset(cls, ds, source="the dataset"):
+        """A State from a Dataset of :meth:`to_dataset`'s layout; ValueError naming the variable
+        and ``source`` when something is missing or wrong."""
+        return _read_checkpoint(ds, source)[0]
+
+    @classmethod
+    def load(cls, path, params=None, tables=None, group=None):
+        """Read a state written by :meth:`save` (or the group ``final_state`` of a result file).
+
+        With ``params`` / ``tables``, those stored in the file (if any) must agree with them
+        (``threads`` excepted: it changes no number); otherwise a ValueError names the field.
+        """
+        state, saved, saved_tables = load_checkpoint(path, group=group)
+        where = repr(os.fspath(path))
+        if params is not None:
+            if not isinstance(params, EngineParams):
+                raise ValueError(f"params must be an EngineParams, got {type(params).__name__}")
+            if state.le_offset >= params.lx:
+                raise ValueError(f"{where}: le_offset = {state.le_offset} must lie in [0, lx = {params.lx})")
+            if saved is not None:
+                for f in dataclasses.fields(EngineParams):
+                    a, b = getattr(saved, f.name), getattr(params, f.name)
+                    if f.name != "threads" and a != b:
+                        raise ValueError(f"{where}: the state was made with {f.name} = {a!r}, not {b!r}: "
+                                         "it would not continue the same run")
+        if tables is not None and saved_tables is not None:
+            knots, coef = _check_tables(tables, None)
+            if not (np.array_equal(knots, saved_tables[0]) and np.array_equal(coef, saved_tables[1])):
+                raise ValueError(f"{where}: table_knots / table_coef differ from the tables given: "
+                                 "it would not continue the same run")
+        return state
+
+
+STATE_FORMAT = "ffs.State/1"
+
+
+def _read_checkpoint(ds, source):
+    def bad(name, reason):
+        return ValueError(f"{source}: variable {name!r} {reason}")
+
+    fmt = ds.attrs.get("format")
+    if fmt != STATE_FORMAT:
+        raise ValueError(f"{source} is not an ffs particle state (format {fmt!r}, expected {STATE_FORMAT!r})")
+    for name in ("pos", "vel", "step", "le_offset"):
+        if name not in ds.variables:
+            raise bad(name, "is missing")
+    arrays = {}
+    for name in ("pos", "vel"):
+        v = ds[name]
+        if v.dtype != np.float64:
+            raise bad(name, f"must be float64 (a bit-exact state), got {v.dtype}")
+        if v.ndim != 2 or v.shape[1] != 3:
+            raise bad(name, f"must have shape (N, 3), got {v.shape}")
+        arrays[name] = v.values
+        if not np.all(np.isfinite(arrays[name])):
+            raise bad(name, "holds values that are not finite")
+    if arrays["vel"].shape != arrays["pos"].shape:
+        raise bad("vel", f"must have the shape of pos {arrays['pos'].shape}, got {arrays['vel'].shape}")
+    step, off = ds["step"], ds["le_offset"]
+    if step.ndim != 0 or not np.issubdtype(step.dtype, np.integer) or int(step.values) < 0:
+        raise bad("step", f"must be an integer scalar >= 0, got {step.values!r} ({step.dtype})")
+    if off.ndim != 0 or off.dtype != np.float64 or not (math.isfinite(float(off.values)) and float(off.values) >= 0):
+        raise bad("le_offset", f"must be a finite float64 scalar >= 0, got {off.values!r} ({off.dtype})")
+    state = State(arrays["pos"], arrays["vel"], int(step.values), float(off.values))
+
+    params = None
+    if "params_json" in ds.attrs:
+        try:
+            params = EngineParams(**json.loads(ds.attrs["params_json"]))
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"{source}: attribute 'params_json' is not valid EngineParams: {err}") from None
+        if state.le_offset >= params.lx:
+            raise bad("le_offset", f"must lie in [0, lx = {params.lx}), got {state.le_offset}")
+    tables = None
+    if "table_knots" in ds.variables or "table_coef" in ds.variables:
+        for name in ("table_knots", "table_coef"):
+            if name not in ds.variables:
+                raise bad(name, "is missing (the other table variable is there)")
+        try:
+            tables = _check_tables((ds["table_knots"].values, ds["table_coef"].values),
+                                   params.ly if params is not None else None)
+        except ValueError as err:
+            raise ValueError(f"{source}: variables 'table_knots' / 'table_coef': {err}") from None
+    return state, params, tables
+
+
+def load_checkpoint(path, group=None):
+    """(state, params, tables) from a file of :meth:`State.save`; params and tables are None
+    when the file does not hold them. ``group``: the netCDF group (e.g. "final_state" of a
+    :class:`~particles.SimulationResult` file)."""
+    import xarray as xr
+
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"no particle state file {path!r}")
+    where = repr(path) if group is None else f"{path!r} (group {group!r})"
+    try:
+        with xr.open_dataset(path, engine="h5netcdf", group=group) as ds:
+            ds = ds.load()
+    except (OSError, ValueError, KeyError) as err:
+        raise ValueError(f"{where} is not a readable netCDF-4 particle state: {err}") from None
+    return _read_checkpoint(ds, where)
 
 
 def _check_tables(tables, ly):

@@ -1,8 +1,9 @@
 """Results of a simulation: profiles and histograms (xarray), summary, configuration, metadata.
 
 A :class:`SimulationResult` round-trips through one netCDF file (engine h5netcdf): the
-profiles are the root group, the histograms the group ``histograms``; the configuration is
-stored as TOML text and the summary and metadata as JSON text in root attributes. Files are
+profiles are the root group, the histograms the group ``histograms``, the final particle
+state (when kept) the group ``final_state`` (layout of :meth:`particles.engine.State.save`); the
+configuration is stored as TOML text and the summary and metadata as JSON text in root attributes. Files are
 written to a temporary name in the same folder and renamed, so that a file with the final
 name is always complete. :class:`EnsembleResult` holds several results from independent
 seeds and gives means and standard errors. Variable names are listed in
@@ -11,6 +12,8 @@ docs/configuration.md. Wall units throughout.
 from __future__ import annotations
 
 import copy
+import datetime
+import importlib.metadata
 import json
 import math
 import os
@@ -24,9 +27,20 @@ from .config import SimulationConfig
 __all__ = ["SimulationResult", "EnsembleResult", "SUMMARY_KEYS", "write_json"]
 
 FORMAT = "ffs.SimulationResult/1"
+#: netCDF group of a result file that holds the final particle state.
+STATE_GROUP = "final_state"
 #: The summary keys of the public contract (API.md); summary() may hold more.
 SUMMARY_KEYS = ("core_moments", "mean_velocity_core", "shear_rate_core", "collisions", "collision_times",
                 "particle_steps", "wall_seconds", "min_gap_over_d")
+
+
+def _version(dist):
+    """Installed version of a distribution ("unknown" when not installed); "ffs" gives the
+    package version (the source of ``ffs.__version__`` too)."""
+    try:
+        return importlib.metadata.version(dist)
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown"
 
 
 def _atomic(path, write):
@@ -70,9 +84,12 @@ class SimulationResult:
         Core velocity distributions pdf_vx, pdf_vy, pdf_vz, pdf_vr (own dimensions).
     metadata : dict
         ffs version, seed, wall time, date, library versions.
+    final_state : particles.engine.State or None
+        The particle state at the end of the run (None for files written without it):
+        ``simulate(cfg.replace(warmup=0.0), initial_state=res.final_state)`` continues the run.
     """
 
-    def __init__(self, config, profiles, histograms, summary, metadata):
+    def __init__(self, config, profiles, histograms, summary, metadata, final_state=None):
         if not isinstance(config, SimulationConfig):
             raise TypeError(f"config must be a SimulationConfig, got {type(config).__name__}")
         missing = [k for k in SUMMARY_KEYS if k not in summary]
@@ -83,6 +100,15 @@ class SimulationResult:
         self.histograms = histograms
         self._summary = copy.deepcopy(summary)
         self.metadata = dict(metadata)
+        if final_state is not None:
+            from .engine import State
+
+            if not isinstance(final_state, State):
+                raise TypeError(f"final_state must be a particles.engine.State, got {type(final_state).__name__}")
+            if final_state.n != config.n_particles:
+                raise ValueError(f"final_state has {final_state.n} particles, the configuration "
+                                 f"{config.n_particles}")
+        self.final_state = final_state
 
     def summary(self) -> dict:
         """Plain JSON-serialisable dict: the API.md keys and more (docs/configuration.md)."""
@@ -94,8 +120,9 @@ class SimulationResult:
                 f"core_moments={s['core_moments']}, wall_seconds={s['wall_seconds']:.3g})")
 
     # ------------------------------------------------------------------ files
-    def to_netcdf(self, path):
-        """Write one netCDF file (h5netcdf); returns the path."""
+    def to_netcdf(self, path, final_state=True):
+        """Write one netCDF file (h5netcdf); returns the path. ``final_state=False`` leaves the
+        final particle state (6 float64 per particle) out of the file."""
         root = self.profiles.copy()
         root.attrs = {
             "format": FORMAT,
@@ -103,10 +130,13 @@ class SimulationResult:
             "summary_json": json.dumps(self._summary, allow_nan=False),
             "metadata_json": json.dumps(self.metadata),
         }
+        state = self.final_state.to_dataset() if final_state and self.final_state is not None else None
 
         def write(tmp):
             root.to_netcdf(tmp, mode="w", engine="h5netcdf")
             self.histograms.to_netcdf(tmp, mode="a", engine="h5netcdf", group="histograms")
+            if state is not None:
+                state.to_netcdf(tmp, mode="a", engine="h5netcdf", group=STATE_GROUP)
         return _atomic(path, write)
 
     @classmethod
@@ -121,7 +151,20 @@ class SimulationResult:
             hist = ds.load()
         root.attrs = {}
         config = SimulationConfig.from_toml(attrs["config_toml"])
-        return cls(config, root, hist, json.loads(attrs["summary_json"]), json.loads(attrs["metadata_json"]))
+        state = None
+        if _has_group(path, STATE_GROUP):  # files written before the state was kept have none
+            from .engine import load_checkpoint
+
+            state = load_checkpoint(path, group=STATE_GROUP)[0]
+        return cls(config, root, hist, json.loads(attrs["summary_json"]), json.loads(attrs["metadata_json"]),
+                   final_state=state)
+
+
+def _has_group(path, name):
+    import h5netcdf
+
+    with h5netcdf.File(os.fspath(path), "r") as f:
+        return name in f.groups
 
 
 def _flatten(d, prefix=""):
@@ -188,10 +231,15 @@ class EnsembleResult:
                 "mean": _unflatten(mean), "sem": _unflatten(sem)}
 
     def to_netcdf(self, path):
-        """One file with the mean profiles (root) and their standard errors (group 'sem')."""
+        """One file with the mean profiles (root) and their standard errors (group 'sem');
+        root attributes format, summary_json, config_toml (first member) and metadata_json
+        (ffs version, seeds, the members' ffs versions, UTC date)."""
         mean, sem = self.profiles_mean, self.profiles_sem
+        metadata = {"ffs_version": _version("ffs"), "seeds": [r.config.seed for r in self.results],
+                    "member_ffs_versions": [r.metadata.get("ffs_version") for r in self.results],
+                    "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
         mean.attrs = {"format": "ffs.EnsembleResult/1", "summary_json": json.dumps(self.summary(), allow_nan=False),
-                      "config_toml": self.results[0].config.to_toml()}
+                      "config_toml": self.results[0].config.to_toml(), "metadata_json": json.dumps(metadata)}
 
         def write(tmp):
             mean.to_netcdf(tmp, mode="w", engine="h5netcdf")

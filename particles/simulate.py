@@ -10,12 +10,15 @@
    that set the histogram ranges (the initial state is used when there is no warm-up);
 2. sampling of ``sample_steps`` steps, a snapshot after every chunk, collisions counted.
 
+``initial_state=`` starts from a given State (e.g. ``res.final_state``) instead of placing the
+particles (its step counter goes on); with ``warmup = 0`` sampling starts at once, and the
+trajectory is bit for bit that of one longer run.
+
 Definitions of every output are in docs/configuration.md. Wall units throughout.
 """
 from __future__ import annotations
 
 import datetime
-import importlib.metadata
 import math
 import platform
 import sys
@@ -25,7 +28,7 @@ import numpy as np
 import xarray as xr
 
 from .config import ConfigError, SimulationConfig
-from .results import EnsembleResult, SimulationResult
+from .results import EnsembleResult, SimulationResult, _version
 from .sampling import MOMENT_KEYS, BinnedMoments, CoreHistograms
 
 __all__ = ["simulate", "run_ensemble", "run_members", "ensemble_configs", "engine_params"]
@@ -50,13 +53,20 @@ def engine_params(cfg: SimulationConfig):
         scheme=cfg.scheme, seed=cfg.seed, threads=cfg.threads)
 
 
+#: Seconds before the default progress bar first shows (short runs show none).
+PROGRESS_DELAY = 2.0
+
+
 def _progress_bar(total, progress, desc):
+    """tqdm bar on stderr: by default (progress=None) only on a terminal and only once the run
+    has lasted PROGRESS_DELAY seconds; progress=True shows it at once, False never."""
     enabled = sys.stderr.isatty() if progress is None else bool(progress)
     if not enabled:
         return None
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=desc, unit="step", leave=False, dynamic_ncols=True)
+    return tqdm(total=total, desc=desc, unit="step", leave=False, dynamic_ncols=True,
+                delay=PROGRESS_DELAY if progress is None else 0.0)
 
 
 def _chunks(nsteps, every):
@@ -78,19 +88,28 @@ def _finite_or_none(x):
     return x if math.isfinite(x) else None
 
 
-def simulate(cfg: SimulationConfig, progress=None) -> SimulationResult:
+def simulate(cfg: SimulationConfig, progress=None, initial_state=None) -> SimulationResult:
     """Run warm-up then sampling for one configuration.
 
     Parameters
     ----------
     cfg : SimulationConfig
     progress : bool, optional
-        Show a tqdm progress bar; by default only when stderr is a terminal.
+        Show a tqdm progress bar; by default only when stderr is a terminal, and only after
+        the run has lasted PROGRESS_DELAY (2) seconds.
+    initial_state : particles.engine.State, optional
+        Start from this state (its step counter and Lees-Edwards offset go on) instead of
+        random placement, e.g. ``res.final_state`` of an earlier run or ``State.load(path)``.
+        The warm-up of ``cfg.warmup`` is still run (the trajectory goes on bit for bit
+        either way, with the same seed and flow): give ``cfg.replace(warmup=0.0)`` to sample
+        at once (the pilot of the histogram ranges is then the given state). It must have
+        ``cfg.n_particles`` particles, inside the box, without overlap when collisions are on.
 
     Returns
     -------
     SimulationResult
-        Profiles, core histograms and summary() as defined in docs/configuration.md.
+        Profiles, core histograms and summary() as defined in docs/configuration.md;
+        ``final_state`` the State at the end.
 
     Examples
     --------
@@ -108,10 +127,14 @@ def simulate(cfg: SimulationConfig, progress=None) -> SimulationResult:
     flow = cfg.flow
     tables = flow.tables()
     n = cfg.n_particles
-    try:
-        state = eng.initial_state(params, tables, n)
-    except ValueError as err:
-        raise ConfigError(f"[particles] {'n' if cfg.n is not None else 'volume_fraction'}: {err}") from None
+    if initial_state is not None:
+        state = _check_initial_state(initial_state, cfg, params)
+    else:
+        try:
+            state = eng.initial_state(params, tables, n)
+        except ValueError as err:
+            raise ConfigError(f"[particles] {'n' if cfg.n is not None else 'volume_fraction'}: {err}") from None
+    first_step = state.step
 
     n_warm, n_samp, every = cfg.warmup_steps, cfg.sample_steps, cfg.sample_every
     core_lo, core_hi = cfg.core
@@ -165,7 +188,35 @@ def simulate(cfg: SimulationConfig, progress=None) -> SimulationResult:
     summary = _summary(cfg, core, hist, counts, n_samp, min_gap, wall, step_seconds, n * (n_warm + n_samp),
                        n_snap)
     metadata = _metadata(cfg, wall)
-    return SimulationResult(cfg, profiles, histograms, summary, metadata)
+    metadata["initial_step"] = first_step   # > 0: continued from a given state
+    metadata["resumed"] = initial_state is not None
+    return SimulationResult(cfg, profiles, histograms, summary, metadata, final_state=state)
+
+
+def _check_initial_state(state, cfg, params):
+    """The state simulate() was given, checked against the configuration (ValueError naming
+    initial_state and the reason)."""
+    eng = _engine()
+    if not isinstance(state, eng.State):
+        raise ValueError(f"initial_state must be a particles.engine.State, got {type(state).__name__}")
+    if state.n != cfg.n_particles:
+        raise ValueError(f"initial_state has {state.n} particles, the configuration {cfg.n_particles}")
+    x, y, z = state.pos.T
+    lo, hi = (0.5 * cfg.diameter, cfg.ly - 0.5 * cfg.diameter) if cfg.y_boundary == "walls" else (0.0, cfg.ly)
+    for name, v, a, b, closed in (("x", x, 0.0, cfg.lx, False), ("y", y, lo, hi, cfg.y_boundary == "walls"),
+                                  ("z", z, 0.0, cfg.lz, False)):
+        inside = (v >= a) & ((v <= b) if closed else (v < b))
+        if not inside.all():
+            i = int(np.argmin(inside))
+            raise ValueError(f"initial_state: particle {i} has {name} = {float(v[i])!r}, outside "
+                             f"[{a}, {b}{']' if closed else ')'} of this box")
+    if state.le_offset >= cfg.lx:
+        raise ValueError(f"initial_state: le_offset = {state.le_offset} must lie in [0, lx = {cfg.lx})")
+    if cfg.collisions:
+        gap = eng.min_gap_over_d(state, params)
+        if gap < 1.0 - 1e-9:
+            raise ValueError(f"initial_state: spheres overlap (smallest centre distance / d = {gap:.6g})")
+    return state
 
 
 def _reference(pilot, cfg):
@@ -280,13 +331,6 @@ def _summary(cfg, core, hist, counts, n_samp, min_gap, wall, step_seconds, parti
         "step_seconds": float(step_seconds),
         "particle_steps_per_second": particle_steps / step_seconds if step_seconds > 0 else None,
     }
-
-
-def _version(dist):
-    try:
-        return importlib.metadata.version(dist)
-    except importlib.metadata.PackageNotFoundError:
-        return "unknown"
 
 
 def _metadata(cfg, wall):

@@ -1,4 +1,5 @@
 """SimulationResult / EnsembleResult: netCDF round trip, atomic writes, summary copies."""
+import importlib.metadata
 import json
 import os
 
@@ -28,6 +29,27 @@ def test_netcdf_round_trip_is_identical(result, tmp_path):
     assert back.config == result.config
     assert back.metadata == result.metadata
     assert os.listdir(tmp_path) == ["r.nc"]  # no temporary file left behind
+
+
+def test_final_state_round_trips_bit_for_bit(result, tmp_path):
+    from particles.engine import State
+
+    s = result.final_state
+    cfg = result.config
+    assert s.n == cfg.n_particles and s.step == cfg.warmup_steps + cfg.sample_steps
+    back = SimulationResult.from_netcdf(result.to_netcdf(tmp_path / "r.nc")).final_state
+    assert np.array_equal(back.pos, s.pos) and np.array_equal(back.vel, s.vel)
+    assert back.step == s.step and back.le_offset == s.le_offset
+    direct = State.load(tmp_path / "r.nc", group="final_state")  # the group is a State file
+    assert np.array_equal(direct.vel, s.vel)
+
+
+def test_files_without_final_state_still_read(result, tmp_path):
+    # as written before the state was kept (or with final_state=False): no group, no state
+    back = SimulationResult.from_netcdf(result.to_netcdf(tmp_path / "r.nc", final_state=False))
+    assert back.final_state is None
+    xr.testing.assert_identical(back.profiles, result.profiles)
+    assert back.summary() == result.summary()
 
 
 def test_failed_write_leaves_nothing(result, tmp_path, monkeypatch):
@@ -70,10 +92,14 @@ def test_ensemble_file(result, tmp_path):
     with xr.open_dataset(path, engine="h5netcdf") as ds:
         np.testing.assert_allclose(ds.counts.values, ens.profiles_mean.counts.values)
         s = json.loads(ds.attrs["summary_json"])
+        meta = json.loads(ds.attrs["metadata_json"])
     with xr.open_dataset(path, engine="h5netcdf", group="sem") as sem:
         a, b = result.profiles.moment_xx.values, other.profiles.moment_xx.values
         np.testing.assert_allclose(sem.moment_xx.values, np.abs(a - b) / 2, rtol=1e-12)  # std/sqrt(2) of two
     assert s["n_ensembles"] == 2 and s["seeds"] == [9, 10]
+    version = importlib.metadata.version("ffs")  # the source of ffs.__version__ and of the metadata
+    assert meta["ffs_version"] == version and meta["member_ffs_versions"] == [version, version]
+    assert meta["seeds"] == [9, 10]
 
 
 def test_atomic_files_get_the_usual_mode(tmp_path):

@@ -4,6 +4,7 @@ Statistical tolerances are in standard errors from batch means over the 10 time 
 the sampling period (each block >= 20 tau_v, so the blocks are independent); with 9
 degrees of freedom |t| > 4.5 has probability 1.5e-3 per component.
 """
+import importlib.metadata
 import json
 
 import numpy as np
@@ -113,7 +114,9 @@ def test_summary_keys_and_json(couette_walls):
     assert s["collision_times"]["particle_wall"] == pytest.approx(cfg.n_particles * T / n_pw, rel=1e-12)
     if n_pp:
         assert s["collision_times"]["particle_particle"] == pytest.approx(cfg.n_particles * T / (2 * n_pp), rel=1e-12)
-    assert couette_walls.metadata["seed"] == 3 and couette_walls.metadata["ffs_version"]
+    assert couette_walls.metadata["seed"] == 3
+    # the metadata's source is the installed distribution, as for ffs.__version__
+    assert couette_walls.metadata["ffs_version"] == importlib.metadata.version("ffs")
 
 
 def test_same_seed_same_result_other_seed_differs():
@@ -185,3 +188,63 @@ def test_progress_bar_when_asked(capsys):
     assert "step" in capsys.readouterr().err  # tqdm's unit
     particles.simulate(cfg, progress=False)
     assert capsys.readouterr().err == ""
+
+
+def _small_walls(**kw):
+    return SimulationConfig(lx=15.0, ly=12.0, lz=15.0, n=80, diameter=1.0, tau_v=2.0, shear_rate=0.2,
+                            D={"xx": 0.3, "yy": 0.1, "zz": 0.1, "xy": -0.05}, dt=0.2, seed=9, **kw)
+
+
+@pytest.mark.parametrize("ybc", ["walls", "lees-edwards"])
+def test_continued_run_ends_in_the_state_of_one_run(ybc):
+    # 10 warm-up + 20 sampling steps at once, against 10 + 10 and then 10 more from the final state
+    whole = particles.simulate(_small_walls(warmup=2.0, sample=4.0, y_boundary=ybc), progress=False)
+    first = particles.simulate(_small_walls(warmup=2.0, sample=2.0, y_boundary=ybc), progress=False)
+    cont_cfg = _small_walls(warmup=0.0, sample=2.0, y_boundary=ybc)
+    cont = particles.simulate(cont_cfg, progress=False, initial_state=first.final_state)
+    a, b = whole.final_state, cont.final_state
+    assert np.array_equal(a.pos, b.pos) and np.array_equal(a.vel, b.vel)
+    assert a.step == b.step == 30 and a.le_offset == b.le_offset
+    if ybc == "lees-edwards":
+        assert a.le_offset > 0
+    assert cont.metadata["initial_step"] == 20 and cont.metadata["resumed"] is True
+    assert whole.metadata["initial_step"] == 0 and whole.metadata["resumed"] is False
+    assert cont.summary()["particle_steps"] == 80 * 10   # this call's steps
+    assert whole.summary()["collisions"]["particle_particle"] > 0
+
+
+def test_bad_initial_state_is_refused_before_the_run():
+    from particles.engine import State
+
+    cfg = _small_walls(warmup=0.0, sample=1.0)
+    pos = np.random.default_rng(0).uniform(1.0, 11.0, (80, 3))
+    with pytest.raises(ValueError, match="initial_state must be"):
+        particles.simulate(cfg, progress=False, initial_state=pos)
+    with pytest.raises(ValueError, match="initial_state has 79 particles"):
+        particles.simulate(cfg, progress=False, initial_state=State(pos[:79], np.zeros((79, 3))))
+    out = pos.copy()
+    out[5, 1] = 0.2  # below the wall contact y = d/2
+    with pytest.raises(ValueError, match="particle 5 has y = 0.2"):
+        particles.simulate(cfg, progress=False, initial_state=State(out, np.zeros((80, 3))))
+    both = pos.copy()
+    both[1] = both[0] + [0.5, 0.0, 0.0]
+    with pytest.raises(ValueError, match="overlap"):
+        particles.simulate(cfg, progress=False, initial_state=State(both, np.zeros((80, 3))))
+
+
+def test_default_progress_bar_waits_before_showing(monkeypatch):
+    sim = importlib.import_module("particles.simulate")  # the package's name 'simulate' is the function
+
+    monkeypatch.setattr(sim.sys.stderr, "isatty", lambda: True, raising=False)
+    bar = sim._progress_bar(10, None, "x")
+    try:
+        assert bar.delay == sim.PROGRESS_DELAY >= 2.0   # short runs show no bar
+    finally:
+        bar.close()
+    bar = sim._progress_bar(10, True, "x")              # asked for: at once
+    try:
+        assert bar.delay == 0
+    finally:
+        bar.close()
+    monkeypatch.setattr(sim.sys.stderr, "isatty", lambda: False, raising=False)
+    assert sim._progress_bar(10, None, "x") is None      # not a terminal: none
