@@ -26,6 +26,9 @@ from dataclasses import dataclass
 from . import __version__
 from .cases import case_config, case_stem, expand_cases
 
+#: Seconds before the default progress bar first shows (as particles.simulate.PROGRESS_DELAY).
+PROGRESS_DELAY = 2.0
+
 __all__ = ["Task", "SweepError", "config_hash", "plan_sweep", "run_sweep", "stored_hash", "register"]
 
 
@@ -158,7 +161,7 @@ def run_sweep(cases, out_dir, processes=1, ensembles=1, progress=None, force=Fal
         from tqdm import tqdm
 
         bar = tqdm(total=sum(t.cost for t in todo), desc=f"ffs sweep ({len(todo)} runs)", unit="pstep",
-                   unit_scale=True, dynamic_ncols=True)
+                   unit_scale=True, dynamic_ncols=True, delay=PROGRESS_DELAY if progress is None else 0.0)
     failures = {}
 
     def done(task, err=None):

@@ -57,7 +57,7 @@ def engine_params(cfg: SimulationConfig):
 PROGRESS_DELAY = 2.0
 
 
-def _progress_bar(total, progress, desc):
+def _progress_bar(total, progress, desc, unit="step"):
     """tqdm bar on stderr: by default (progress=None) only on a terminal and only once the run
     has lasted PROGRESS_DELAY seconds; progress=True shows it at once, False never."""
     enabled = sys.stderr.isatty() if progress is None else bool(progress)
@@ -65,7 +65,7 @@ def _progress_bar(total, progress, desc):
         return None
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=desc, unit="step", leave=False, dynamic_ncols=True,
+    return tqdm(total=total, desc=desc, unit=unit, leave=False, dynamic_ncols=True,
                 delay=PROGRESS_DELAY if progress is None else 0.0)
 
 
@@ -373,7 +373,7 @@ def run_members(configs, processes: int = 1, progress=None, on_result=None) -> l
             raise TypeError(f"configs must hold SimulationConfig objects, got {type(c).__name__}")
     if isinstance(processes, bool) or not isinstance(processes, int) or processes < 1:
         raise ValueError(f"processes must be an integer >= 1, got {processes!r}")
-    bar = _progress_bar(len(configs), progress, "ffs members")
+    bar = _progress_bar(len(configs), progress, "ffs members", unit="run")
     results = [None] * len(configs)
 
     def done(i, r):
