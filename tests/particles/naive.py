@@ -121,18 +121,40 @@ def psd_factor(D):
     return V * np.sqrt(np.clip(w, 0.0, None))
 
 
+def psd_lower_factor(D, rtol=1e-12):
+    """The lower-triangular L with L L^T = D for symmetric PSD D, zero pivots -> zero columns.
+
+    Outer-product Cholesky: column j is S[:, j] / sqrt(S[j, j]) of the Schur complement S
+    left by columns 0..j-1, which is then updated by S -= l l^T; a pivot S[j, j] <=
+    rtol * max(D_ii) (a zero up to round-off) leaves column j zero and S unchanged. This
+    is the convention of the engine (docs/particles.md, notes on eq. 2.11), so the same zeta
+    gives the same force for singular D too (D_xx = 0 of fig. 21, D_yy = D_zz = 0 of
+    section 5).
+    """
+    S = np.array(D, dtype=float)
+    n = S.shape[0]
+    tol = rtol * max(float(np.max(np.diag(S))), 0.0)
+    L = np.zeros((n, n))
+    for j in range(n):
+        if S[j, j] > tol:
+            L[j:, j] = S[j:, j] / math.sqrt(S[j, j])
+            S[j:, j:] -= np.outer(L[j:, j], L[j:, j])
+    return L
+
+
 def kick(pos, vel, knots, coef, c_decay, c_noise, seed, step):
     """The step's kick with explicit matrices: v <- U + c_decay (v - U) + c_noise L zeta.
 
-    L is any factor of D; the lower Cholesky factor is used so that the same zeta gives
-    the same velocity (computed here by NumPy's Cholesky on D + tiny ridge where needed).
+    L is any factor of D; the lower-triangular one with zero columns at zero pivots
+    (:func:`psd_lower_factor`, the engine's convention) is used so that the same zeta gives
+    the same velocity for any symmetric PSD D, singular ones included.
     """
     out = vel.copy()
     vals = eval_flow(knots, coef, pos[:, 1])
     for i in range(len(pos)):
         u, dxx, dyy, dzz, dxy, dxz, dyz = vals[i]
         D = np.array([[dxx, dxy, dxz], [dxy, dyy, dyz], [dxz, dyz, dzz]])
-        L = np.linalg.cholesky(D)
+        L = psd_lower_factor(D)
         z = np.array(gauss4(seed, i, step, 0)[:3])
         U = np.array([u, 0.0, 0.0])
         out[i] = U + c_decay * (vel[i] - U) + c_noise * (L @ z)

@@ -137,7 +137,29 @@ def test_hard_sphere_gas_1e5_collisions():
     assert gap >= 1 - 1e-9
 
 
-def test_walls_keep_particles_inside_and_reflect_specularly():
+def _bounce_times(y0, vy, a, b, e, count=200):
+    """The first bounce times of a free path between walls y = a, b with wall restitution e:
+    t_k = t_1 + (b - a) / |v_y| sum_{j<k} e^-j (the speed after k bounces is e^k |v_y|)."""
+    t1 = ((a - y0) if vy < 0 else (b - y0)) / vy
+    return t1 + (b - a) / abs(vy) * np.concatenate([[0.0], np.cumsum(e ** -np.arange(1.0, count))])
+
+
+def _wall_path(y0, vy, t, a, b, e):
+    """Closed-form (y, v_y, bounces) at the times t of that path; bounces alternate between
+    the wall first met and the other."""
+    t = np.asarray(t, dtype=float)
+    if vy == 0:
+        return np.full_like(t, y0), np.zeros_like(t), np.zeros(t.shape, dtype=int)
+    tk = _bounce_times(y0, vy, a, b, e)
+    k = np.searchsorted(tk, t, side="right")                   # bounces up to t
+    tlast = np.where(k > 0, tk[np.maximum(k - 1, 0)], 0.0)
+    at_a = (vy < 0) == (k % 2 == 1)                            # last wall touched is y = a
+    start = np.where(k == 0, y0, np.where(at_a, a, b))
+    v = vy * (-e) ** k
+    return start + v * (t - tlast), v, k
+
+
+def test_single_sphere_reflects_specularly():
     p = EngineParams(lx=30.0, ly=8.0, lz=30.0, diameter=1.0, tau_v=1e300, dt=0.5, restitution=1.0,
                      wall_restitution=0.6)
     tab = uniform_tables(p.ly, 0.0, np.zeros((3, 3)))
@@ -147,7 +169,63 @@ def test_walls_keep_particles_inside_and_reflect_specularly():
     assert c.tolist() == [0, 1]
     np.testing.assert_allclose(s1.vel, [[0.3, 1.2, 0.1]], rtol=1e-15)       # v_y -> -0.6 v_y only
     np.testing.assert_allclose(s1.pos, [[1.15, 0.5 + 1.2 * 0.25, 2.05]], rtol=1e-14)
-    # many spheres with forcing and collisions never leave [d/2, ly - d/2]
+
+
+@pytest.mark.parametrize("e_w", [1.0, 0.6])
+def test_wall_bounces_follow_closed_form_paths(e_w):
+    """Free spheres (no drag, no force: tau_v -> inf, D = 0) that never meet (z lanes 3.5 d
+    apart, one common v_z) bounce between the walls y = d/2, ly - d/2: after every step
+    y equals the closed-form path of _wall_path (the triangle wave y0 + v_y t folded into
+    [d/2, ly - d/2] for e_w = 1), v_y = (-e_w)^k v_y0 after k bounces, v_x and v_z are
+    unchanged, and the engine counts the bounces of each step. The end-of-step clamp into
+    [d/2, ly - d/2] hides nothing: a missed or mis-timed bounce moves y off the path.
+    Walls put no bound on |v_y| dt, so the fastest sphere crosses the channel 3 times a step."""
+    p = EngineParams(lx=30.0, ly=8.0, lz=30.0, diameter=1.0, tau_v=1e300, dt=0.5, wall_restitution=e_w)
+    tab = uniform_tables(p.ly, 0.0, np.zeros((3, 3)))
+    a, b = 0.5, 7.5
+    vy = np.array([0.0, -0.37, -1.1, 2.93, -6.4, 15.7, -40.1, 1e-3])
+    n = len(vy)
+    y0 = np.array([4.0, 1.3, 6.9, 0.51, 3.3, 7.2, 2.2, 7.4993])
+    vx = np.array([0.3, -0.5, 1.1, 0.0, -2.0, 0.7, 0.05, -0.9])
+    pos0 = np.column_stack([np.linspace(1.0, 20.0, n), y0, 1.0 + 3.5 * np.arange(n)])
+    vel0 = np.column_stack([vx, vy, np.full(n, 0.13)])
+    nsteps = 12
+    t = p.dt * np.arange(1, nsteps + 1)
+    ref = [_wall_path(y0[i], vy[i], t, a, b, e_w) for i in range(n)]
+    Y = np.array([r[0] for r in ref]).T              # (steps, particles)
+    VY = np.array([r[1] for r in ref]).T
+    K = np.array([r[2] for r in ref]).T
+    assert np.diff(K, axis=0, prepend=0).max() >= 2 and K[-1, -1] == 1   # 2+ bounces in a step
+    # no bounce within 1e-6 of a step's end, so the count of each step is well defined
+    tb = np.concatenate([_bounce_times(y0[i], vy[i], a, b, e_w) for i in range(n) if vy[i] != 0])
+    tb = tb[tb <= t[-1]]
+    assert np.abs(tb / p.dt - np.round(tb / p.dt)).min() * p.dt > 1e-6
+    if e_w == 1.0:                                   # triangle wave
+        u = np.mod(y0 - a + np.outer(t, vy), 2 * (b - a))
+        np.testing.assert_allclose(Y, a + np.minimum(u, 2 * (b - a) - u), rtol=1e-12)
+    s = State(pos0, vel0)
+    walls = []
+    for k in range(nsteps):
+        s, c = advance(s, p, tab, 1)
+        assert c[0] == 0
+        walls.append(int(c[1]))
+        np.testing.assert_allclose(s.pos[:, 1], Y[k], rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(s.vel[:, 1], VY[k], rtol=1e-13, atol=0)
+        np.testing.assert_array_equal(s.vel[:, [0, 2]], vel0[:, [0, 2]])
+        dx = np.abs(s.pos[:, [0, 2]] - (pos0[:, [0, 2]] + t[k] * vel0[:, [0, 2]]) % [p.lx, p.lz])
+        assert np.minimum(dx, np.abs(dx - [p.lx, p.lz])).max() < 1e-12
+    np.testing.assert_array_equal(walls, np.diff(np.concatenate([[0], K.sum(1)])))
+    # one call of nsteps (one collision window over several steps) gives the same
+    s12, c12 = advance(State(pos0, vel0), p, tab, nsteps)
+    assert c12.tolist() == [0, K[-1].sum()]
+    np.testing.assert_array_equal(s12.pos, s.pos)
+    np.testing.assert_array_equal(s12.vel, s.vel)
+
+
+def test_forced_spheres_in_a_channel_never_overlap():
+    """Many spheres with forcing and collisions: no overlap, walls met. (That y stays in
+    [d/2, ly - d/2] is enforced by the end-of-step clamp; the bounces themselves are
+    checked by the closed-form paths above and by the brute-force twin.)"""
     p = EngineParams(lx=30.0, ly=8.0, lz=30.0, diameter=1.0, tau_v=5.0, dt=0.5)
     tab = uniform_tables(p.ly, 0.0, np.diag([0.5, 0.5, 0.5]))
     s = initial_state(p, tab, 300)

@@ -118,3 +118,42 @@ def test_kick_kernel_matches_twin(scheme):
     got = vel.copy()
     _kick_steps_serial(pos, got, knots, coef, *make_lut(knots), c_decay, c_noise, 11, 5, 1)
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-13)
+
+
+_A = np.array([1.2, -0.7, 0.4])
+_PAPER = dict(zip(("xx", "yy", "zz", "xy"), np.array([210.34, 4.46, 31.51, -17.40]) / 50.0 ** 2))
+
+
+@pytest.mark.parametrize("scheme", ["exact", "euler"])
+@pytest.mark.parametrize("D", [
+    _PAPER,                                                     # section 3.1, fig. 3
+    dict(xx=0.0, yy=0.5, zz=0.3, yz=0.1),                       # D_xx = 0 (fig. 21)
+    dict(xx=0.8),                                               # D_yy = D_zz = 0 (section 5)
+    dict(zip(("xx", "yy", "zz", "xy", "xz", "yz"), np.outer(_A, _A)[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]])),
+], ids=["paper", "Dxx0", "Dyy0Dzz0", "rank1"])
+def test_kick_kernel_matches_twin_for_singular_D(D, scheme):
+    """Uniform flows (Flow.uniform, with shear) whose D is PSD and possibly singular: the
+    kernel equals the twin (its own outer-product factor) to round-off, with no NaN."""
+    from particles.flow import Flow
+    knots, coef = Flow.uniform(10.0, shear_rate=0.3, D=D).tables()
+    Dm = _sym([D.get(k, 0.0) for k in ("xx", "yy", "zz", "xy", "xz", "yz")])
+    # the twin's factor itself: lower triangular, L L^T = D = the eigen factor's product
+    L = naive.psd_lower_factor(Dm)
+    E = naive.psd_factor(Dm)
+    assert np.all(np.triu(L, 1) == 0)
+    np.testing.assert_allclose(L @ L.T, Dm, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(L @ L.T, E @ E.T, rtol=0, atol=1e-14)
+    rng = np.random.default_rng(3)
+    pos = rng.uniform(0, 10, size=(30, 3))
+    vel = rng.normal(size=(30, 3))
+    c_decay, c_noise = scheme_constants(scheme, 0.7, 3.0)
+    want = naive.kick(pos, vel, knots, coef, c_decay, c_noise, 11, 5)
+    got = vel.copy()
+    _kick_steps_serial(pos, got, knots, coef, *make_lut(knots), c_decay, c_noise, 11, 5, 1)
+    assert np.all(np.isfinite(got))
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-13)
+    # components with zero diffusion only decay toward the mean (closed form, no noise)
+    U = 0.3 * (pos[:, 1] - 5.0)
+    mean = np.column_stack([U + c_decay * (vel[:, 0] - U), c_decay * vel[:, 1:]])
+    quiet = np.diag(Dm) == 0
+    np.testing.assert_allclose(got[:, quiet], mean[:, quiet], rtol=1e-14, atol=1e-14)
