@@ -124,8 +124,8 @@ def _hard_sphere_gas(n_steps, chunk):
 def test_hard_sphere_gas_conserves_momentum_energy_no_overlap():
     dP, dE, counts, gap = _hard_sphere_gas(400, 50)
     assert counts[0] > 15000 and counts[1] == 0
-    # round-off: ~sqrt(collisions) * 1e-16 relative per collision
-    assert dP < 1e-10 and dE < 1e-11
+    # round-off: ~sqrt(collisions) * 1e-16 relative (measured 2.4e-14 and 1.0e-14)
+    assert dP < 1e-12 and dE < 1e-12
     assert gap >= 1 - 1e-9
 
 
@@ -133,7 +133,7 @@ def test_hard_sphere_gas_1e5_collisions():
     """Issue 4, check 3: over 1e5 collisions (about 3 s)."""
     dP, dE, counts, gap = _hard_sphere_gas(2400, 100)
     assert counts[0] > 100_000
-    assert dP < 1e-9 and dE < 1e-10
+    assert dP < 1e-12 and dE < 1e-12    # sqrt(1.1e5) * 1e-16 = 3e-14 (measured 4.2e-14 and 6.0e-14)
     assert gap >= 1 - 1e-9
 
 
