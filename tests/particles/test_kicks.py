@@ -107,16 +107,23 @@ def test_flow_kernel_matches_twin_and_scipy():
     np.testing.assert_array_equal(D, np.swapaxes(D, 1, 2))
 
 
-@pytest.mark.parametrize("scheme", ["exact", "euler"])
-def test_kick_kernel_matches_twin(scheme):
-    knots, coef, _ = _tables()
-    rng = np.random.default_rng(2)
-    pos = rng.uniform(0, 10, size=(20, 3))
-    vel = rng.normal(size=(20, 3))
+def _kernel_and_twin(knots, coef, scheme, n, seed):
+    """One kick (dt = 0.7, tau_v = 3) of n random particles by the kernel and by the twin:
+    (kernel, twin, pos, vel, c_decay)."""
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(0, 10, size=(n, 3))
+    vel = rng.normal(size=(n, 3))
     c_decay, c_noise = scheme_constants(scheme, 0.7, 3.0)
     want = naive.kick(pos, vel, knots, coef, c_decay, c_noise, 11, 5)
     got = vel.copy()
     _kick_steps_serial(pos, got, knots, coef, *make_lut(knots), c_decay, c_noise, 11, 5, 1)
+    return got, want, pos, vel, c_decay
+
+
+@pytest.mark.parametrize("scheme", ["exact", "euler"])
+def test_kick_kernel_matches_twin(scheme):
+    knots, coef, _ = _tables()
+    got, want, *_ = _kernel_and_twin(knots, coef, scheme, 20, 2)
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-13)
 
 
@@ -143,13 +150,7 @@ def test_kick_kernel_matches_twin_for_singular_D(D, scheme):
     assert np.all(np.triu(L, 1) == 0)
     np.testing.assert_allclose(L @ L.T, Dm, rtol=0, atol=1e-14)
     np.testing.assert_allclose(L @ L.T, E @ E.T, rtol=0, atol=1e-14)
-    rng = np.random.default_rng(3)
-    pos = rng.uniform(0, 10, size=(30, 3))
-    vel = rng.normal(size=(30, 3))
-    c_decay, c_noise = scheme_constants(scheme, 0.7, 3.0)
-    want = naive.kick(pos, vel, knots, coef, c_decay, c_noise, 11, 5)
-    got = vel.copy()
-    _kick_steps_serial(pos, got, knots, coef, *make_lut(knots), c_decay, c_noise, 11, 5, 1)
+    got, want, pos, vel, c_decay = _kernel_and_twin(knots, coef, scheme, 30, 3)
     assert np.all(np.isfinite(got))
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-13)
     # components with zero diffusion only decay toward the mean (closed form, no noise)
