@@ -13,6 +13,7 @@ Wall units throughout (length nu/u*, time nu/u*^2, velocity u*).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import os
@@ -372,11 +373,7 @@ class SimulationConfig:
 
     def replace(self, **changes) -> "SimulationConfig":
         """A copy with some fields changed (validated again)."""
-        fields = self.to_dict()
-        unknown = sorted(set(changes) - set(fields))
-        if unknown:
-            raise _err(unknown[0], f"unknown field (the fields are {', '.join(fields)})")
-        return SimulationConfig(**{**fields, **changes})
+        return SimulationConfig(**{**self.to_dict(), **changes})
 
     # ------------------------------------------------------------------ TOML
     def to_dict(self) -> dict:
@@ -450,6 +447,22 @@ class SimulationConfig:
         if base_dir is not None and isinstance(profile, str) and profile != "couette" and not os.path.isabs(profile):
             kwargs["profile"] = os.path.normpath(os.path.join(base_dir, profile))
         return cls(**kwargs)
+
+
+def _named_unknown_fields(init):
+    """The dataclass __init__, with an unknown keyword a ConfigError naming it (not Python's
+    TypeError), like an unknown key of a TOML file."""
+    @functools.wraps(init)
+    def __init__(self, *args, **kwargs):
+        unknown = sorted(set(kwargs) - _INIT_FIELDS)
+        if unknown:
+            raise _err(unknown[0], f"unknown field (the fields are {', '.join(sorted(_INIT_FIELDS))})")
+        init(self, *args, **kwargs)
+    return __init__
+
+
+_INIT_FIELDS = frozenset(f.name for f in dataclasses.fields(SimulationConfig) if f.init)
+SimulationConfig.__init__ = _named_unknown_fields(SimulationConfig.__init__)
 
 
 def _toml_value(v):

@@ -75,10 +75,12 @@ def test_bad_field_is_named_with_reason(change, where, reason):
     assert reason in str(e.value), str(e.value)
 
 
-def test_replace_names_an_unknown_field():
+def test_unknown_field_is_named():
     cfg = SimulationConfig(**BASE)
     with pytest.raises(ConfigError, match=r"^tau: unknown field"):
         cfg.replace(tau=1.0)
+    with pytest.raises(ConfigError, match=r"^taux: unknown field"):
+        SimulationConfig(**BASE, taux=1.0)
     assert cfg.replace(tau_v=5.0).tau_v == 5.0
 
 
