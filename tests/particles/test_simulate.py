@@ -58,6 +58,20 @@ def test_homogeneous_core_moments_match_temperature(tau_v):
     assert s["collision_times"] == {"particle_particle": None, "particle_wall": None}
 
 
+def test_euler_scheme_through_simulate_has_its_own_stationary_covariance():
+    # eq. (2.10), v <- (1 - a) v + sqrt(2 dt) L zeta with a = dt / tau_v, is stationary at
+    # 2 dt D / (1 - (1 - a)^2) = tau_v D / (1 - a / 2) (docs/particles.md): 11 % above eq. (2.8)
+    tau_v, a = 1.0, 0.2
+    D = {k: v / 50.0 for k, v in dict(xx=210.34, yy=4.46, zz=31.51, xy=-17.40).items()}
+    cfg = SimulationConfig(lx=30.0, ly=30.0, lz=30.0, y_boundary="periodic", n=800, diameter=1.0, collisions=False,
+                           tau_v=tau_v, D=D, dt=a * tau_v, warmup=5 * tau_v, sample=250 * tau_v, scheme="euler",
+                           seed=23)
+    s = particles.simulate(cfg, progress=False).summary()
+    _assert_moments(s, tau_v * _tensor(D) / (1 - a / 2))
+    for key, (i, j) in (("xx", (0, 0)), ("zz", (2, 2))):   # and it is not eq. (2.8)'s tau_v D
+        assert abs(s["core_moments"][key] - tau_v * _tensor(D)[i, j]) > K_SE * s["core_moments_sem"][key]
+
+
 def test_uniform_shear_lees_edwards_matches_shear_temperature():
     # no collisions: the covariance of the sheared OU process (theory.shear_temperature);
     # shear_rate * dt = 0.005 keeps the O(dt) error of the time step below 0.5 of an SE
