@@ -328,9 +328,7 @@ class SimulationConfig:
         except ConfigError:
             raise
         except (ValueError, OSError) as err:
-            # Flow.scaled names its flow "... with D_scale": an off-diagonal factor broke PSD
-            key = "D_scale" if "with D_scale" in str(err) else "profile" if self.profile is not None else "D"
-            raise _err(key, str(err)) from None
+            raise _err("profile" if self.profile is not None else "D", str(err)) from None
 
     def _free_volume(self):
         """Volume available to particle centres (walls keep them d/2 away)."""

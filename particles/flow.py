@@ -171,7 +171,12 @@ class Flow:
         if not cfg.turbulence:
             return flow.scaled({"xx": 0.0, "yy": 0.0, "zz": 0.0})
         if any(v != 1.0 for v in cfg.D_scale.values()):
-            flow = flow.scaled(cfg.D_scale)
+            from .config import _err
+
+            try:
+                flow = flow.scaled(cfg.D_scale)
+            except ValueError as err:   # an off-diagonal factor broke PSD: D_scale's fault
+                raise _err("D_scale", str(err)) from None
         return flow
 
     def scaled(self, factors):
