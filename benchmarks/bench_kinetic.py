@@ -20,8 +20,8 @@ os.environ.setdefault("FIPY_SOLVERS", "scipy")
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
-import kinetic  # noqa: E402
-import theory  # noqa: E402
+from ffs import kinetic  # noqa: E402
+from ffs import theory  # noqa: E402
 
 TAU = 2.0
 D_OFF = np.array([[0.5, -0.2], [-0.2, 0.3]])

@@ -27,9 +27,9 @@ import time
 import numba
 import numpy as np
 
-from particles._flowkernel import make_lut
-from particles._kicks import _kick_steps_parallel, _kick_steps_serial, scheme_constants
-from particles.engine import EngineParams, Stepper, initial_state, min_gap_over_d, uniform_tables
+from ffs.particles._flowkernel import make_lut
+from ffs.particles._kicks import _kick_steps_parallel, _kick_steps_serial, scheme_constants
+from ffs.particles.engine import EngineParams, Stepper, initial_state, min_gap_over_d, uniform_tables
 
 DELTA = 52.7
 BOX = dict(lx=10 * math.pi * DELTA, ly=2 * DELTA, lz=4 * math.pi * DELTA)
@@ -41,8 +41,8 @@ RUNS = {
 
 def flow_tables(tau_v, ly):
     try:
-        from particles.couette import couette_profile
-        from particles.flow import Flow
+        from ffs.particles.couette import couette_profile
+        from ffs.particles.flow import Flow
         p = couette_profile(tau_v)
         cols = {k: p[k] for k in ("y", "U", "D_xx", "D_yy", "D_zz", "D_xy", "D_xz", "D_yz")}
         return Flow.from_arrays(**cols, ly=ly).tables(), "couette model (particles.couette)"

@@ -16,7 +16,7 @@ from numba import njit
 
 import numpy as np
 
-from particles._rng import _B9, _MASK, _S32, _gauss3, _gauss3_rows, _philox4x32, _word_pair
+from ffs.particles._rng import _B9, _MASK, _S32, _gauss3, _gauss3_rows, _philox4x32, _word_pair
 
 
 @njit(cache=True, inline="always")

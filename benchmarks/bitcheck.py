@@ -21,7 +21,7 @@ import time
 import numpy as np
 
 from bench_particles import setup
-from particles.engine import EngineParams, Stepper, advance, initial_state, uniform_tables
+from ffs.particles.engine import EngineParams, Stepper, advance, initial_state, uniform_tables
 
 D = np.array([[3e-3, -1e-3, 0.0], [-1e-3, 2e-3, 2e-4], [0.0, 2e-4, 2.5e-3]])
 

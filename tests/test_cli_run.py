@@ -28,7 +28,7 @@ bins = 6
 
 
 def test_run_writes_result_and_summary(tmp_path):
-    import particles
+    from ffs import particles
 
     (tmp_path / "case.toml").write_text(CONFIG)
     out = tmp_path / "out"

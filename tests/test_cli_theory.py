@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-import theory
+from ffs import theory
 from ffs import __version__
 from ffs.cli import main
 

@@ -1,36 +1,178 @@
-"""The package boundaries of STYLE.md, read from the import statements with ast."""
+"""The layers of docs/architecture.md, read from the import statements with ast.
+
+Every import counts, those inside functions too: an import placed in a function to dodge
+a cycle is a cycle all the same.
+"""
 import ast
 import pathlib
+import subprocess
+import sys
 
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+SRC = ROOT / "src"
+PACKAGES = ("ffs.theory", "ffs.kinetic", "ffs.particles")
+#: what each package may not import (the application, ``ffs`` and its modules, sits on top)
 FORBIDDEN = {
-    "theory": {"kinetic", "particles", "ffs", "numba", "skfem", "xarray"},
-    "kinetic": {"particles", "ffs", "numba"},
-    "particles": {"kinetic", "ffs", "skfem"},
+    "ffs.theory": {"ffs.kinetic", "ffs.particles", "ffs.app", "numba", "skfem", "xarray"},
+    "ffs.kinetic": {"ffs.particles", "ffs.app", "numba"},
+    "ffs.particles": {"ffs.kinetic", "ffs.app", "skfem"},
 }
 
 
-def _imports(path):
+def _module_name(path):
+    rel = path.relative_to(SRC).with_suffix("")
+    parts = rel.parts[:-1] if rel.name == "__init__" else rel.parts
+    return ".".join(parts)
+
+
+MODULES = {_module_name(p): p for p in sorted(SRC.rglob("*.py"))}
+
+
+def _package_of(module):
+    """ffs.theory / ffs.kinetic / ffs.particles, or ffs.app for the application modules."""
+    for pkg in PACKAGES:
+        if module == pkg or module.startswith(pkg + "."):
+            return pkg
+    return "ffs.app" if module.startswith("ffs") else module.split(".")[0]
+
+
+def _imports(path, module):
+    """(imported module, imported names) of every import statement in ``path``."""
     tree = ast.parse(path.read_text(), filename=str(path))
+    is_pkg = path.name == "__init__.py"
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            yield from (a.name.split(".")[0] for a in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            yield node.module.split(".")[0]
+            for a in node.names:
+                yield a.name, ()
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = module.split(".")
+                base = base[:len(base) - node.level + (1 if is_pkg else 0)]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module
+            names = tuple(a.name for a in node.names)
+            subs = [n for n in names if f"{target}.{n}" in MODULES]
+            if subs:
+                yield from ((f"{target}.{n}", ()) for n in subs)
+                rest = tuple(n for n in names if n not in subs)
+                if rest:
+                    yield target, rest
+            else:
+                yield target, names
+
+
+def _graph():
+    return {m: {t for t, _ in _imports(p, m) if t in MODULES and t != m} for m, p in MODULES.items()}
+
+
+def _cycles(graph):
+    """Strongly connected components with more than one module (Tarjan)."""
+    index, low, stack, on, out = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    assert _cycles({"a": {"b"}, "b": set()}) == []
+
+
+@pytest.mark.xfail(reason="engine/results and config/flow import each other", strict=False)
+def test_no_import_cycles():
+    assert _cycles(_graph()) == []
 
 
 @pytest.mark.parametrize("package", sorted(FORBIDDEN))
 def test_package_imports_respect_boundaries(package):
-    files = sorted((ROOT / package).rglob("*.py"))
-    assert files, f"{package}/ has no modules"
-    bad = {(f.relative_to(ROOT).as_posix(), m) for f in files for m in _imports(f) if m in FORBIDDEN[package]}
+    bad = set()
+    for m, p in MODULES.items():
+        if _package_of(m) != package:
+            continue
+        for target, _ in _imports(p, m):
+            if any(target == f or target.startswith(f + ".") or _package_of(target) == f
+                   for f in FORBIDDEN[package]):
+                bad.add((m, target))
     assert not bad, f"forbidden imports: {sorted(bad)}"
+
+
+def _private(target, names):
+    """Whether an import reaches a ``_private`` module or name (dunders are public)."""
+    parts = target.split(".") + list(names)
+    return any(s.startswith("_") and not (s.startswith("__") and s.endswith("__")) for s in parts)
+
+
+def _outside_files():
+    yield from (ROOT / "docs" / "examples").glob("*.py")
+    yield from (ROOT / "benchmarks").glob("*.py")
+
+
+@pytest.mark.xfail(reason="the benchmarks use private kernels", strict=False)
+def test_no_private_imports_across_packages():
+    """A module may use the _private modules and names of its own package only; examples
+    and benchmarks use the public API alone."""
+    bad = set()
+    for m, p in MODULES.items():
+        for target, names in _imports(p, m):
+            if target.startswith("ffs") and _package_of(target) != _package_of(m) and _private(target, names):
+                bad.add((m, target, names))
+    for p in _outside_files():
+        for target, names in _imports(p, p.stem):
+            if target.startswith("ffs") and _private(target, names):
+                bad.add((p.relative_to(ROOT).as_posix(), target, names))
+    assert not bad, f"private imports across packages: {sorted(bad)}"
+
+
+def test_a_private_import_is_seen():
+    assert _private("ffs.particles._kicks", ("scheme_constants",))
+    assert _private("ffs.particles.engine", ("_check",))
+    assert not _private("ffs", ("__version__",))
+
+
+def test_folders_named_like_the_packages_change_nothing(tmp_path):
+    """``import ffs.theory`` is the installed package whatever the working directory holds."""
+    for name in ("theory", "kinetic", "particles"):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "__init__.py").write_text("raise ImportError('the local folder was imported')\n")
+    code = ("import ffs.theory, ffs.kinetic, ffs.particles, numpy as np\n"
+            "from ffs import theory\n"
+            "print(theory.temperature(2.0, np.eye(2))[0, 0], ffs.theory.__file__)")
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    value, where = out.stdout.split()
+    assert float(value) == 2.0
+    assert pathlib.Path(where).resolve().is_relative_to(SRC / "ffs" / "theory") or "site-packages" in where
 
 
 def test_nothing_reads_shared():
     """The product must never read ../shared at run or test time."""
-    hits = [p.relative_to(ROOT).as_posix() for d in ("theory", "kinetic", "particles", "ffs", "tests")
-            for p in (ROOT / d).rglob("*.py") if "shared/" in p.read_text() and p.name != "test_import_boundaries.py"]
+    dirs = (SRC, ROOT / "tests", ROOT / "benchmarks", ROOT / "docs" / "examples")
+    hits = [p.relative_to(ROOT).as_posix() for d in dirs for p in d.rglob("*.py")
+            if "shared/" in p.read_text() and p.name != "test_import_boundaries.py"]
     assert not hits, hits

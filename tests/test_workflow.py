@@ -17,13 +17,13 @@ import h5netcdf
 import numpy as np
 import pytest
 
-import particles
-import theory
+from ffs import particles
+from ffs import theory
 from ffs import cases as fcases
 from ffs import report as freport
 from ffs import reproduce as frepro
 from ffs import sweep as fsweep
-from particles.couette import couette_profile
+from ffs.particles.couette import couette_profile
 
 TINY = dict(n=40, warmup=20.0, sample=30.0)   # a few dozen particles, 50 steps of dt = 1
 

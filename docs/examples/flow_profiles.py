@@ -10,7 +10,7 @@ import pathlib
 
 import numpy as np
 
-from particles.couette import DELTA, couette_profile
+from ffs.particles.couette import DELTA, couette_profile
 
 TAU_V = 223.2                      # run 1 of Table 1; K_ij = tau_v^2 D_ij does not depend on it
 profile = couette_profile(TAU_V)
@@ -58,7 +58,7 @@ def _ar1(n, T, dt, rng):
 
 
 def round_trip(y, n_ensembles=16, n_times=2 ** 17, dt=1.0, cutoff=600.0, seed=1):
-    from particles.eulerian import diffusion_from_signals
+    from ffs.particles.eulerian import diffusion_from_signals
 
     rng = np.random.default_rng(seed)
     ens = [synthetic_signals(y, n_times, dt, rng) for _ in range(n_ensembles)]

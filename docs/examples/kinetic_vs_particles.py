@@ -29,9 +29,9 @@ import pathlib
 import numpy as np
 from scipy.special import erf
 
-import kinetic
-import theory
-from particles.engine import EngineParams, State, advance, initial_state, uniform_tables
+from ffs import kinetic
+from ffs import theory
+from ffs.particles.engine import EngineParams, State, advance, initial_state, uniform_tables
 
 N = int(os.environ.get("FFS_KP_N", "20000"))
 SEED = 7

@@ -55,8 +55,8 @@ import pathlib
 import numpy as np
 from scipy.integrate import quad
 
-import theory
-from particles.engine import EngineParams, advance, initial_state, uniform_tables
+from ffs import theory
+from ffs.particles.engine import EngineParams, advance, initial_state, uniform_tables
 
 N = int(os.environ.get("FFS_S5_N", "4000"))
 SAMPLE = float(os.environ.get("FFS_S5_SAMPLE", "40"))

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy.stats import norm
 
-from kinetic.mesh import build_mesh, tail_mass
+from ffs.kinetic.mesh import build_mesh, tail_mass
 
 S = np.array([[2.0, -0.6], [-0.6, 0.5]])
 

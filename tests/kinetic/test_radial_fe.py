@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-import theory
-from kinetic import solve_radial
+from ffs import theory
+from ffs.kinetic import solve_radial
 
 T_XX = 4.30                                                    # Table 3, run 1
 TAU = 223.2

@@ -4,8 +4,8 @@ import pytest
 import scipy.sparse as sp
 from skfem import CellBasis
 
-from kinetic import _checks, steady, tensor
-from kinetic.mesh import build_mesh
+from ffs.kinetic import _checks, steady, tensor
+from ffs.kinetic.mesh import build_mesh
 
 TAU = 2.0
 

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-import theory
-from kinetic import solve_transient
+from ffs import theory
+from ffs.kinetic import solve_transient
 
 TAU = 2.0
 D2 = np.array([[0.5, -0.2], [-0.2, 0.3]])

@@ -32,8 +32,8 @@ import numpy as np
 import pytest
 from scipy import linalg
 
-import theory
-from particles.engine import EngineParams, advance, evaluate_flow, initial_state, uniform_tables
+from ffs import theory
+from ffs.particles.engine import EngineParams, advance, evaluate_flow, initial_state, uniform_tables
 
 # the paper's tensor tau_v^2 D (section 3.1, fig. 3); St_gamma = g tau_v = 1.5
 TAU2D = np.array([[210.34, -17.40, 0.0], [-17.40, 4.46, 0.0], [0.0, 0.0, 31.51]])

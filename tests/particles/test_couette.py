@@ -8,7 +8,7 @@ import pytest
 from scipy.integrate import cumulative_simpson
 from scipy.interpolate import CubicSpline
 
-from particles.couette import (DEFAULT_MODEL, DELTA, LX, LY, LZ, WALL_SPEED, CouetteModel, chebyshev_grid,
+from ffs.particles.couette import (DEFAULT_MODEL, DELTA, LX, LY, LZ, WALL_SPEED, CouetteModel, chebyshev_grid,
                                couette_profile)
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]

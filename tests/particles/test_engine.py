@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy import linalg, stats
 
-import theory
-from particles.engine import EngineError, EngineParams, State, Stepper, advance, evaluate_flow, \
+from ffs import theory
+from ffs.particles.engine import EngineError, EngineParams, State, Stepper, advance, evaluate_flow, \
     initial_state, min_gap_over_d, uniform_tables
 
 # the paper's tensor tau_v^2 D (section 3.1, fig. 3): xx, yy, zz, xy
@@ -267,9 +267,9 @@ def _run_raw(p, tab, s0, nsteps, sort_every, window_steps, event_rows=None):
     """The step loop called directly, with a chosen row sorting and collision window, and
     optionally an event store (ev, evt, ht, hi) of ``event_rows`` rows to begin with.
     Returns pos, vel, counts, the Lees-Edwards offset and the grown work arrays."""
-    from particles._flowkernel import make_lut
-    from particles._kicks import scheme_constants
-    from particles._stepper import GROWN, WORKSPACE, _run_steps_serial, new_workspace
+    from ffs.particles._flowkernel import make_lut
+    from ffs.particles._kicks import scheme_constants
+    from ffs.particles._stepper import GROWN, WORKSPACE, _run_steps_serial, new_workspace
     knots, coef = tab
     pos, vel = np.array(s0.pos), np.array(s0.vel)
     counts = np.zeros(2, dtype=np.int64)
@@ -318,8 +318,8 @@ def test_pair_list_matches_brute_force_in_any_chunks(ybc, n, box, k):
     scanned in 1 to 13 chunks (each with room for the whole list), with the boxes read
     through the entries or from a copy in entry order, it packs the same list, and a pair
     store of one row is regrown to hold it."""
-    from particles._stepper import WORKSPACE, new_workspace
-    from particles._window import _build_window, _scan_pairs
+    from ffs.particles._stepper import WORKSPACE, new_workspace
+    from ffs.particles._window import _build_window, _scan_pairs
     lx, ly, lz = box
     p = EngineParams(lx=lx, ly=ly, lz=lz, diameter=1.0, tau_v=2.0, dt=0.3, y_boundary=ybc, seed=5)
     tab = uniform_tables(ly, 0.0, np.eye(3) * 0.8)
@@ -355,9 +355,9 @@ def test_fresh_window_boxes_contain_the_first_step(ybc):
     particle not outside the window must pass it there, in floating point. Velocities of
     every scale (1e-12 to 10 d per step, zeros and signed zeros), particles on the walls,
     windows of 1 to 8 steps and time steps from 1e-3 to 10."""
-    from particles._collisions import _contained
-    from particles._stepper import WORKSPACE, new_workspace
-    from particles._window import _build_window
+    from ffs.particles._collisions import _contained
+    from ffs.particles._stepper import WORKSPACE, new_workspace
+    from ffs.particles._window import _build_window
     rng = np.random.default_rng(11)
     ly, d = 200.0, 1.0
     ylo, yhi = 0.5 * d, ly - 0.5 * d
@@ -412,10 +412,10 @@ def test_flight_cut_at_any_event_gives_the_same_step(ybc, boost):
     built every particle has left its window box, and the look-ups at the start of the step
     are cut too. The flags of the parallel binding's _flag_pass (here compiled serially) give
     the same step."""
-    from particles._flowkernel import make_lut
-    from particles._kicks import scheme_constants
-    from particles._stepper import WORKSPACE, _kick_pass, new_workspace
-    from particles._window import _build_window, _flag_pass_src, _flight_window
+    from ffs.particles._flowkernel import make_lut
+    from ffs.particles._kicks import scheme_constants
+    from ffs.particles._stepper import WORKSPACE, _kick_pass, new_workspace
+    from ffs.particles._window import _build_window, _flag_pass_src, _flight_window
     p = EngineParams(lx=15.0, ly=15.0, lz=15.0, diameter=1.0, tau_v=2.0, dt=0.2, y_boundary=ybc, seed=9)
     tab = uniform_tables(p.ly, 0.0, np.eye(3) * 0.5)
     s = advance(initial_state(p, tab, 800), p, tab, 5)[0]
@@ -500,8 +500,8 @@ def test_stepper_calls_give_the_bits_of_one_advance(ybc, g, sort, monkeypatch):
     """A Stepper keeps its work arrays and collision window between calls and chooses the
     window length by timing: calls of uneven lengths (windows cut and resumed, lengths
     changed at random) must give the bits of one call, with and without row sorting."""
-    import particles._tuning as tuning
-    import particles.engine as engine
+    import ffs.particles._tuning as tuning
+    import ffs.particles.engine as engine
     if sort:
         monkeypatch.setattr(engine, "SORT_MIN", 1000)     # rows reordered every SORT_EVERY steps
     p, tab = _channel(ybc=ybc, g=g)
@@ -557,7 +557,7 @@ def test_stepper_recovers_after_an_engine_error():
 @pytest.mark.parametrize("ybc", ["walls", "periodic", "lees-edwards"])
 def test_min_gap_lattice_path_matches_brute_force(ybc):
     """N > 2000 takes the lattice path of min_gap_over_d; compare with all pairs and images."""
-    from particles._cells import _min_dist_brute
+    from ffs.particles._cells import _min_dist_brute
     rng = np.random.default_rng(6)
     p = EngineParams(lx=60.0, ly=30.0, lz=40.0, diameter=0.5, tau_v=1.0, dt=0.1, y_boundary=ybc)
     pos = rng.uniform(size=(2500, 3)) * [p.lx, p.ly, p.lz]

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.signal import lfilter
 
-from particles.eulerian import diffusion_from_signals
+from ffs.particles.eulerian import diffusion_from_signals
 
 K_SE = 4.0   # statistical assertions: |estimate - exact| < 4 standard errors (two-sided p ~ 6e-5)
 

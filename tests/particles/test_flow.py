@@ -4,8 +4,8 @@ import pytest
 import xarray as xr
 from scipy.interpolate import CubicSpline
 
-from particles.config import SimulationConfig
-from particles.flow import COMPONENTS, Flow
+from ffs.particles.config import SimulationConfig
+from ffs.particles.flow import COMPONENTS, Flow
 
 LY = 20.0
 
@@ -176,7 +176,7 @@ def test_config_applies_turbulence_and_D_scale():
 
 
 def test_couette_profile_through_config():
-    from particles import couette
+    from ffs.particles import couette
     cfg = SimulationConfig(n=100, diameter=2.682, tau_v=1018.5, profile="couette")
     p = couette.couette_profile(1018.5)
     # a spline interpolates its data exactly at the knots

@@ -6,10 +6,10 @@ from hypothesis import strategies as st
 from scipy.interpolate import CubicSpline
 
 import naive
-import theory
-from particles._flowkernel import _eval_flow_many, make_lut
-from particles._kicks import _chol3_psd, _kick_steps_serial, scheme_constants
-from particles.engine import evaluate_flow
+from ffs import theory
+from ffs.particles._flowkernel import _eval_flow_many, make_lut
+from ffs.particles._kicks import _chol3_psd, _kick_steps_serial, scheme_constants
+from ffs.particles.engine import evaluate_flow
 
 
 def _lower(l):
@@ -141,7 +141,7 @@ _PAPER = dict(zip(("xx", "yy", "zz", "xy"), np.array([210.34, 4.46, 31.51, -17.4
 def test_kick_kernel_matches_twin_for_singular_D(D, scheme):
     """Uniform flows (Flow.uniform, with shear) whose D is PSD and possibly singular: the
     kernel equals the twin (its own outer-product factor) to round-off, with no NaN."""
-    from particles.flow import Flow
+    from ffs.particles.flow import Flow
     knots, coef = Flow.uniform(10.0, shear_rate=0.3, D=D).tables()
     Dm = _sym([D.get(k, 0.0) for k in ("xx", "yy", "zz", "xy", "xz", "yz")])
     # the twin's factor itself: lower triangular, L L^T = D = the eigen factor's product

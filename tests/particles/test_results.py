@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-import particles
-from particles import SimulationConfig, SimulationResult
+from ffs import particles
+from ffs.particles import SimulationConfig, SimulationResult
 
 
 
@@ -32,7 +32,7 @@ def test_netcdf_round_trip_is_identical(result, tmp_path):
 
 
 def test_final_state_round_trips_bit_for_bit(result, tmp_path):
-    from particles.engine import State
+    from ffs.particles.engine import State
 
     s = result.final_state
     cfg = result.config
@@ -106,7 +106,7 @@ def test_atomic_files_get_the_usual_mode(tmp_path):
     """Result files are renamed from an owner-only temporary file; they must end with the umask's mode."""
     import os
 
-    from particles.results import write_json
+    from ffs.particles.results import write_json
 
     umask = os.umask(0o022)
     try:

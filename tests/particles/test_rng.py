@@ -8,8 +8,8 @@ import pytest
 from numba import njit
 from scipy import integrate, stats
 
-from particles import _rng as rng
-from particles._rng import _gauss_block, _philox_block
+from ffs.particles import _rng as rng
+from ffs.particles._rng import _gauss_block, _philox_block
 
 import naive
 

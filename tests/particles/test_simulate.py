@@ -10,9 +10,9 @@ import json
 import numpy as np
 import pytest
 
-import particles
-import theory
-from particles import ConfigError, SimulationConfig
+from ffs import particles
+from ffs import theory
+from ffs.particles import ConfigError, SimulationConfig
 
 
 PAIRS = {"xx": (0, 0), "yy": (1, 1), "zz": (2, 2), "xy": (0, 1), "xz": (0, 2), "yz": (1, 2)}
@@ -145,7 +145,7 @@ def test_same_seed_same_result_other_seed_differs():
 
 
 def test_engine_placement_error_becomes_config_error(monkeypatch):
-    from particles import engine
+    from ffs.particles import engine
 
     def refuse(params, tables, n):
         raise ValueError("cannot place 50 particles")
@@ -228,7 +228,7 @@ def test_continued_run_ends_in_the_state_of_one_run(ybc):
 
 
 def test_bad_initial_state_is_refused_before_the_run():
-    from particles.engine import State
+    from ffs.particles.engine import State
 
     cfg = _small_walls(warmup=0.0, sample=1.0)
     pos = np.random.default_rng(0).uniform(1.0, 11.0, (80, 3))
@@ -247,7 +247,7 @@ def test_bad_initial_state_is_refused_before_the_run():
 
 
 def test_default_progress_bar_waits_before_showing(monkeypatch):
-    sim = importlib.import_module("particles.simulate")  # the package's name 'simulate' is the function
+    sim = importlib.import_module("ffs.particles.simulate")  # the package's name 'simulate' is the function
 
     monkeypatch.setattr(sim.sys.stderr, "isatty", lambda: True, raising=False)
     bar = sim._progress_bar(10, None, "x")

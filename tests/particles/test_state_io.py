@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from particles.engine import EngineParams, State, Stepper, advance, initial_state, load_checkpoint, \
+from ffs.particles.engine import EngineParams, State, Stepper, advance, initial_state, load_checkpoint, \
     uniform_tables
 
 
@@ -68,7 +68,7 @@ def _fields(p):
 
 
 def test_pickled_state_stays_read_only():
-    import particles
+    from ffs import particles
 
     assert particles.State is State
     _, _, s0 = _system("walls")

@@ -3,7 +3,7 @@ cheapest length, follow a moving optimum and spend little time probing once sett
 import numpy as np
 import pytest
 
-from particles._tuning import K_MAX, K_MIN, MAX_GAP, WindowTuner
+from ffs.particles._tuning import K_MAX, K_MIN, MAX_GAP, WindowTuner
 
 
 def _run(tuner, cost, n, noise=0.0, rng=None):

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-import theory
+from ffs import theory
 
 # section 3.1 validation tensor, tau_v^2 D_ij
 PAPER_TAU2_D = np.array([[210.34, -17.40, 0.0], [-17.40, 4.46, 0.0], [0.0, 0.0, 31.51]])

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy import integrate, linalg
 
-import theory
+from ffs import theory
 
 D3 = np.array([[210.34, -17.40, 0.0], [-17.40, 4.46, 0.0], [0.0, 0.0, 31.51]]) / 300.0**2
 

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from scipy import integrate
 from scipy.special import k0
 
-import theory
+from ffs import theory
 
 
 def _pdf_oracle(v, T, eps):

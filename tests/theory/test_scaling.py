@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import integrate
 
-import theory
+from ffs import theory
 
 T1, R1 = theory.load_table("table1"), theory.table_rounding("table1")
 T2, R2 = theory.load_table("table2"), theory.table_rounding("table2")

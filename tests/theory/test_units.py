@@ -4,7 +4,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import theory
+from ffs import theory
 
 T1, R1 = theory.load_table("table1"), theory.table_rounding("table1")
 DIAM = 2 * theory.RE_TAU / T1["channel_over_d"]  # d = 2 delta / (2 delta / d), 2 delta = 105.4

@@ -4,7 +4,7 @@ Every error is a ValueError naming the argument and the reason, raised before an
 """
 import numpy as np
 
-from theory.validation import positive, symmetric_matrix
+from ffs.theory.validation import positive, symmetric_matrix
 
 
 def physics(tau_v, D, shear_rate, u):

@@ -28,7 +28,7 @@ def _table_file(name):
 
 
 def _read(name):
-    text = (resources.files("theory") / "data" / _table_file(name)).read_text()
+    text = (resources.files(__package__) / "data" / _table_file(name)).read_text()
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.startswith("#")]
     header = lines[0].split(",")
     cells = [ln.split(",") for ln in lines[1:]]

@@ -109,8 +109,8 @@ def plan_sweep(cases, out_dir, ensembles=1, **overrides):
 
 def _run_task(task):
     """Worker: simulate, stamp case and hash into the metadata, write atomically."""
-    import particles
-    from particles.results import write_json
+    from ffs import particles
+    from ffs.particles.results import write_json
 
     res = particles.simulate(task.config, progress=False)
     res.metadata["case"] = task.case

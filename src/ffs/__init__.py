@@ -1,8 +1,9 @@
 """ffs: the fluctuating-force model of Goswami & Kumaran (2010), J. Fluid Mech. 646.
 
-The toolkit is three packages at the top level: ``theory`` (closed forms, the oracle),
-``kinetic`` (finite-element Fokker-Planck solver) and ``particles`` (event-driven
-fluctuating-force simulator). This package holds the command line and the version.
+Three packages: ``ffs.theory`` (closed forms, the oracle), ``ffs.kinetic``
+(finite-element Fokker-Planck solver) and ``ffs.particles`` (event-driven
+fluctuating-force simulator); the application (``ffs.cli`` and its neighbours) sits on
+top of them (docs/architecture.md).
 """
 from importlib.metadata import PackageNotFoundError, version
 

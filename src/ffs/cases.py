@@ -27,7 +27,7 @@ import re
 
 import numpy as np
 
-import theory
+from ffs import theory
 
 __all__ = ["VARIANTS", "REGIMES", "WARMUP_TAU", "SAMPLE_TAU", "table1_run", "case_config", "expand_cases",
            "parse_case", "case_stem"]
@@ -108,8 +108,8 @@ def case_config(name, **overrides):
     >>> case_config("table1:3:dxx0").D_scale["xx"]
     0.0
     """
-    import particles  # lazily: ``ffs --help`` does not need numba
-    from particles.couette import LX, LY, LZ
+    from ffs import particles  # lazily: ``ffs --help`` does not need numba
+    from ffs.particles.couette import LX, LY, LZ
 
     warmup_tau = overrides.pop("warmup_tau", None)
     sample_tau = overrides.pop("sample_tau", None)

@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-import theory
+from ffs import theory
 
 from .cases import REGIMES, parse_case
 
@@ -49,7 +49,7 @@ _REGIME_TEXT = {"a": "tau_v < tau_c,pp, phi = 9.44e-5", "b": "tau_v < tau_c,pw, 
 
 
 def _tau_f():
-    from particles.couette import DEFAULT_MODEL
+    from ffs.particles.couette import DEFAULT_MODEL
 
     return DEFAULT_MODEL.tau_f
 
@@ -79,7 +79,7 @@ class CaseData:
     def profiles(self):
         if len(self.results) == 1:
             return self.results[0].profiles
-        import particles
+        from ffs import particles
 
         return particles.EnsembleResult(self.results).profiles_mean
 
@@ -135,7 +135,7 @@ def _mean_sem(dicts):
 
 def load_cases(paths):
     """Read result files (a folder, a glob, or a list of paths) into {case: CaseData}."""
-    import particles
+    from ffs import particles
 
     if isinstance(paths, (str, os.PathLike)):
         p = os.fspath(paths)

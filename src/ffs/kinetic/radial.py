@@ -32,8 +32,8 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 from skfem import BilinearForm, CellBasis, ElementDG, ElementLineP1, ElementLineP2, LinearForm, MeshLine
 
-import theory
-from theory.validation import positive
+from ffs import theory
+from ffs.theory.validation import positive
 
 
 def radial_nodes(T_xx, eps, *, extent=6.0, cells=24, per_decade=4, decades=None):

@@ -18,7 +18,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 from skfem import CellBasis
 
-import theory
+from ffs import theory
 
 from . import _checks, forms, tensor
 from .mesh import build_mesh

@@ -17,9 +17,9 @@ def _theory(args):
 def _run(args):
     import os
 
-    import particles
-    from particles.results import EnsembleResult, write_json
-    from particles.simulate import ensemble_configs, run_members
+    from ffs import particles
+    from ffs.particles.results import EnsembleResult, write_json
+    from ffs.particles.simulate import ensemble_configs, run_members
 
     if args.config.startswith("table1:"):  # a packaged Table-1 case, e.g. table1:13 or table1:13:laminar
         from .cases import case_config, case_stem

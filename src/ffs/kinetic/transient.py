@@ -20,7 +20,7 @@ import time
 import numpy as np
 from skfem import CellBasis, LinearForm
 
-import theory
+from ffs import theory
 
 from . import _checks
 from .mesh import build_mesh
@@ -118,7 +118,7 @@ def solve_transient(tau_v, D, initial_covariance, times, shear_rate=0.0, *, init
     wall0 = time.perf_counter()
     tau, D, g, u = _checks.physics(tau_v, D, shear_rate, u)
     n = D.shape[0]
-    from theory.validation import symmetric_matrix
+    from ffs.theory.validation import symmetric_matrix
 
     S0 = symmetric_matrix(initial_covariance, "initial_covariance")
     if S0.shape != D.shape:

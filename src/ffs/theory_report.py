@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-import theory
+from ffs import theory
 
 from . import __version__
 
