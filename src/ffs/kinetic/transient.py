@@ -21,6 +21,7 @@ import numpy as np
 from skfem import CellBasis, LinearForm
 
 from ffs import theory
+from ffs.theory.validation import symmetric_matrix
 
 from . import _checks
 from .mesh import build_mesh
@@ -117,9 +118,27 @@ def solve_transient(tau_v, D, initial_covariance, times, shear_rate=0.0, *, init
     """
     wall0 = time.perf_counter()
     tau, D, g, u = _checks.physics(tau_v, D, shear_rate, u)
-    n = D.shape[0]
-    from ffs.theory.validation import symmetric_matrix
+    S0, m0, t_out, dt = _check_start(D, initial_covariance, initial_mean, times, scheme, dt,
+                                     initial_density, tau)
+    solver = _pick_solver(solver, element, D.shape[0])
+    cells = DEFAULT_CELLS[D.shape[0]] if cells is None else cells
+    vmesh, basis, system = _build_system(tau, D, g, u, S0, m0, t_out, element, cells, extent,
+                                         frame, grading, solver, intorder)
+    f = _project_start(vmesh, basis, system, S0, m0, initial_density)
+    out = []
+    for t_target, f, steps in _march(system, f, t_out, dt, scheme):
+        info = {"n_dofs": int(basis.N), "element": element, "cells": cells, "scheme": scheme,
+                "dt": dt, "steps": steps, "solver": solver,
+                "factorisations": len(getattr(system, "_lu", getattr(system, "_fd", {}))),
+                "wall_s": time.perf_counter() - wall0}
+        out.append(KineticSolution(dofs=np.array(system.to_dofs(f)), vmesh=vmesh, basis=basis,
+                                   time=float(t_target), info=info))
+    return out
 
+
+def _check_start(D, initial_covariance, initial_mean, times, scheme, dt, initial_density, tau):
+    """Validated (S0, m0, output times, dt) of :func:`solve_transient`."""
+    n = D.shape[0]
     S0 = symmetric_matrix(initial_covariance, "initial_covariance")
     if S0.shape != D.shape:
         raise ValueError(f"initial_covariance must have shape {D.shape}, got {S0.shape}")
@@ -134,50 +153,74 @@ def solve_transient(tau_v, D, initial_covariance, times, shear_rate=0.0, *, init
         raise ValueError(f"dt must be finite and > 0, got {dt!r}")
     if initial_density is not None and not callable(initial_density):
         raise ValueError("initial_density must be a callable f0(v) taking v of shape (..., n)")
+    return S0, m0, t_out, dt
+
+
+def _pick_solver(solver, element, n):
+    """The linear solver: "auto" is the tensor solver for Q elements in 3-D, else direct."""
     if solver not in ("auto", "direct", "tensor"):
         raise ValueError(f"solver must be 'auto', 'direct' or 'tensor', got {solver!r}")
     if solver == "auto":
         solver = "tensor" if (str(element).startswith("Q") and n == 3) else "direct"
+    return solver
 
-    cells = DEFAULT_CELLS[n] if cells is None else cells
+
+def _build_system(tau, D, g, u, S0, m0, t_out, element, cells, extent, frame, grading, solver,
+                  intorder):
+    """Mesh covering the exact OU path at every output time, its basis and linear system."""
+    n = D.shape[0]
     path_t = np.concatenate([[0.0], t_out])
     means, covs = path_moments(path_t, tau, D, S0, m0, g, u)
     c, L = covering_frame(means, covs, float(extent), frame)
     vmesh = build_mesh(L @ L.T, c, element=element, cells=cells, extent=extent, frame=frame,
                        grading=grading, L=L)
-    p = vmesh.order
-    basis = CellBasis(vmesh.mesh, vmesh.element, intorder=intorder or 2 * p + 1)
+    basis = CellBasis(vmesh.mesh, vmesh.element, intorder=intorder or 2 * vmesh.order + 1)
     if solver == "direct":
         system = DirectSystem(basis, tau, D, g, u)
     else:
         system = TensorSystem(vmesh, basis, tau, D, _checks.drift_matrix(tau, n, g), u)
+    return vmesh, basis, system
 
-    # initial density, L2-projected (so that its mass is exactly int f0 over the domain)
-    qb = CellBasis(vmesh.mesh, vmesh.element, intorder=2 * p + 2)
+
+def _project_start(vmesh, basis, system, S0, m0, initial_density):
+    """The initial density L2-projected on the mesh (its mass is exactly int f0 over the domain)."""
+    qb = CellBasis(vmesh.mesh, vmesh.element, intorder=2 * vmesh.order + 2)
     xq = np.moveaxis(np.asarray(qb.global_coordinates()), 0, -1)
     if initial_density is None:
         f0q = theory.gaussian_pdf(xq - m0, S0)
     else:
         f0q = np.asarray(initial_density(xq), dtype=float)
-        if f0q.shape != xq.shape[:-1]:
-            raise ValueError(f"initial_density must return an array of shape v.shape[:-1], got {f0q.shape}")
-        if not np.all(np.isfinite(f0q)):
-            raise ValueError("initial_density must be finite at every velocity of the domain")
-        peak = np.max(np.abs(f0q))
-        if np.min(f0q) < -1e-12 * peak:
-            raise ValueError(f"initial_density must be non-negative, its minimum is {np.min(f0q):.3g}")
-        edge = basis.doflocs[:, basis.get_dofs().all()]
-        f_edge = np.max(np.abs(np.asarray(initial_density(edge.T), dtype=float)))
-        if not f_edge <= EDGE_TOLERANCE * peak:
-            raise ValueError(
-                f"initial_density is {f_edge / peak:.2g} of its maximum on the edge of the velocity "
-                f"domain: the domain cuts the distribution off (give its covariance and mean as "
-                f"initial_covariance and initial_mean, or raise extent)")
+        _check_density(initial_density, f0q, xq, basis)
     b = system.from_dofs(_load.assemble(qb, f0=f0q))
-    f = system.solve(1.0, 0.0, b)
+    return system.solve(1.0, 0.0, b)
 
+
+def _check_density(initial_density, f0q, xq, basis):
+    """A user's f0: the right shape, finite, non-negative and negligible on the domain's edge."""
+    if f0q.shape != xq.shape[:-1]:
+        raise ValueError(f"initial_density must return an array of shape v.shape[:-1], got {f0q.shape}")
+    if not np.all(np.isfinite(f0q)):
+        raise ValueError("initial_density must be finite at every velocity of the domain")
+    peak = np.max(np.abs(f0q))
+    if np.min(f0q) < -1e-12 * peak:
+        raise ValueError(f"initial_density must be non-negative, its minimum is {np.min(f0q):.3g}")
+    edge = basis.doflocs[:, basis.get_dofs().all()]
+    f_edge = np.max(np.abs(np.asarray(initial_density(edge.T), dtype=float)))
+    if not f_edge <= EDGE_TOLERANCE * peak:
+        raise ValueError(
+            f"initial_density is {f_edge / peak:.2g} of its maximum on the edge of the velocity "
+            f"domain: the domain cuts the distribution off (give its covariance and mean as "
+            f"initial_covariance and initial_mean, or raise extent)")
+
+
+def _march(system, f, t_out, dt, scheme):
+    """Step f through the output times; yields (t, f, steps so far) at each of them.
+
+    Each interval is cut into equal steps no longer than dt; BDF2 starts with backward
+    Euler and uses the variable-step formula (ratio w = h / h_prev) after a change of h.
+    """
     M, K = system.M, system.K
-    out, steps = [], 0
+    steps = 0
     t_now, f_prev, h_prev = 0.0, None, None
     for t_target in t_out:
         span = t_target - t_now
@@ -195,10 +238,4 @@ def solve_transient(tau_v, D, initial_covariance, times, shear_rate=0.0, *, init
             f_prev, f, h_prev = f, f_new, h
             steps += 1
         t_now = t_target
-        info = {"n_dofs": int(basis.N), "element": element, "cells": cells, "scheme": scheme,
-                "dt": dt, "steps": steps, "solver": solver,
-                "factorisations": len(getattr(system, "_lu", getattr(system, "_fd", {}))),
-                "wall_s": time.perf_counter() - wall0}
-        out.append(KineticSolution(dofs=np.array(system.to_dofs(f)), vmesh=vmesh, basis=basis,
-                                   time=float(t_target), info=info))
-    return out
+        yield t_target, f, steps
