@@ -1,4 +1,4 @@
-"""Steady states of kinetic.solve_steady against the closed forms of theory/."""
+"""Steady states of kinetic.solve_steady against the closed forms of ffs.theory."""
 import numpy as np
 import pytest
 

@@ -43,7 +43,7 @@ def _log_quad(fun, T, lo=-350.0, hi=np.log(14.0)):
 def test_radial_pdf_against_quadrature_of_printed_integral(T, eps):
     v = np.sqrt(T) * np.geomspace(1e-6, 10, 11)
     ref = np.array([_pdf_oracle(x, T, eps) for x in v])
-    # issue 2 asks 1e-8 relative on [1e-6, 10] sqrt(T_xx); the oracle itself is good to ~1e-12
+    # the requirement is 1e-8 relative on [1e-6, 10] sqrt(T_xx); the oracle itself is good to ~1e-12
     np.testing.assert_allclose(theory.radial_pdf(v, T, eps), ref, rtol=1e-10, atol=0)
 
 

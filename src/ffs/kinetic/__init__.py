@@ -1,8 +1,8 @@
 """Finite-element Fokker-Planck solver in velocity space (eq. 2.3 with the shear term of eq. 2.1).
 
-Built on scikit-fem; theory/ is its oracle. Wall units throughout.
+Built on scikit-fem; ffs.theory is its oracle. Wall units throughout.
 
->>> import kinetic
+>>> from ffs import kinetic
 >>> sol = kinetic.solve_steady(2.0, [[0.5, 0.1], [0.1, 0.3]])
 >>> round(sol.mass(), 12)
 1.0

@@ -1,6 +1,6 @@
 """Section 5.1: the radial balance (5.2) for f(v_r), solved by upwind discontinuous Galerkin.
 
-Equation (5.2) with the collisional source and loss of theory/radial.py:
+Equation (5.2) with the collisional source and loss of ffs/theory/radial.py:
 
     -(1/(tau_v v)) d(v^2 f)/dv = N_in(v) - (eps/tau_v) f,   0 < v <= V,   (v = v_r)
 

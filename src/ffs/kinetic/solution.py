@@ -2,7 +2,7 @@
 
 Moments are integrals of the finite-element function with a Gauss rule exact for the
 polynomial integrands; values at arbitrary points use the structured-grid locator of
-:mod:`kinetic.mesh` (zero outside the velocity domain). Wall units.
+:mod:`ffs.kinetic.mesh` (zero outside the velocity domain). Wall units.
 """
 from dataclasses import dataclass, field
 
@@ -33,7 +33,7 @@ def probe_matrix(basis, vmesh, v):
 
 @dataclass(frozen=True, eq=False)
 class KineticSolution:
-    """The density f_h(v) at one time, on its :class:`kinetic.mesh.VelocityMesh`.
+    """The density f_h(v) at one time, on its :class:`ffs.kinetic.mesh.VelocityMesh`.
 
     Attributes
     ----------

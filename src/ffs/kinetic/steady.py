@@ -1,6 +1,6 @@
 """Steady state of eq. (2.3) with the mean-shear term of eq. (2.1): one sparse direct solve.
 
-The discrete operator K of :mod:`kinetic.forms` is singular: 1^T K = 0 (mass
+The discrete operator K of :mod:`ffs.kinetic.forms` is singular: 1^T K = 0 (mass
 conservation), and its right null vector is the steady density. It is found from the
 bordered system
 
@@ -32,7 +32,7 @@ DEFAULT_GRADING = 2.0
 
 
 def expected_covariance(tau_v, D, shear_rate):
-    """Steady covariance from theory/: tau_v D (eq. 2.8), or theory.shear_temperature with shear."""
+    """Steady covariance from ffs.theory: tau_v D (eq. 2.8), or theory.shear_temperature with shear."""
     if shear_rate == 0.0:
         return theory.temperature(tau_v, D)
     return theory.shear_temperature(tau_v, D, shear_rate)
@@ -79,13 +79,13 @@ def solve_steady(tau_v, D, shear_rate=0.0, *, u=None, element="Q2", cells=None,
     frame : {"principal", "axes"}
         Align the domain with the principal axes of the covariance or with v_x, v_y, v_z.
     grading : float
-        0 = uniform grid; > 0 refines the centre (see :func:`kinetic.mesh.graded_nodes`).
+        0 = uniform grid; > 0 refines the centre (see :func:`ffs.kinetic.mesh.graded_nodes`).
     intorder : int, optional
         Quadrature order for assembly (default: exact for the polynomial integrands).
     solver : {"auto", "direct", "tensor"}
         "direct": sparse LU of the bordered system (any element). "tensor": Kronecker
         assembly and GMRES preconditioned by fast diagonalisation (Q elements only, see
-        :mod:`kinetic.tensor`). "auto" picks "tensor" for Q elements in 3-D, else "direct".
+        :mod:`ffs.kinetic.tensor`). "auto" picks "tensor" for Q elements in 3-D, else "direct".
     rtol : float
         Relative residual tolerance of GMRES (tensor solver).
 
@@ -97,7 +97,7 @@ def solve_steady(tau_v, D, shear_rate=0.0, *, u=None, element="Q2", cells=None,
     Notes
     -----
     The mesh comes from the expected steady covariance, tau_v D (eq. 2.8) without shear
-    and :func:`theory.shear_temperature` with it, centred on the steady mean
+    and :func:`ffs.theory.shear_temperature` with it, centred on the steady mean
     m = -A^-1 u / tau_v. Without shear the truncated Gaussian (2.7) has zero flux J
     everywhere, so it solves the truncated problem exactly and the only error is that of
     the finite-element space.

@@ -1,13 +1,13 @@
 """Kronecker-product assembly and a fast-diagonalisation solver for tensor (Q) elements.
 
-On the structured box of :mod:`kinetic.mesh`, mapped affinely by v = c + L z, the
+On the structured box of :mod:`ffs.kinetic.mesh`, mapped affinely by v = c + L z, the
 Q1/Q2 space is the tensor product of 1-D P1/P2 spaces in z, and every term of the
-weak form of :mod:`kinetic.forms` is a Kronecker product of 1-D matrices:
+weak form of :mod:`ffs.kinetic.forms` is a Kronecker product of 1-D matrices:
 
     k(f, g) = |det L| [ sum_ij Dz_ij (d_j f, d_i g) - sum_ij Bz_ij (z_j f, d_i g) - sum_i b0_i (f, d_i g) ]
 
 with Dz = L^-1 D L^-T, Bz = L^-1 A L, b0 = L^-1 (A c + u / tau_v), A the drift matrix
-of :func:`kinetic._checks.drift_matrix`. The 1-D matrices are assembled by scikit-fem on
+of :func:`ffs.kinetic._checks.drift_matrix`. The 1-D matrices are assembled by scikit-fem on
 MeshLine; K is the sum of their Kronecker products (the same matrix scikit-fem builds
 in n dimensions, up to round-off and the ordering of the unknowns).
 

@@ -1,6 +1,6 @@
 """Transient solutions of eq. (2.3) with mean shear: Crank-Nicolson and BDF2, fixed step.
 
-Semi-discrete system M df/dt = -K f (:mod:`kinetic.forms`). With step h:
+Semi-discrete system M df/dt = -K f (:mod:`ffs.kinetic.forms`). With step h:
 
     Crank-Nicolson  (M + h/2 K) f1 = (M - h/2 K) f0                       (A-stable, order 2)
     BDF2            (3/2 M + h K) f2 = 2 M f1 - 1/2 M f0                   (L-stable, order 2)
@@ -85,7 +85,7 @@ def solve_transient(tau_v, D, initial_covariance, times, shear_rate=0.0, *, init
     Parameters
     ----------
     tau_v, D, shear_rate, u
-        As in :func:`kinetic.solve_steady`.
+        As in :func:`ffs.kinetic.solve_steady`.
     initial_covariance : (n, n) array
         Covariance of the Gaussian start (symmetric positive definite). With
         ``initial_density`` it is the expected covariance of that density, used for the mesh.
@@ -102,7 +102,7 @@ def solve_transient(tau_v, D, initial_covariance, times, shear_rate=0.0, *, init
         Largest time step; tau_v / 100 by default. Each interval between output times is
         cut into equal steps no longer than dt.
     element, cells, extent, frame, grading, solver, intorder
-        As in :func:`kinetic.solve_steady`; "auto" picks the tensor solver for Q elements
+        As in :func:`ffs.kinetic.solve_steady`; "auto" picks the tensor solver for Q elements
         in 3-D.
 
     Returns

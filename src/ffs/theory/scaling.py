@@ -1,5 +1,5 @@
 """Section 5.1 scaling estimates (Tables 2-3), the fitted law of fig. 22, the F factor of eq. (4.1),
-and the printed tables themselves (theory/data/, copies of Tables 1-4).
+and the printed tables themselves (ffs/theory/data/, copies of Tables 1-4).
 
 Wall units throughout. gamma (the particle-phase mean shear rate at the channel centre) is
 St_gamma / tau_v; phi is the solid volume fraction and d the particle diameter.
@@ -54,7 +54,7 @@ def _column(values):
 
 
 def load_table(name):
-    """One of the paper's Tables 1-4 as a dict ``column -> array`` (copies in theory/data/).
+    """One of the paper's Tables 1-4 as a dict ``column -> array`` (copies in ffs/theory/data/).
 
     Parameters
     ----------
@@ -197,7 +197,7 @@ def fig22_streamwise_temperature(tau_Dxx, tau_Dyy, St_gamma):
     """The fitted law of fig. 22: T_xx = tau_v D_xx + tau_v D_yy (14 + 0.12 St_gamma^2).
 
     A fit to fluctuating-force simulations at the channel centre (phi = 9.44e-5, high St_gamma),
-    not a derivation. Compare :func:`theory.shear_temperature`, whose collisionless homogeneous
+    not a derivation. Compare :func:`ffs.theory.shear_temperature`, whose collisionless homogeneous
     form is T_xx = tau_v D_xx - St_gamma tau_v D_xy + (St_gamma^2 / 2) tau_v D_yy (docs/theory.md).
 
     Examples

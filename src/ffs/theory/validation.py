@@ -1,4 +1,4 @@
-"""Input checks shared by theory/ and kinetic/: every error names the argument and the reason."""
+"""Input checks shared by ffs.theory and ffs.kinetic: every error names the argument and the reason."""
 import numpy as np
 
 
