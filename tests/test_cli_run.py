@@ -75,3 +75,26 @@ def test_rerun_keeps_finished_members(tmp_path, capsys):
     capsys.readouterr()
     assert main(args) == 0
     assert "kept" not in capsys.readouterr().out
+
+
+def test_run_and_sweep_share_one_finished_rule(tmp_path, capsys, monkeypatch):
+    from ffs import particles, sweep
+    from ffs.particles import runner
+
+    (tmp_path / "case.toml").write_text(CONFIG)
+    out = tmp_path / "out"
+    paths = sweep.run_sweep([str(tmp_path / "case.toml")], out, ensembles=2, progress=False)
+    mtimes = [(out / p).stat().st_mtime_ns for p in paths]
+    args = ["run", str(tmp_path / "case.toml"), "--out", str(out), "--ensembles", "2", "--no-progress"]
+    capsys.readouterr()
+    assert main(args) == 0                                  # the sweep's files are finished for run
+    assert capsys.readouterr().out.count("kept") == 2
+    assert [(out / p).stat().st_mtime_ns for p in paths] == mtimes
+    other = runner.package_version() + ".other"             # a file of another version is redone by both
+    monkeypatch.setattr(runner, "package_version", lambda: other)
+    assert not any(runner.is_finished(t) for t in sweep.plan_sweep([str(tmp_path / "case.toml")], out, 2))
+    assert main(args) == 0
+    assert "kept" not in capsys.readouterr().out
+    for p in paths:                                          # stamped with the hash of this version
+        cfg = particles.SimulationResult.from_netcdf(p).config
+        assert runner.stored_hash(p) == runner.config_hash(cfg)

@@ -7,7 +7,6 @@ between serial and parallel sweeps (counter-based random numbers), conservation 
 particle count by the concentration profile, and theory.f_factor on the stored profiles.
 Real runs never happen here: every simulation is a few dozen particles for a few dozen steps.
 """
-import argparse
 import hashlib
 import json
 import os
@@ -23,6 +22,8 @@ from ffs import cases as fcases
 from ffs import report as freport
 from ffs import reproduce as frepro
 from ffs import sweep as fsweep
+from ffs.cli import build_parser, parse_overrides
+from ffs.particles import runner
 from ffs.particles.couette import couette_profile
 
 TINY = dict(n=40, warmup=20.0, sample=30.0)   # a few dozen particles, 50 steps of dt = 1
@@ -99,7 +100,7 @@ def test_sweep_skips_finished_and_redoes_stale(tmp_path, monkeypatch):
     # of the package version
     with h5netcdf.File(paths[0], "r") as f:
         toml_text, meta = f.attrs["config_toml"], json.loads(f.attrs["metadata_json"])
-    text = f"{toml_text}\n# ffs {fsweep.__version__}\n"
+    text = f"{toml_text}\n# ffs {runner.package_version()}\n"
     assert meta["config_sha256"] == hashlib.sha256(text.encode()).hexdigest()
     assert meta["case"] == "table1:7" and meta["member"] == 0
     assert particles.SimulationConfig.from_toml(toml_text) == fcases.case_config("table1:7", **TINY)
@@ -120,7 +121,8 @@ def test_sweep_skips_finished_and_redoes_stale(tmp_path, monkeypatch):
     assert not [f for f in os.listdir(out) if f.endswith(".tmp")]
 
     mtimes = [os.stat(p).st_mtime_ns for p in paths]                   # another version reruns
-    monkeypatch.setattr(fsweep, "__version__", fsweep.__version__ + ".other")
+    other = runner.package_version() + ".other"
+    monkeypatch.setattr(runner, "package_version", lambda: other)
     fsweep.run_sweep(["table1:7"], out, ensembles=2, progress=False, **changed)
     assert all(os.stat(p).st_mtime_ns != m for p, m in zip(paths, mtimes))
 
@@ -154,7 +156,7 @@ def test_sweep_failures_are_collected(tmp_path, monkeypatch):
             raise RuntimeError("boom")
         return task.path, 0.0
 
-    monkeypatch.setattr(fsweep, "_run_task", fake)
+    monkeypatch.setattr(runner, "run_task", fake)
     with pytest.raises(fsweep.SweepError, match="boom") as err:
         fsweep.run_sweep(["table1:7", "table1:8", "table1:9"], tmp_path, progress=False, **TINY)
     assert sorted(calls) == ["table1:7", "table1:8", "table1:9"]     # the others still ran
@@ -162,10 +164,10 @@ def test_sweep_failures_are_collected(tmp_path, monkeypatch):
 
 
 def test_overrides_parse_as_toml_values():
-    assert fsweep._parse_overrides(["n=200", "warmup_tau=2.5", "collisions=false", "profile=couette"]) == \
+    assert parse_overrides(["n=200", "warmup_tau=2.5", "collisions=false", "profile=couette"]) == \
         {"n": 200, "warmup_tau": 2.5, "collisions": False, "profile": "couette"}
     with pytest.raises(ValueError, match="key=value"):
-        fsweep._parse_overrides(["n200"])
+        parse_overrides(["n200"])
 
 
 # ---------------------------------------------------------------------------- report
@@ -236,10 +238,7 @@ def test_report_needs_results(tmp_path):
 
 # ---------------------------------------------------------------------------- CLI and reproduce
 def test_registered_commands_run(tmp_path, capsys):
-    parser = argparse.ArgumentParser(prog="ffs")
-    sub = parser.add_subparsers(dest="command", required=True)
-    for mod in (fsweep, freport, frepro):
-        mod.register(sub)
+    parser = build_parser()
     runs = tmp_path / "runs"
     args = parser.parse_args(["sweep", "table1:9", "--out", str(runs), "--set", "n=30", "--set", "warmup=10",
                               "--set", "sample=20", "--ensembles", "2", "--no-progress"])
@@ -251,7 +250,7 @@ def test_registered_commands_run(tmp_path, capsys):
     text = (tmp_path / "rep" / "report.md").read_text()
     assert "| table1:9 | 30 |" in text and "| 2 |" in text       # two members, averaged
     args = parser.parse_args(["reproduce", "--quick", "--out", str(tmp_path / "q")])
-    assert args.quick and args.processes == 2 and args.func is frepro._cli
+    assert args.quick and args.processes == 2 and args.func.__name__ == "_reproduce"
 
 
 def test_quick_reproduction_set(tmp_path):

@@ -1,82 +1,83 @@
-"""The ``ffs`` command line: parses arguments, calls the public API, writes results.
+"""The ``ffs`` command line: parses arguments and calls the application's API.
 
-It holds no physics; each sub-command lives in its own module and is imported lazily
-so that ``ffs --help`` stays fast.
+Each handler turns the parsed arguments into one call (:func:`ffs.runs.run_config`,
+:func:`ffs.sweep.run_sweep`, :func:`ffs.report.write_report`, :func:`ffs.reproduce.reproduce`,
+:func:`ffs.theory_report.write_theory_report`); the modules behind them are imported by the
+handler, so that ``ffs --help`` stays fast. Exit codes: 0 done, 1 a run failed, 2 bad input.
 """
 import argparse
+import os
 import sys
+import time
+import tomllib
+
+from . import __version__
+
+__all__ = ["build_parser", "main", "parse_overrides"]
+
+
+def parse_overrides(items):
+    """``key=value`` pairs (values parsed as TOML scalars, else kept as text) -> dict."""
+    out = {}
+    for item in items or ():
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"--set expects key=value, got {item!r}")
+        try:
+            out[key.strip()] = tomllib.loads(f"v = {value.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key.strip()] = value.strip()
+    return out
+
+
+def _progress(args):
+    return False if args.no_progress else None
 
 
 def _theory(args):
     from .theory_report import write_theory_report
 
-    out = write_theory_report(args.out)
-    print(f"wrote {out}")
+    print(f"wrote {write_theory_report(args.out)}")
 
 
 def _run(args):
-    import os
+    from .runs import run_config
 
-    from ffs import particles
-    from ffs.particles.results import EnsembleResult, write_json
-    from ffs.particles.simulate import ensemble_configs, run_members
-
-    if args.config.startswith("table1:"):  # a packaged Table-1 case, e.g. table1:13 or table1:13:laminar
-        from .cases import case_config, case_stem
-
-        cfg, stem = case_config(args.config), case_stem(args.config)
-    else:
-        source = particles.default_config_path() if args.config == "default" else args.config
-        cfg = particles.SimulationConfig.from_toml(source)  # a bad file stops here, before any output
-        stem = "default" if args.config == "default" else os.path.splitext(os.path.basename(args.config))[0]
-    if args.seed is not None:
-        cfg = cfg.replace(seed=args.seed)
-    if args.ensembles < 1:
-        raise ValueError(f"--ensembles must be >= 1, got {args.ensembles}")
-    if args.processes < 1:
-        raise ValueError(f"--processes must be >= 1, got {args.processes}")
-    members = [cfg] if args.ensembles == 1 else ensemble_configs(cfg, args.ensembles)
-    names = [stem] if args.ensembles == 1 else [f"{stem}_seed{m.seed}" for m in members]
-    paths = [os.path.join(args.out, name + ".nc") for name in names]
-    os.makedirs(args.out, exist_ok=True)
-
-    results, todo = [None] * len(members), []
-    for i, (m, path) in enumerate(zip(members, paths)):
-        if not args.force and os.path.exists(path):  # finished before: same configuration, same result
-            try:
-                old = particles.SimulationResult.from_netcdf(path)
-            except (OSError, ValueError):
-                old = None
-            if old is not None and old.config == m:
-                results[i] = old
-                print(f"kept {path} (same configuration; --force reruns it)")
-                continue
-        todo.append(i)
-
-    def save(k, res):
-        i = todo[k]
-        results[i] = res
-        print(f"wrote {res.to_netcdf(paths[i])}")
-        print(f"wrote {write_json(paths[i][:-3] + '.summary.json', res.summary())}")
-
-    run_members([members[i] for i in todo], processes=args.processes,
-                progress=False if args.no_progress else None, on_result=save)
-    if args.ensembles > 1:
-        ens = EnsembleResult(results)
-        print(f"wrote {ens.to_netcdf(os.path.join(args.out, stem + '_ensemble.nc'))}")
-        print(f"wrote {write_json(os.path.join(args.out, stem + '_ensemble.summary.json'), ens.summary())}")
+    run_config(args.config, args.out, ensembles=args.ensembles, processes=args.processes, seed=args.seed,
+               force=args.force, progress=_progress(args))
 
 
-def build_parser():
-    parser = argparse.ArgumentParser(
-        prog="ffs", description="Fluctuating-force model of turbulent gas-solid suspensions (Goswami & Kumaran 2010).")
-    from . import __version__
+def _sweep(args):
+    from .sweep import run_sweep
 
-    parser.add_argument("--version", action="version", version=f"ffs {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
+    t0 = time.perf_counter()
+    paths = run_sweep(args.cases, args.out, processes=args.processes, ensembles=args.ensembles,
+                      progress=_progress(args), force=args.force, **parse_overrides(args.set))
+    print(f"{len(paths)} result file(s) in {args.out} ({time.perf_counter() - t0:.1f} s)")
+
+
+def _report(args):
+    from .report import write_report
+
+    out = write_report(args.results, os.path.join(args.out, args.name), figures=args.figures, title=args.title)
+    print(f"wrote {out}")
+
+
+def _reproduce(args):
+    from .reproduce import reproduce
+
+    out = reproduce(args.out, quick=args.quick, processes=args.processes, ensembles=args.ensembles,
+                    report=args.report, figures=args.figures, progress=_progress(args), force=args.force)
+    print(f"wrote {out}")
+
+
+def _add_theory(sub):
     p = sub.add_parser("theory", help="Tables 2-3 recomputed beside the printed values, and the section-5 figure")
     p.add_argument("--out", default="results/theory", help="output folder (default: %(default)s)")
     p.set_defaults(func=_theory)
+
+
+def _add_run(sub):
     p = sub.add_parser("run", help="run one simulation (or an ensemble of seeds) from a TOML configuration")
     p.add_argument("config", help="TOML configuration file (schema: docs/configuration.md), 'default' for the "
                                   "packaged example (run 13 of Table 1), or a Table-1 case such as table1:13, "
@@ -87,24 +88,69 @@ def build_parser():
     p.add_argument("--seed", type=int, default=None, help="override [run] seed")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--force", action="store_true",
-                   help="rerun members whose result file exists (by default a file with the same configuration is kept)")
+                   help="rerun members whose result file exists (by default a file with the same configuration "
+                        "and ffs version is kept)")
     p.set_defaults(func=_run)
-    from . import report, reproduce, sweep
 
-    sweep.register(sub)
-    report.register(sub)
-    reproduce.register(sub)
+
+def _add_sweep(sub):
+    p = sub.add_parser("sweep", help="run many cases (Table 1 runs, variants, TOML files) in parallel, "
+                                     "skipping finished ones")
+    p.add_argument("cases", nargs="+", help="table1:N[:laminar|:dxx0], groups table1:all|a|b|c|N-M[:variant], "
+                                            "or TOML files")
+    p.add_argument("--out", default="results/sweep", help="output folder (default: %(default)s)")
+    p.add_argument("--processes", type=int, default=1, help="worker processes (default: 1)")
+    p.add_argument("--ensembles", type=int, default=1, help="independent seeds per case (default: 1)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a configuration field for every case (e.g. warmup_tau=2, n=2000); repeatable")
+    p.add_argument("--force", action="store_true", help="redo finished cases too")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_sweep)
+
+
+def _add_report(sub):
+    p = sub.add_parser("report", help="figures and tables (markdown + PNG) from saved results")
+    p.add_argument("results", help="folder (or glob) of result files written by ffs sweep / ffs run")
+    p.add_argument("--out", default="results/report", help="output folder (default: %(default)s)")
+    p.add_argument("--name", default="report.md", help="markdown file name (default: %(default)s)")
+    p.add_argument("--figures", default=None, help="figure folder (default: OUT/figures)")
+    p.add_argument("--title", default="ffs report", help="report heading")
+    p.set_defaults(func=_report)
+
+
+def _add_reproduce(sub):
+    p = sub.add_parser("reproduce", help="run the Table-1 reproduction (or --quick) and write the report")
+    p.add_argument("--out", default="results/reproduction", help="output folder (default: %(default)s)")
+    p.add_argument("--quick", action="store_true", help="reduced set that runs in a few minutes on 2 cores")
+    p.add_argument("--processes", type=int, default=2, help="worker processes (default: %(default)s)")
+    p.add_argument("--ensembles", type=int, default=1, help="seeds per case (default: 1)")
+    p.add_argument("--report", default=None, help="markdown report path (default: OUT/report.md)")
+    p.add_argument("--figures", default=None, help="figure folder (default: figures beside the report)")
+    p.add_argument("--force", action="store_true", help="redo finished runs too")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_reproduce)
+
+
+def build_parser():
+    """The argparse parser of every sub-command."""
+    parser = argparse.ArgumentParser(
+        prog="ffs", description="Fluctuating-force model of turbulent gas-solid suspensions (Goswami & Kumaran 2010).")
+    parser.add_argument("--version", action="version", version=f"ffs {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for add in (_add_theory, _add_run, _add_sweep, _add_report, _add_reproduce):
+        add(sub)
     return parser
 
 
 def main(argv=None):
+    """Run the command line; returns the exit code."""
     args = build_parser().parse_args(argv)
     try:
         args.func(args)
     except ValueError as err:  # bad input: a clear message, no traceback
         print(f"ffs {args.command}: error: {err}", file=sys.stderr)
         return 2
-    except RuntimeError as err:  # e.g. ffs.sweep.SweepError: cases that failed, listed
+    except RuntimeError as err:  # e.g. particles.runner.RunError: the tasks that failed, listed
         print(f"ffs {args.command}: failed: {err}", file=sys.stderr)
         return 1
     return 0

@@ -26,7 +26,7 @@ import time
 from .report import write_report
 from .sweep import run_sweep
 
-__all__ = ["FULL", "QUICK", "reproduce", "register"]
+__all__ = ["FULL", "QUICK", "reproduce"]
 
 #: (cases, overrides) of the full reproduction.
 FULL = (["table1:all", "table1:a:laminar", "table1:c:laminar", "table1:a:dxx0"],
@@ -76,25 +76,3 @@ def reproduce(out_dir, quick=False, processes=2, ensembles=1, report=None, figur
             + (f", overrides {overrides}" if overrides else "") + f"; sweep wall time this call {wall:.0f} s "
             f"with {processes} process(es), finished runs are reused).")
     return write_report(paths, report, figures=figures, title=f"Reproduction ({what} set)", note=note)
-
-
-def _cli(args):
-    out = reproduce(args.out, quick=args.quick, processes=args.processes, ensembles=args.ensembles,
-                    report=args.report, figures=args.figures, progress=False if args.no_progress else None,
-                    force=args.force)
-    print(f"wrote {out}")
-
-
-def register(subparsers):
-    """Add ``ffs reproduce`` to an argparse sub-parser collection."""
-    p = subparsers.add_parser("reproduce", help="run the Table-1 reproduction (or --quick) and write the report")
-    p.add_argument("--out", default="results/reproduction", help="output folder (default: %(default)s)")
-    p.add_argument("--quick", action="store_true", help="reduced set that runs in a few minutes on 2 cores")
-    p.add_argument("--processes", type=int, default=2, help="worker processes (default: %(default)s)")
-    p.add_argument("--ensembles", type=int, default=1, help="seeds per case (default: 1)")
-    p.add_argument("--report", default=None, help="markdown report path (default: OUT/report.md)")
-    p.add_argument("--figures", default=None, help="figure folder (default: figures beside the report)")
-    p.add_argument("--force", action="store_true", help="redo finished runs too")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(func=_cli)
-    return p

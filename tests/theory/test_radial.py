@@ -229,3 +229,29 @@ def test_bad_inputs_name_the_argument():
         theory.collision_parameter(-1.0, 1e-4, 1.0, 1.0)
     with pytest.raises(ValueError, match="mean_square"):
         theory.radial_gaussian_pdf(1.0, 0.0)
+
+
+@pytest.mark.parametrize("eps", [0.05, 0.2])
+def test_forced_mean_square_is_the_first_order_renewal_with_forcing(eps):
+    """Collisions reset v at rate eps/tau; between them drag and the force act, so at a random
+    time v = V exp(-A/tau) + a Gaussian of covariance tau D (1 - exp(-2A/tau)) per component,
+    the age A ~ Exp(eps/tau). The superposition of fig. 23 is this model to first order in eps."""
+    rng = np.random.default_rng(23)
+    T, tau, Dyy, Dzz, size = 1.1, 50.0, 4e-3, 6e-3, 400_000
+    weight, vr = _collisions(rng, 3 * size, T)
+    V = vr[rng.choice(vr.size, size, p=weight / weight.sum())]
+    decay = np.exp(-rng.exponential(tau / eps, size) / tau)
+    spread = np.sqrt(tau * (1 - decay ** 2))
+    angle = rng.uniform(0, 2 * np.pi, size)
+    vy = V * decay * np.cos(angle) + spread * np.sqrt(Dyy) * rng.standard_normal(size)
+    vz = V * decay * np.sin(angle) + spread * np.sqrt(Dzz) * rng.standard_normal(size)
+    m2, se = np.mean(vy ** 2 + vz ** 2), np.std(vy ** 2 + vz ** 2) / np.sqrt(size)
+    sup = float(theory.radial_mean_square_forced(T, eps, tau * Dyy, tau * Dzz))
+    # the renewal model removes eps / (2 + eps) of the forced part; 4 standard errors besides
+    gap = tau * (Dyy + Dzz) * eps / (2 + eps)
+    assert abs(m2 - (sup - gap)) < 4 * se
+    # no collisions: T_yy + T_zz of eq. (2.8); no force: eq. (5.18) corrected
+    T_yz = theory.temperature(tau, np.diag([Dyy, Dzz]))
+    assert float(theory.radial_mean_square_forced(T, 1e-300, tau * Dyy, tau * Dzz)) == pytest.approx(
+        np.trace(T_yz), rel=1e-12)
+    assert float(theory.radial_mean_square_forced(T, eps, 0.0, 0.0)) == float(theory.radial_mean_square(T, eps))

@@ -14,10 +14,11 @@ Wall units throughout (length nu/u*, time nu/u*^2).
 from .config import ConfigError, SimulationConfig
 from .flow import Flow
 from .results import EnsembleResult, SimulationResult
-from .simulate import run_ensemble, simulate
+from .runner import ensemble_configs, run_ensemble, run_members
+from .simulate import simulate
 
 __all__ = ["ConfigError", "SimulationConfig", "Flow", "SimulationResult", "EnsembleResult", "simulate",
-           "run_ensemble", "default_config_path", "State"]
+           "run_ensemble", "run_members", "ensemble_configs", "default_config_path", "State"]
 
 
 def __getattr__(name):

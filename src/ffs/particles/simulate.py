@@ -28,10 +28,10 @@ import numpy as np
 import xarray as xr
 
 from .config import ConfigError, SimulationConfig
-from .results import EnsembleResult, SimulationResult, _version
+from .results import SimulationResult, _version
 from .sampling import MOMENT_KEYS, BinnedMoments, CoreHistograms
 
-__all__ = ["simulate", "run_ensemble", "run_members", "ensemble_configs", "engine_params"]
+__all__ = ["simulate", "engine_params"]
 
 #: Time blocks of the sampling period for the batch-means standard errors of the core scalars.
 BLOCKS = 10
@@ -344,92 +344,3 @@ def _metadata(cfg, wall):
         "numba": _version("numba"),
         "platform": platform.platform(),
     }
-
-
-def _simulate_quiet(cfg):
-    return simulate(cfg, progress=False)
-
-
-def run_members(configs, processes: int = 1, progress=None, on_result=None) -> list:
-    """Simulate several configurations, in this process or in worker processes.
-
-    Parameters
-    ----------
-    configs : sequence of SimulationConfig
-    processes : int
-        Worker processes (1: run here). Results do not depend on it.
-    progress : bool, optional
-        Progress bar over the members (default: when stderr is a terminal).
-    on_result : callable, optional
-        Called as on_result(index, result) as soon as each member is done (e.g. to save it).
-
-    Returns
-    -------
-    list of SimulationResult, in the order of ``configs``.
-    """
-    configs = list(configs)
-    for c in configs:
-        if not isinstance(c, SimulationConfig):
-            raise TypeError(f"configs must hold SimulationConfig objects, got {type(c).__name__}")
-    if isinstance(processes, bool) or not isinstance(processes, int) or processes < 1:
-        raise ValueError(f"processes must be an integer >= 1, got {processes!r}")
-    bar = _progress_bar(len(configs), progress, "ffs members", unit="run")
-    results = [None] * len(configs)
-
-    def done(i, r):
-        results[i] = r
-        if on_result is not None:
-            on_result(i, r)
-        if bar is not None:
-            bar.update(1)
-
-    try:
-        if processes == 1 or len(configs) < 2:
-            for i, c in enumerate(configs):
-                done(i, simulate(c, progress=False))
-        else:
-            import multiprocessing
-            from concurrent.futures import ProcessPoolExecutor, as_completed
-
-            with ProcessPoolExecutor(max_workers=min(processes, len(configs)),
-                                     mp_context=multiprocessing.get_context("spawn")) as pool:
-                futures = {pool.submit(_simulate_quiet, c): i for i, c in enumerate(configs)}
-                for f in as_completed(futures):
-                    done(futures[f], f.result())
-    finally:
-        if bar is not None:
-            bar.close()
-    return results
-
-
-def ensemble_configs(cfg: SimulationConfig, n_ensembles: int) -> list:
-    """The member configurations of an ensemble: seeds cfg.seed, cfg.seed + 1, ..."""
-    if not isinstance(cfg, SimulationConfig):
-        raise TypeError(f"cfg must be a SimulationConfig, got {type(cfg).__name__}")
-    if isinstance(n_ensembles, bool) or not isinstance(n_ensembles, int) or n_ensembles < 2:
-        raise ValueError(f"n_ensembles must be an integer >= 2, got {n_ensembles!r}")
-    if cfg.seed + n_ensembles > 2 ** 63:
-        raise ValueError(f"n_ensembles: seeds {cfg.seed} .. {cfg.seed + n_ensembles - 1} exceed 2**63")
-    return [cfg.replace(seed=cfg.seed + k) for k in range(n_ensembles)]
-
-
-def run_ensemble(cfg: SimulationConfig, n_ensembles: int, processes: int = 1, progress=None) -> EnsembleResult:
-    """Run ``n_ensembles`` independent simulations with seeds cfg.seed, cfg.seed + 1, ...
-
-    Parameters
-    ----------
-    cfg : SimulationConfig
-    n_ensembles : int
-        Number of members, >= 2 (the standard error needs two).
-    processes : int
-        Worker processes (1: run in this process). Results do not depend on it.
-    progress : bool, optional
-        Progress bar over members (default: when stderr is a terminal).
-
-    Returns
-    -------
-    EnsembleResult
-        ``.results`` in seed order, ``.profiles_mean``, ``.profiles_sem``, ``.summary()``.
-    """
-    members = ensemble_configs(cfg, n_ensembles)
-    return EnsembleResult(run_members(members, processes=processes, progress=progress))

@@ -280,6 +280,38 @@ def radial_mean_square(T_xx, eps):
     return 2.0 * T * e / (3.0 * (2.0 + e))
 
 
+def radial_mean_square_forced(T_xx, eps, tau_Dyy, tau_Dzz):
+    """<v_r^2> of fig. 23: the collisional part :func:`radial_mean_square` plus tau_v (D_yy + D_zz).
+
+    Section 5 derives (5.16) with no cross-stream forcing; fig. 23 compares the simulations with
+    the superposition of the two sources of cross-stream fluctuations, collisions (eq. 5.18,
+    corrected) and the fluctuating force (eq. 2.8, T_yy + T_zz = tau_v (D_yy + D_zz)).
+
+    Parameters
+    ----------
+    T_xx : float or array
+        Streamwise mean square velocity (> 0).
+    eps : float or array
+        Collision parameter of eq. (5.15) (:func:`collision_parameter`).
+    tau_Dyy, tau_Dzz : float or array
+        tau_v D_yy and tau_v D_zz (>= 0).
+
+    Notes
+    -----
+    The superposition holds to first order in eps: when the force and the collisions act
+    together, drag and collisions both remove the forced part, which becomes
+    tau_v (D_yy + D_zz) 2 / (2 + eps) (the renewal model of tests/theory/test_radial.py).
+
+    Examples
+    --------
+    >>> float(radial_mean_square_forced(3.0, 1.0, 0.1, 0.2))
+    0.9666666666666666
+    """
+    tyy = nonnegative(tau_Dyy, "tau_Dyy")
+    tzz = nonnegative(tau_Dzz, "tau_Dzz")
+    return radial_mean_square(T_xx, eps) + tyy + tzz
+
+
 def radial_mean_square_small_eps(T_xx, eps):
     """Leading small-eps form of :func:`radial_mean_square`: <v_r^2> ~ T_xx eps / 3 (eq. 5.19, corrected).
 
