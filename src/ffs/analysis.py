@@ -32,7 +32,8 @@ from ffs.particles.couette import DEFAULT_MODEL
 
 from .cases import REGIMES, parse_case
 
-__all__ = ["MOMENTS", "CaseData", "load_cases", "by_variant", "tau_f", "collisionless_core", "f_factors",
+__all__ = ["MOMENTS", "CaseData", "load_cases", "by_variant", "in_regime", "tau_f", "printed_core",
+           "collisionless_core", "f_factors",
            "fig21_law", "fig21_points", "fig22_points", "section5_rows", "gaussian_1d", "radial_curves",
            "runs_rows", "collision_rows", "table2_rows", "table3_rows", "table4_rows", "check_rows",
            "difference_ranges"]
@@ -164,6 +165,12 @@ def by_variant(cases, variant, runs=None):
 def in_regime(cases, regime):
     """{run: CaseData} of ``cases`` (by run) whose run is in a regime of Table 1."""
     return {r: c for r, c in cases.items() if r in REGIMES[regime]}
+
+
+def printed_core():
+    """The printed core moments against tau_v / tau_f: (x, T_xx) of Table 3 and (x, T_xy) of Table 4."""
+    t3, t4 = theory.load_table("table3"), theory.load_table("table4")
+    return (t3["tau_v"] / tau_f(), t3["T_xx"]), (t4["tau_v"] / tau_f(), t4["T_xy"])
 
 
 def collisionless_core(c):

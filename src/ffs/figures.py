@@ -1,4 +1,5 @@
-"""The figures of ``ffs report`` (PNG, matplotlib): they draw what :mod:`ffs.analysis` computes.
+"""The figures of ``ffs report`` (PNG, matplotlib): they draw what :mod:`ffs.analysis` computes,
+and compute nothing themselves.
 
 Each ``fig_*`` function takes the pyplot module, the cases (or numbers) it draws, the output
 folder and a list that collects the paths written, and returns the path (or {regime: path}),
@@ -9,8 +10,6 @@ from __future__ import annotations
 import os
 
 import numpy as np
-
-from ffs import theory
 
 from . import analysis
 from .cases import REGIMES
@@ -98,14 +97,14 @@ def fig_core(plt, turb, figures, made):
     if not turb:
         return None
     tau_f = analysis.tau_f()
-    t3, t4 = theory.load_table("table3"), theory.load_table("table4")
+    table3, table4 = analysis.printed_core()
     fig, ax = _fig(plt, 2, 2)
     for reg in REGIMES:
         sel = list(analysis.in_regime(turb, reg).values())
         if sel:
             _core_points(ax, sel, reg, tau_f)
-    ax.flat[0].plot(t3["tau_v"] / tau_f, t3["T_xx"], "kx", label="paper (Table 3)")
-    ax.flat[3].plot(t4["tau_v"] / tau_f, t4["T_xy"], "kx", label="paper (Table 4)")
+    ax.flat[0].plot(*table3, "kx", label="paper (Table 3)")
+    ax.flat[3].plot(*table4, "kx", label="paper (Table 4)")
     for k, key in enumerate(analysis.MOMENTS):
         ax.flat[k].set_xlabel("tau_v / tau_f")
         ax.flat[k].set_ylabel(LABEL[key] + " (core)")
