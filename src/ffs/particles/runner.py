@@ -264,8 +264,7 @@ def run_members(configs, processes: int = 1, progress=None, on_result=None) -> l
 
     ``on_result(index, result)`` is called as each one is done. See :func:`run_tasks`.
     """
-    configs = list(configs)
-    tasks = [Task(c) if isinstance(c, SimulationConfig) else c for c in configs]
+    tasks = [Task(c) for c in configs]
     index = {id(t): i for i, t in enumerate(tasks)}
 
     def done(outcome):
