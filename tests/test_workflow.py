@@ -263,3 +263,22 @@ def test_quick_reproduction_set(tmp_path):
     text = open(path).read()
     assert text.startswith("# Reproduction (quick set)") and "13 run files" in text
     assert len([f for f in os.listdir(tmp_path / "runs") if f.endswith(".nc")]) == 13
+
+
+def test_analysis_laws_and_section5_come_from_theory(tiny_results):
+    from ffs import analysis
+
+    St = np.array([0.0, 10.0, np.nan])
+    law = analysis.fig21_law(St)
+    # fig. 22 with D_xx = 0, in units of tau_v D_yy: 14 + 0.12 St^2; no shear rate, no value
+    assert law[0] == 14.0 and law[1] == pytest.approx(26.0, rel=1e-15) and np.isnan(law[2])
+    turb = analysis.by_variant(freport.load_cases(tiny_results[1]), "turbulent")
+    rows = analysis.section5_rows(turb)
+    assert rows, "runs 1 and 7 have a core T_xx"
+    for r, row in rows.items():
+        c, tD = turb[r], turb[r].centre_tau_D()
+        n = c.config.n_particles / (c.config.lx * c.config.ly * c.config.lz)
+        eps = theory.collision_parameter(c.config.tau_v, n, c.config.diameter, c.core("xx"))
+        assert row["eps"] == pytest.approx(float(eps), rel=1e-14)
+        assert row["predicted"] == pytest.approx(row["collisional"] + tD[1, 1] + tD[2, 2], rel=1e-14)
+        assert row["collisional"] == pytest.approx(2 * row["T_xx"] * eps / (3 * (2 + eps)), rel=1e-12)  # (5.18)
