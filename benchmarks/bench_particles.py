@@ -27,9 +27,7 @@ import time
 import numba
 import numpy as np
 
-from ffs.particles._flowkernel import make_lut
-from ffs.particles._kicks import _kick_steps_parallel, _kick_steps_serial, scheme_constants
-from ffs.particles.engine import EngineParams, Stepper, initial_state, min_gap_over_d, uniform_tables
+from ffs.particles.engine import EngineParams, Flow, Stepper, initial_state, kick_steps, min_gap_over_d
 
 DELTA = 52.7
 BOX = dict(lx=10 * math.pi * DELTA, ly=2 * DELTA, lz=4 * math.pi * DELTA)
@@ -40,15 +38,15 @@ RUNS = {
 
 
 def flow_tables(tau_v, ly):
+    """The Flow of a run and where it comes from."""
     try:
         from ffs.particles.couette import couette_profile
-        from ffs.particles.flow import Flow
         p = couette_profile(tau_v)
         cols = {k: p[k] for k in ("y", "U", "D_xx", "D_yy", "D_zz", "D_xy", "D_xz", "D_yz")}
-        return Flow.from_arrays(**cols, ly=ly).tables(), "couette model (particles.couette)"
+        return Flow.from_arrays(**cols, ly=ly), "couette model (particles.couette)"
     except Exception as exc:  # noqa: BLE001 - fall back to the stand-in
         D = np.array([[190.0, -47.0, 0.0], [-47.0, 27.0, 0.0], [0.0, 0.0, 33.0]]) / tau_v ** 2
-        return uniform_tables(ly, 0.27, D), f"uniform stand-in ({type(exc).__name__})"
+        return Flow.uniform(ly, 0.27, D), f"uniform stand-in ({type(exc).__name__})"
 
 
 def setup(name, threads, n=None):
@@ -117,16 +115,10 @@ def main():
             run_stepper(s0, p, tables, 2)                      # compile / warm
             settled = Stepper(p, tables)                       # its tuner settled in the steady state
             run_stepper(s_warm, p, tables, 500, 10, settled)
-            knots, coef = tables
-            lut, inv = make_lut(knots)
-            cd, cn = scheme_constants(p.scheme, p.dt, p.tau_v)
-            kick = _kick_steps_parallel if th > 1 else _kick_steps_serial
-            if th > 1:
-                numba.set_num_threads(th)
             pos = np.array(s0.pos)
             vel = np.array(s0.vel)
-            kick(pos, vel, knots, coef, lut, inv, cd, cn, 1, 0, 2)
-            t_kick = best_time(lambda: kick(pos, vel, knots, coef, lut, inv, cd, cn, 1, 0, a.steps), a.repeat)
+            kick_steps(pos, vel, p, tables, 2)
+            t_kick = best_time(lambda: kick_steps(pos, vel, p, tables, a.steps), a.repeat)
             kick_rate[name, th] = ps / t_kick
             print(f"  threads={th}: kicks {ps / t_kick:.3e} particle-steps/s (bare loop)")
             for label, start, every, stepper in (("initial state, one call", s0, None, None),
@@ -149,12 +141,9 @@ def main():
             stepper = Stepper(p, tables)
             s0 = run_stepper(s0, p, tables, a.scaling_warmup, 10, stepper)[0]
             t = best_time(lambda: run_stepper(s0, p, tables, steps, None, stepper), 2)
-            knots, coef = tables
-            lut, inv = make_lut(knots)
-            cd, cn = scheme_constants(p.scheme, p.dt, p.tau_v)
             pos, vel = np.array(s0.pos), np.array(s0.vel)
-            _kick_steps_serial(pos, vel, knots, coef, lut, inv, cd, cn, 1, 0, 1)
-            t_kick = best_time(lambda: _kick_steps_serial(pos, vel, knots, coef, lut, inv, cd, cn, 1, 0, steps), 2)
+            kick_steps(pos, vel, p, tables, 1)
+            t_kick = best_time(lambda: kick_steps(pos, vel, p, tables, steps), 2)
             print(f"scaling (run-13 phi, lx = lz x {p.lx / BOX['lx']:.2f}, after {a.scaling_warmup} steps) N={n}: "
                   f"{t / (n * steps) * 1e9:.1f} ns per particle-step (bare kicks {t_kick / (n * steps) * 1e9:.1f}, "
                   f"ratio {t_kick / t:.2f})")

@@ -1,10 +1,10 @@
-"""Cost of the per-particle normals: the ziggurat `_gauss3` against Box-Muller on the same words.
+"""Cost of the per-particle normals: the ziggurat `gauss3` (ffs.particles.rng) against Box-Muller on the same words.
 
 Run:  .venv/bin/python benchmarks/bench_rng.py [--particles 8000] [--steps 300] [--repeat 5]
 
 Each kernel draws three N(0, 1) deviates for every (particle, step) of the grid, keyed on
 (seed, particle, step, stream 0) exactly as the kick does, and sums them so that nothing is
-optimised away; `_gauss3_rows` fills an (N, 3) array per step instead (the same bits).
+optimised away; `gauss3_rows` fills an (N, 3) array per step instead (the same bits).
 Prints ns per call or row (best of --repeat, one thread) and the ratios. The machine
 is shared: timings are noisy, take the best of several runs.
 """
@@ -16,16 +16,15 @@ from numba import njit
 
 import numpy as np
 
-from ffs.particles._rng import _B9, _MASK, _S32, _gauss3, _gauss3_rows, _philox4x32, _word_pair
+from ffs.particles.rng import counter_words, gauss3, gauss3_rows, word_pair
+
+_B9 = np.uint64(9)      # the ziggurat's layer (8 bits) and sign (1 bit) below the 53 bits of a float
 
 
 @njit(cache=True, inline="always")
 def _normals3(seed, index, step, stream):
-    """Box-Muller on one Philox block (the generator the engine used before the ziggurat)."""
-    s = np.uint64(seed)
-    st = np.uint64(step)
-    w0, w1, w2, w3 = _philox4x32(np.uint64(index) & _MASK, st & _MASK, st >> _S32, np.uint64(stream),
-                                s & _MASK, s >> _S32)
+    """Box-Muller on one Philox block (the classic alternative to the ziggurat)."""
+    w0, w1, w2, w3 = counter_words(seed, index, step, stream)
     r0 = math.sqrt(-2.0 * math.log((np.float64(w0) + 0.5) * 2.3283064365386963e-10))
     a0 = 6.283185307179586 * (np.float64(w1) + 0.5) * 2.3283064365386963e-10
     r1 = math.sqrt(-2.0 * math.log((np.float64(w2) + 0.5) * 2.3283064365386963e-10))
@@ -48,19 +47,19 @@ def _sum_gauss3(seed, n, steps):
     acc = 0.0
     for s in range(steps):
         for i in range(n):
-            a, b, c = _gauss3(seed, i, s, 0)
+            a, b, c = gauss3(seed, i, s, 0)
             acc += a + b + c
     return acc
 
 
 @njit(cache=True)
 def _sum_philox2(seed, n, steps):
-    """The floor of `_gauss3`: its two Philox blocks, three words to floats, no ziggurat."""
+    """The floor of `gauss3`: its two Philox blocks, three words to floats, no ziggurat."""
     acc = 0.0
     for s in range(steps):
         for i in range(n):
-            a, b = _word_pair(seed, i, s, 0, 0)
-            c, _ = _word_pair(seed, i, s, 0, 1)
+            a, b = word_pair(seed, i, s, 0, 0)
+            c, _ = word_pair(seed, i, s, 0, 1)
             acc += np.float64(np.int64(a >> _B9)) + np.float64(np.int64(b >> _B9)) \
                 + np.float64(np.int64(c >> _B9))
     return acc
@@ -72,7 +71,7 @@ def _sum_gauss3_rows(seed, n, steps):
     out = np.empty((n, 3))
     acc = 0.0
     for s in range(steps):
-        _gauss3_rows(seed, ids, s, 0, out)
+        gauss3_rows(seed, ids, s, 0, out)
         for i in range(n):
             acc += out[i, 0] + out[i, 1] + out[i, 2]
     return acc

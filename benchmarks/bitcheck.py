@@ -21,13 +21,13 @@ import time
 import numpy as np
 
 from bench_particles import setup
-from ffs.particles.engine import EngineParams, Stepper, advance, initial_state, uniform_tables
+from ffs.particles.engine import EngineParams, Flow, Stepper, advance, initial_state
 
 D = np.array([[3e-3, -1e-3, 0.0], [-1e-3, 2e-3, 2e-4], [0.0, 2e-4, 2.5e-3]])
 
 
 def cases():
-    """(name, params, tables, initial state, steps) of the nine configurations."""
+    """(name, params, flow, initial state, steps) of the nine configurations."""
     out = []
     p, t, s0, _ = setup("run13", 1)
     out.append(("run13", p, t, s0, 300))
@@ -36,19 +36,19 @@ def cases():
     for ybc, g in (("walls", 0.0), ("periodic", 0.0), ("lees-edwards", 0.05)):
         p = EngineParams(lx=40.0, ly=20.0, lz=30.0, diameter=1.0, tau_v=5.0, dt=0.3, y_boundary=ybc,
                          shear_rate=g, restitution=0.9, wall_restitution=0.8, seed=7)
-        t = uniform_tables(p.ly, g, D * 20)
+        t = Flow.uniform(p.ly, g, D * 20)
         out.append((f"dense_{ybc}", p, t, initial_state(p, t, 3000), 300))
-    t = uniform_tables(60.0, 0.02, D * 20)
+    t = Flow.uniform(60.0, 0.02, D * 20)
     p = EngineParams(lx=200.0, ly=60.0, lz=150.0, diameter=1.0, tau_v=5.0, dt=0.5, y_boundary="lees-edwards",
                      shear_rate=0.02, seed=3)
     out.append(("lees_edwards_sorted", p, t, initial_state(p, t, 22000), 100))
     p = EngineParams(lx=200.0, ly=60.0, lz=150.0, diameter=1.0, tau_v=5.0, dt=0.5, y_boundary="periodic", seed=4)
     out.append(("periodic_sorted", p, t, initial_state(p, t, 21000), 60))
     p = EngineParams(lx=15.0, ly=15.0, lz=15.0, diameter=1.0, tau_v=2.0, dt=0.2, y_boundary="periodic", seed=9)
-    t = uniform_tables(p.ly, 0.0, np.eye(3) * 0.5)
+    t = Flow.uniform(p.ly, 0.0, np.eye(3) * 0.5)
     out.append(("very_dense_periodic", p, t, initial_state(p, t, 800), 300))
     p = EngineParams(lx=40.0, ly=20.0, lz=30.0, diameter=1.0, tau_v=5.0, dt=0.3, collisions=False, seed=2)
-    t = uniform_tables(p.ly, 0.0, D * 20)
+    t = Flow.uniform(p.ly, 0.0, D * 20)
     out.append(("no_collisions", p, t, initial_state(p, t, 2000), 200))
     return out
 

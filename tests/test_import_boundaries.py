@@ -104,7 +104,6 @@ def test_the_cycle_finder_finds_a_cycle():
     assert _cycles({"a": {"b"}, "b": set()}) == []
 
 
-@pytest.mark.xfail(reason="engine/results and config/flow import each other", strict=False)
 def test_no_import_cycles():
     assert _cycles(_graph()) == []
 
@@ -133,7 +132,6 @@ def _outside_files():
     yield from (ROOT / "benchmarks").glob("*.py")
 
 
-@pytest.mark.xfail(reason="the benchmarks use private kernels", strict=False)
 def test_no_private_imports_across_packages():
     """A module may use the _private modules and names of its own package only; examples
     and benchmarks use the public API alone."""

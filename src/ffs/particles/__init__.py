@@ -9,27 +9,23 @@ Public API (the contract of API.md)::
     res.final_state.save(path); particles.State.load(path)       # the particle state, bit for bit
     particles.simulate(cfg.replace(warmup=0.0), initial_state=res.final_state)   # continues the run
 
+The engine layer below ``simulate`` (parameters, state, time steps) is :mod:`ffs.particles.engine`.
+
 Wall units throughout (length nu/u*, time nu/u*^2).
 """
-from .config import ConfigError, SimulationConfig
+from importlib.resources import files
+
+from .config import SimulationConfig
+from .errors import ConfigError, EngineError
 from .flow import Flow
 from .results import EnsembleResult, SimulationResult
 from .simulate import run_ensemble, simulate
+from .state import State
 
-__all__ = ["ConfigError", "SimulationConfig", "Flow", "SimulationResult", "EnsembleResult", "simulate",
-           "run_ensemble", "default_config_path", "State"]
-
-
-def __getattr__(name):
-    if name == "State":  # particles.engine.State, imported on first use (the engine loads numba)
-        from .engine import State
-
-        return State
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__all__ = ["ConfigError", "EngineError", "SimulationConfig", "Flow", "SimulationResult", "EnsembleResult",
+           "simulate", "run_ensemble", "default_config_path", "State"]
 
 
 def default_config_path():
     """Path of the packaged example configuration (particles/data/default.toml, run 13 of Table 1)."""
-    from importlib.resources import files
-
     return str(files(__name__) / "data" / "default.toml")

@@ -22,39 +22,29 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..theory import paper_box
+from ._tensor import KEYS as D_KEYS
+from ._tensor import from_matrix
+from .errors import SECTIONS, ConfigError, ParameterError, config_error
+from .flow import Flow
+from .params import (SCHEMES, Y_BOUNDARIES, EngineParams, check_channel, check_choice, check_euler,
+                     check_placement, check_seed)
+
 __all__ = ["ConfigError", "SimulationConfig", "SECTIONS", "D_KEYS"]
 
-D_KEYS = ("xx", "yy", "zz", "xy", "xz", "yz")
-
-#: TOML section of every field, in the order they are written.
-SECTIONS = {
-    "box": ("lx", "ly", "lz", "y_boundary"),
-    "particles": ("n", "volume_fraction", "diameter", "collisions", "restitution", "wall_restitution"),
-    "fluid": ("tau_v", "profile", "shear_rate", "D", "turbulence", "D_scale"),
-    "run": ("dt", "warmup", "sample", "seed", "scheme", "threads", "sample_every"),
-    "output": ("bins", "core_bins", "hist_bins", "hist_width"),
-}
 _SECTION_OF = {k: s for s, keys in SECTIONS.items() for k in keys}
-Y_BOUNDARIES = ("walls", "periodic", "lees-edwards")
-SCHEMES = ("exact", "euler")
-#: Random sequential addition of hard spheres jams at a volume fraction of about 0.38; a
-#: request above this cannot be placed by the random initial placement.
-PLACEMENT_LIMIT = 0.38
-#: The most of the whole box the random initial placement tries to fill
-#: (particles.engine.initial_state refuses more, whatever the volume left to the centres).
-RANDOM_FILL_LIMIT = 0.35
+_err = config_error
+#: The paper's box 10 pi delta x 2 delta x 4 pi delta (section 4): the default box.
+_PAPER_LX, _PAPER_LY, _PAPER_LZ = paper_box()
 
 
-class ConfigError(ValueError):
-    """A configuration value is wrong; the message names ``[section] key`` and the reason."""
-
-
-def _where(name):
-    return f"[{_SECTION_OF[name]}] {name}" if name in _SECTION_OF else name
-
-
-def _err(name, reason):
-    return ConfigError(f"{_where(name)}: {reason}")
+def _rule(check, *args, name=None):
+    """Apply a rule of ``params``; its error becomes a ConfigError naming ``[section] key``
+    (``name``, or the field the rule names)."""
+    try:
+        return check(*args)
+    except ParameterError as err:
+        raise config_error(name or err.field, err) from None
 
 
 class FrozenDict(dict):
@@ -123,7 +113,7 @@ def _components(name, x, default):
         if a is not None and a.shape == (3, 3):
             if not np.allclose(a, a.T, rtol=0.0, atol=1e-12 * max(float(np.max(np.abs(a))), 1e-300)):
                 raise _err(name, f"a (3, 3) D must be symmetric, got {a.tolist()}")
-            x = {k: float(a[i, j]) for k, (i, j) in zip(D_KEYS, ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)))}
+            x = from_matrix(a)
     if not isinstance(x, dict):
         raise _err(name, f"must be a table like {{ xx = ..., yy = ... }} with keys {', '.join(D_KEYS)}, got {x!r}")
     out = dict.fromkeys(D_KEYS, default)
@@ -201,9 +191,9 @@ class SimulationConfig:
     (100, 40.0, 30.0)
     """
 
-    lx: float = 1655.6
-    ly: float = 105.4
-    lz: float = 662.3
+    lx: float = _PAPER_LX
+    ly: float = _PAPER_LY
+    lz: float = _PAPER_LZ
     y_boundary: str = "walls"
     n: int | None = None
     volume_fraction: float | None = None
@@ -229,58 +219,63 @@ class SimulationConfig:
     hist_bins: int = 60
     hist_width: float = 6.0
     _flow: object = field(default=None, init=False, repr=False, compare=False)
+    _params: object = field(default=None, init=False, repr=False, compare=False)
 
     # ------------------------------------------------------------------ validation
     def __post_init__(self):
-        s = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
-        s("lx", _real("lx", self.lx, lo=0.0, lo_open=True))
-        s("ly", _real("ly", self.ly, lo=0.0, lo_open=True))
-        s("lz", _real("lz", self.lz, lo=0.0, lo_open=True))
-        _choice("y_boundary", self.y_boundary, Y_BOUNDARIES)
+        self._check_box()
+        self._check_particles()
+        self._check_fluid()
+        self._check_run()
+        self._check_output()
+        self._build()
+
+    def _set(self, name, value):
+        object.__setattr__(self, name, value)
+
+    def _check_box(self):
+        for name in ("lx", "ly", "lz"):
+            self._set(name, _real(name, getattr(self, name), lo=0.0, lo_open=True))
+        _rule(check_choice, "y_boundary", self.y_boundary, Y_BOUNDARIES)
+
+    def _check_particles(self):
         if self.diameter is None:
             raise _err("diameter", "is required")
         d = _real("diameter", self.diameter, lo=0.0, lo_open=True)
-        s("diameter", d)
+        self._set("diameter", d)
         for name, length in (("lx", self.lx), ("lz", self.lz)) + ((("ly", self.ly),) if self.y_boundary != "walls" else ()):
             if length < 2.0 * d:
                 raise _err(name, f"the box must be at least two diameters long (2 d = {2 * d:g}), got {length:g}")
-        if self.y_boundary == "walls" and self.ly <= d:
-            raise _err("ly", f"the channel must be wider than one diameter d = {d:g}, got {self.ly:g}")
+        _rule(check_channel, d, self.ly, self.y_boundary)
         if (self.n is None) == (self.volume_fraction is None):
             raise _err("n", "give exactly one of n and volume_fraction" + (
                 " (both were given)" if self.n is not None else " (neither was given)"))
         if self.n is not None:
             _int("n", self.n, lo=1)
         else:
-            s("volume_fraction", _real("volume_fraction", self.volume_fraction, lo=0.0, lo_open=True, hi=1.0, hi_open=True))
+            self._set("volume_fraction", _real("volume_fraction", self.volume_fraction, lo=0.0, lo_open=True,
+                                               hi=1.0, hi_open=True))
             if self.n_particles < 1:
                 raise _err("volume_fraction", f"{self.volume_fraction:g} gives no particle in this box")
-        key = "n" if self.n is not None else "volume_fraction"
-        filled = self.n_particles * math.pi * d ** 3 / 6.0
-        phi_free = filled / self._free_volume()
-        if phi_free > PLACEMENT_LIMIT:
-            raise _err(key, f"{self.n_particles} particles of diameter {d:g} fill {phi_free:.3g} of the volume "
-                            f"available to their centres; random placement cannot exceed about {PLACEMENT_LIMIT}")
-        if filled / (self.lx * self.ly * self.lz) > RANDOM_FILL_LIMIT:
-            raise _err(key, f"{self.n_particles} particles of diameter {d:g} fill "
-                            f"{filled / (self.lx * self.ly * self.lz):.3g} of the box; random placement fills at "
-                            f"most {RANDOM_FILL_LIMIT}")
+        _rule(check_placement, self.n_particles, d, self.lx, self.ly, self.lz, self.y_boundary,
+              name="n" if self.n is not None else "volume_fraction")
         _bool("collisions", self.collisions)
-        s("restitution", _real("restitution", self.restitution, lo=0.0, hi=1.0))
-        s("wall_restitution", _real("wall_restitution", self.wall_restitution, lo=0.0, hi=1.0))
+        self._set("restitution", _real("restitution", self.restitution, lo=0.0, hi=1.0))
+        self._set("wall_restitution", _real("wall_restitution", self.wall_restitution, lo=0.0, hi=1.0))
 
+    def _check_fluid(self):
         if self.tau_v is None:
             raise _err("tau_v", "is required")
-        s("tau_v", _real("tau_v", self.tau_v, lo=0.0, lo_open=True))
-        s("shear_rate", _real("shear_rate", self.shear_rate))
+        self._set("tau_v", _real("tau_v", self.tau_v, lo=0.0, lo_open=True))
+        self._set("shear_rate", _real("shear_rate", self.shear_rate))
         _bool("turbulence", self.turbulence)
         if isinstance(self.profile, os.PathLike):
-            s("profile", os.fspath(self.profile))
+            self._set("profile", os.fspath(self.profile))
         if self.profile is not None:
             if not isinstance(self.profile, str) or not self.profile:
                 raise _err("profile", f"must be 'couette' or the path of a CSV/netCDF file, got {self.profile!r}")
             if self.profile != "couette":  # absolute, so that a stored configuration reloads anywhere
-                s("profile", os.path.abspath(self.profile))
+                self._set("profile", os.path.abspath(self.profile))
             if self.D is not None:
                 raise _err("D", "give either profile or the uniform form (shear_rate, D), not both")
             if self.shear_rate != 0.0:
@@ -290,50 +285,49 @@ class SimulationConfig:
         else:
             if self.D is None:
                 raise _err("D", "give the uniform diffusion tensor D = { xx = ..., ... } or a profile")
-            s("D", _components("D", self.D, 0.0))
+            self._set("D", _components("D", self.D, 0.0))
             if self.y_boundary == "periodic" and self.shear_rate != 0.0:
                 raise _err("shear_rate", "a mean shear with y_boundary = 'periodic' makes U jump at the periodic "
                                          "boundary; use y_boundary = 'lees-edwards'")
-        s("D_scale", _components("D_scale", {} if self.D_scale is None else self.D_scale, 1.0))
+        self._set("D_scale", _components("D_scale", {} if self.D_scale is None else self.D_scale, 1.0))
         for k in ("xx", "yy", "zz"):
             if self.D_scale[k] < 0:
                 raise _err("D_scale", f"diagonal factor {k} must be >= 0, got {self.D_scale[k]!r}")
 
+    def _check_run(self):
         dt = _real("dt", self.dt, lo=0.0, lo_open=True)
-        s("dt", dt)
-        s("warmup", 4.0 * self.tau_v if self.warmup is None else _real("warmup", self.warmup, lo=0.0))
-        s("sample", 3.0 * self.tau_v if self.sample is None else _real("sample", self.sample, lo=0.0, lo_open=True))
+        self._set("dt", dt)
+        self._set("warmup", 4.0 * self.tau_v if self.warmup is None else _real("warmup", self.warmup, lo=0.0))
+        self._set("sample", 3.0 * self.tau_v if self.sample is None
+                  else _real("sample", self.sample, lo=0.0, lo_open=True))
         if self.sample_steps < 1:
             raise _err("sample", f"must be at least one time step dt = {dt:g}, got {self.sample:g}")
         if self.warmup_steps + self.sample_steps > 2 ** 62:
             raise _err("sample", "too many time steps")
-        _int("seed", self.seed, lo=0)
-        if self.seed >= 2 ** 63:
-            raise _err("seed", f"must be < 2**63, got {self.seed}")
-        _choice("scheme", self.scheme, SCHEMES)
-        if self.scheme == "euler" and not dt < 2.0 * self.tau_v:
-            raise _err("dt", f"must be < 2 tau_v = {2.0 * self.tau_v:g} with scheme = 'euler' (eq. 2.10 is unstable "
-                             f"otherwise), got {dt:g}")
+        _rule(check_seed, self.seed)
+        _rule(check_choice, "scheme", self.scheme, SCHEMES)
+        _rule(check_euler, self.scheme, dt, self.tau_v)
         _int("threads", self.threads, lo=1)
         _int("sample_every", self.sample_every, lo=1)
+
+    def _check_output(self):
         _int("bins", self.bins, lo=1)
         _int("core_bins", self.core_bins, lo=2)
         _int("hist_bins", self.hist_bins, lo=2)
-        s("hist_width", _real("hist_width", self.hist_width, lo=0.0, lo_open=True))
+        self._set("hist_width", _real("hist_width", self.hist_width, lo=0.0, lo_open=True))
 
-        from .flow import Flow  # the flow validates the profile and D at every y
-
+    def _build(self):
+        """The flow (validated at every y) and the engine parameters."""
         try:
-            s("_flow", Flow.from_config(self))
+            self._set("_flow", Flow.from_config(self))
         except ConfigError:
             raise
         except (ValueError, OSError) as err:
             raise _err("profile" if self.profile is not None else "D", str(err)) from None
-
-    def _free_volume(self):
-        """Volume available to particle centres (walls keep them d/2 away)."""
-        ly = self.ly - self.diameter if self.y_boundary == "walls" else self.ly
-        return self.lx * ly * self.lz
+        self._set("_params", _rule(EngineParams, self.lx, self.ly, self.lz, self.diameter, self.tau_v, self.dt,
+                                   self.y_boundary, self.shear_rate if self.y_boundary == "lees-edwards" else 0.0,
+                                   self.collisions, self.restitution, self.wall_restitution, self.scheme,
+                                   self.seed, self.threads))
 
     # ------------------------------------------------------------------ derived
     @property
@@ -368,6 +362,11 @@ class SimulationConfig:
     def flow(self):
         """The validated :class:`particles.flow.Flow` (D_scale and turbulence applied)."""
         return self._flow
+
+    @property
+    def engine_params(self) -> EngineParams:
+        """The :class:`~ffs.particles.params.EngineParams` of this configuration."""
+        return self._params
 
     def replace(self, **changes) -> "SimulationConfig":
         """A copy with some fields changed (validated again)."""

@@ -40,15 +40,16 @@ from functools import lru_cache
 import numpy as np
 from scipy.optimize import brentq
 
+from ..theory import RE_TAU, paper_box
+
 __all__ = [
     "DELTA", "LY", "LX", "LZ", "WALL_SPEED", "RE_BULK", "RE_TAU",
     "CouetteModel", "DEFAULT_MODEL", "couette_profile", "chebyshev_grid",
 ]
 
-DELTA = 52.7                    #: channel half-width = Re_tau (section 4)
-LY = 2.0 * DELTA                #: wall-normal gap, 105.4
-LX = 10.0 * math.pi * DELTA     #: streamwise box length, 10 pi delta (section 4)
-LZ = 4.0 * math.pi * DELTA      #: spanwise box width, 4 pi delta
+DELTA = RE_TAU                  #: channel half-width = Re_tau = 52.7 (section 4)
+#: The paper's box (section 4): streamwise 10 pi delta, wall-normal gap 2 delta, spanwise 4 pi delta.
+LX, LY, LZ = paper_box(DELTA)
 WALL_SPEED = 14.2               #: walls move at -/+ 14.2 u* (section 4, Table 1 caption)
 RE_BULK = 750.0                 #: Re on the half-gap and half the wall-velocity difference
 RE_TAU = DELTA

@@ -25,7 +25,11 @@ import os
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-__all__ = ["Flow", "COMPONENTS"]
+from ._tensor import KEYS, PAIRS, from_matrix, to_matrix
+from .couette import couette_profile
+from .errors import config_error
+
+__all__ = ["Flow", "COMPONENTS", "as_flow"]
 
 #: Order of the components in the tables.
 COMPONENTS = ("U", "D_xx", "D_yy", "D_zz", "D_xy", "D_xz", "D_yz")
@@ -33,12 +37,6 @@ _REQUIRED = ("y", "U", "D_xx", "D_yy", "D_zz", "D_xy")
 _OPTIONAL = ("D_xz", "D_yz")
 _CHECK_POINTS = 16      # points per interval (after the knot) of the PSD check between knots
 _PSD_RTOL = 1e-10       # eigenvalues above -_PSD_RTOL * max|D| count as zero
-
-
-def _as_tensor(d):
-    """(..., 6) components [xx, yy, zz, xy, xz, yz] -> (..., 3, 3) symmetric tensors."""
-    xx, yy, zz, xy, xz, yz = np.moveaxis(d, -1, 0)
-    return np.stack([np.stack([xx, xy, xz], -1), np.stack([xy, yy, yz], -1), np.stack([xz, yz, zz], -1)], -2)
 
 
 def _polyval(coef, x):
@@ -92,28 +90,35 @@ class Flow:
         if not np.all(np.isfinite(knots)) or not np.all(np.isfinite(coef)):
             raise ValueError(f"{source}: values must be finite")
         _check_increasing(knots, source)
-        if knots[0] > 0.0 or knots[-1] < self.ly:
-            raise ValueError(f"{source}: the profile covers y in [{knots[0]:g}, {knots[-1]:g}] but must cover the "
-                             f"channel [0, ly] = [0, {self.ly:g}]")
+        self._knots, self._coef = knots, coef
+        self.check_covers(self.ly)
         self.rows = np.arange(1, knots.size + 1) if rows is None else np.asarray(rows)
         knots.flags.writeable = False
         coef.flags.writeable = False
-        self._knots, self._coef = knots, coef
         self._check_psd()
 
     # ------------------------------------------------------------------ constructors
     @classmethod
     def uniform(cls, ly, shear_rate=0.0, D=None):
-        """U = shear_rate (y - ly/2), constant D (mapping over xx, yy, zz, xy, xz, yz; missing = 0)."""
-        D = {} if D is None else dict(D)
-        unknown = set(D) - {"xx", "yy", "zz", "xy", "xz", "yz"}
+        """U = shear_rate (y - ly/2), constant D: a mapping over the components xx, yy, zz, xy,
+        xz, yz (missing ones are 0), or a (3, 3) array (its upper triangle is read)."""
+        if D is None:
+            D = {}
+        elif isinstance(D, dict):
+            D = dict(D)
+        else:
+            a = np.asarray(D, dtype=float)
+            if a.shape != (3, 3):
+                raise ValueError(f"D must be a mapping of components or have shape (3, 3), got {a.shape}")
+            D = from_matrix(a)
+        unknown = set(D) - set(KEYS)
         if unknown:
             raise ValueError(f"D: unknown components {sorted(unknown)}")
         ly = float(ly)
         coef = np.zeros((1, len(COMPONENTS), 4))
         coef[0, 0, 0] = -shear_rate * 0.5 * ly
         coef[0, 0, 1] = shear_rate
-        for c, key in enumerate(("xx", "yy", "zz", "xy", "xz", "yz"), start=1):
+        for c, key in enumerate(KEYS, start=1):
             coef[0, c, 0] = float(D.get(key, 0.0))
         return cls([0.0, ly], coef, ly, source="the uniform D")
 
@@ -161,8 +166,6 @@ class Flow:
         if cfg.profile is None:
             flow = cls.uniform(cfg.ly, cfg.shear_rate, cfg.D)
         elif cfg.profile == "couette":
-            from .couette import couette_profile
-
             p = couette_profile(cfg.tau_v)
             cols = {k: p[k] for k in _REQUIRED + _OPTIONAL if k in p}
             flow = cls.from_arrays(**cols, ly=cfg.ly, source="profile 'couette'")
@@ -171,12 +174,10 @@ class Flow:
         if not cfg.turbulence:
             return flow.scaled({"xx": 0.0, "yy": 0.0, "zz": 0.0})
         if any(v != 1.0 for v in cfg.D_scale.values()):
-            from .config import _err
-
             try:
                 flow = flow.scaled(cfg.D_scale)
             except ValueError as err:   # an off-diagonal factor broke PSD: D_scale's fault
-                raise _err("D_scale", str(err)) from None
+                raise config_error("D_scale", str(err)) from None
         return flow
 
     def scaled(self, factors):
@@ -192,12 +193,24 @@ class Flow:
             raise ValueError(f"D_scale: diagonal factors must be >= 0, got {diag}")
         r = {k[0]: np.sqrt(v) for k, v in diag.items()}
         mult = np.ones(len(COMPONENTS))
-        for c, key in enumerate(("xx", "yy", "zz", "xy", "xz", "yz"), start=1):
+        for c, key in enumerate(KEYS, start=1):
             mult[c] = r[key[0]] * r[key[1]] * (s.get(key, 1.0) if key[0] != key[1] else 1.0)
         coef = self._coef * mult[None, :, None]
         return Flow(self._knots, coef, self.ly, rows=self.rows, source=f"{self.source} with D_scale")
 
     # ------------------------------------------------------------------ evaluation
+    def check_covers(self, ly):
+        """ValueError unless the flow covers the channel [0, ly]."""
+        k = self._knots
+        if k[0] > 0.0 or k[-1] < ly:
+            raise ValueError(f"{self.source}: the profile covers y in [{k[0]:g}, {k[-1]:g}] but must cover the "
+                             f"channel [0, ly] = [0, {ly:g}]")
+
+    def same_tables(self, other):
+        """Whether ``other`` (a Flow) has exactly these tables, bit for bit."""
+        k, c = other.tables()
+        return np.array_equal(self._knots, k) and np.array_equal(self._coef, c)
+
     def tables(self):
         """(knots, coef) for the engine: (K,) and (K - 1, 7, 4) float64, C-contiguous, read-only."""
         return self._knots, self._coef
@@ -219,7 +232,7 @@ class Flow:
 
     def diffusion(self, y):
         """Diffusion tensor D(y) of eq. (2.6), shape y.shape + (3, 3)."""
-        return _as_tensor(self._components(y)[..., 1:])
+        return to_matrix(self._components(y)[..., 1:])
 
     def _check_psd(self):
         k = self._knots
@@ -244,6 +257,26 @@ class Flow:
 
     def __repr__(self):
         return f"Flow({self.source}, {self._knots.size} knots on [{self._knots[0]:g}, {self._knots[-1]:g}])"
+
+
+def as_flow(flow, ly=None):
+    """A :class:`Flow` from a Flow or from its tables ``(knots, coef)``, checked to cover [0, ly].
+
+    Tables are validated as any Flow is (finite, increasing knots, D positive semi-definite);
+    without ``ly`` they must start at y <= 0 and are taken to cover up to their last knot.
+    """
+    if isinstance(flow, Flow):
+        if ly is not None:
+            flow.check_covers(ly)
+        return flow
+    try:
+        knots, coef = flow
+    except (TypeError, ValueError):
+        raise ValueError("flow must be a Flow or its tables (knots, coef)") from None
+    knots = np.asarray(knots, dtype=np.float64)
+    if ly is None:
+        ly = float(knots[-1]) if knots.ndim == 1 and knots.size else 0.0
+    return Flow(knots, coef, ly, source="the flow tables")
 
 
 def _polymul(a, b):
@@ -307,7 +340,7 @@ def _check_psd_at(y, d6, rows, source, between, scale=None):
         return
     scale = float(np.max(np.abs(d6))) if scale is None else float(scale)
     scale = max(scale, np.finfo(float).tiny)
-    w = np.linalg.eigvalsh(_as_tensor(d6))[:, 0]
+    w = np.linalg.eigvalsh(to_matrix(d6))[:, 0]
     bad = w < -_PSD_RTOL * scale
     if bad.any():
         i = int(np.argmax(bad))

@@ -2,7 +2,7 @@
 
 A :class:`SimulationResult` round-trips through one netCDF file (engine h5netcdf): the
 profiles are the root group, the histograms the group ``histograms``, the final particle
-state (when kept) the group ``final_state`` (layout of :meth:`particles.engine.State.save`); the
+state (when kept) the group ``final_state`` (layout of :meth:`particles.State.save`); the
 configuration is stored as TOML text and the summary and metadata as JSON text in root attributes. Files are
 written to a temporary name in the same folder and renamed, so that a file with the final
 name is always complete. :class:`EnsembleResult` holds several results from independent
@@ -13,16 +13,16 @@ from __future__ import annotations
 
 import copy
 import datetime
-import importlib.metadata
 import json
 import math
 import os
-import tempfile
 
 import numpy as np
 import xarray as xr
 
+from ._io import atomic_write, package_version, write_json
 from .config import SimulationConfig
+from .state import State, load_checkpoint
 
 __all__ = ["SimulationResult", "EnsembleResult", "SUMMARY_KEYS", "write_json"]
 
@@ -32,43 +32,6 @@ STATE_GROUP = "final_state"
 #: The summary keys of the public contract (API.md); summary() may hold more.
 SUMMARY_KEYS = ("core_moments", "mean_velocity_core", "shear_rate_core", "collisions", "collision_times",
                 "particle_steps", "wall_seconds", "min_gap_over_d")
-
-
-def _version(dist):
-    """Installed version of a distribution ("unknown" when not installed); "ffs" gives the
-    package version (the source of ``ffs.__version__`` too)."""
-    try:
-        return importlib.metadata.version(dist)
-    except importlib.metadata.PackageNotFoundError:
-        return "unknown"
-
-
-def _atomic(path, write):
-    """Call write(tmp_path), then rename tmp_path to path (nothing half-written under path)."""
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".tmp", dir=folder)
-    os.close(fd)
-    try:
-        write(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes the file owner-only; give it the usual mode
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-    return path
-
-
-def write_json(path, data):
-    """Write JSON (indent 2) atomically; returns the path."""
-    def write(tmp):
-        with open(tmp, "w") as fh:
-            json.dump(data, fh, indent=2, allow_nan=False)
-            fh.write("\n")
-    return _atomic(path, write)
 
 
 class SimulationResult:
@@ -84,7 +47,7 @@ class SimulationResult:
         Core velocity distributions pdf_vx, pdf_vy, pdf_vz, pdf_vr (own dimensions).
     metadata : dict
         ffs version, seed, wall time, date, library versions.
-    final_state : particles.engine.State or None
+    final_state : particles.State or None
         The particle state at the end of the run (None for files written without it):
         ``simulate(cfg.replace(warmup=0.0), initial_state=res.final_state)`` continues the run.
     """
@@ -101,10 +64,8 @@ class SimulationResult:
         self._summary = copy.deepcopy(summary)
         self.metadata = dict(metadata)
         if final_state is not None:
-            from .engine import State
-
             if not isinstance(final_state, State):
-                raise TypeError(f"final_state must be a particles.engine.State, got {type(final_state).__name__}")
+                raise TypeError(f"final_state must be a particles.State, got {type(final_state).__name__}")
             if final_state.n != config.n_particles:
                 raise ValueError(f"final_state has {final_state.n} particles, the configuration "
                                  f"{config.n_particles}")
@@ -137,7 +98,7 @@ class SimulationResult:
             self.histograms.to_netcdf(tmp, mode="a", engine="h5netcdf", group="histograms")
             if state is not None:
                 state.to_netcdf(tmp, mode="a", engine="h5netcdf", group=STATE_GROUP)
-        return _atomic(path, write)
+        return atomic_write(path, write)
 
     @classmethod
     def from_netcdf(cls, path) -> "SimulationResult":
@@ -152,9 +113,7 @@ class SimulationResult:
         root.attrs = {}
         config = SimulationConfig.from_toml(attrs["config_toml"])
         state = None
-        if _has_group(path, STATE_GROUP):  # files written before the state was kept have none
-            from .engine import load_checkpoint
-
+        if _has_group(path, STATE_GROUP):  # a file written with final_state=False has none
             state = load_checkpoint(path, group=STATE_GROUP)[0]
         return cls(config, root, hist, json.loads(attrs["summary_json"]), json.loads(attrs["metadata_json"]),
                    final_state=state)
@@ -235,7 +194,7 @@ class EnsembleResult:
         root attributes format, summary_json, config_toml (first member) and metadata_json
         (ffs version, seeds, the members' ffs versions, UTC date)."""
         mean, sem = self.profiles_mean, self.profiles_sem
-        metadata = {"ffs_version": _version("ffs"), "seeds": [r.config.seed for r in self.results],
+        metadata = {"ffs_version": package_version("ffs"), "seeds": [r.config.seed for r in self.results],
                     "member_ffs_versions": [r.metadata.get("ffs_version") for r in self.results],
                     "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
         mean.attrs = {"format": "ffs.EnsembleResult/1", "summary_json": json.dumps(self.summary(), allow_nan=False),
@@ -244,4 +203,4 @@ class EnsembleResult:
         def write(tmp):
             mean.to_netcdf(tmp, mode="w", engine="h5netcdf")
             sem.to_netcdf(tmp, mode="a", engine="h5netcdf", group="sem")
-        return _atomic(path, write)
+        return atomic_write(path, write)

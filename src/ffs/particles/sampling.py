@@ -20,14 +20,16 @@ Wall units throughout.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
+import xarray as xr
 
 from ._sampling import _bin_moments, _core_histograms
+from ._tensor import KEYS as MOMENT_KEYS
+from ._tensor import PAIRS as _PAIRS
 
 __all__ = ["BinnedMoments", "CoreHistograms", "MOMENT_KEYS", "linear_fit"]
-
-MOMENT_KEYS = ("xx", "yy", "zz", "xy", "xz", "yz")
-_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 
 
 def _snapshot(pos, vel):
@@ -153,7 +155,7 @@ class BinnedMoments:
         return self.centres + self._stats()[2]
 
     def moments(self):
-        """(nbins, 6) <v'_i v'_j> about the local mean, order xx, yy, zz, xy, xz, yz (NaN if empty)."""
+        """(nbins, 6) <v'_i v'_j> about the local mean, in the order of MOMENT_KEYS (NaN if empty)."""
         return self._stats()[3]
 
     def pooled_moments(self, per_block=False):
@@ -185,6 +187,42 @@ class BinnedMoments:
         y = self.centres + me
         fits = [linear_fit(y, m[:, i] + self.shift[:, i], n) for i in range(3)]
         return np.array([f[0] for f in fits]), np.array([f[1] for f in fits]), fits[0][2]
+
+
+    def to_dataset(self, flow, n_particles, ly):
+        """The profiles over the bin centres ``y`` (docs/configuration.md): counts,
+        concentration, density, mean_vx/vy/vz, fluid_U, moment_xx ... moment_yz and
+        fluid_D_xx/yy/zz/xy of ``flow``; ``n_particles`` in the box of height ``ly`` sets the
+        mean concentration of the density."""
+        y = self.centres
+        edges = self.edges
+        width = np.diff(edges)
+        counts = self.counts
+        snaps = int(self.snapshots.sum())
+        conc = counts / (snaps * width)
+        mean = self.mean()
+        mom = self.moments()
+        D = flow.diffusion(y)
+        data = {
+            "counts": (("y",), counts, {"long_name": "particle samples per bin (all snapshots)"}),
+            "concentration": (("y",), conc, {"long_name": "particles per unit y (integrates to N over [0, ly])"}),
+            "density": (("y",), conc / (n_particles / ly),
+                        {"long_name": "number density normalised by its mean N/(lx ly lz)"}),
+            "mean_vx": (("y",), mean[:, 0], {"long_name": "mean particle velocity, x"}),
+            "mean_vy": (("y",), mean[:, 1], {"long_name": "mean particle velocity, y"}),
+            "mean_vz": (("y",), mean[:, 2], {"long_name": "mean particle velocity, z"}),
+            "fluid_U": (("y",), flow.mean_velocity(y), {"long_name": "mean fluid velocity U(y)"}),
+        }
+        for k, key in enumerate(MOMENT_KEYS):
+            data[f"moment_{key}"] = (("y",), mom[:, k],
+                                     {"long_name": f"<v'_{key[0]} v'_{key[1]}> about the bin mean"})
+        for key, (i, j) in zip(MOMENT_KEYS[:4], _PAIRS[:4]):
+            data[f"fluid_D_{key}"] = (("y",), D[:, i, j], {"long_name": f"diffusion tensor D_{key}(y) of the flow"})
+        ds = xr.Dataset({k: xr.Variable(*v) for k, v in data.items()},
+                        coords={"y": ("y", y, {"long_name": "bin centre (wall units)"}),
+                                "y_edge": ("y_edge", edges, {"long_name": "bin edges"})})
+        ds.attrs = {}
+        return ds
 
 
 class CoreHistograms:
@@ -238,3 +276,27 @@ class CoreHistograms:
         so it integrates to the fraction inside the range)."""
         width = (self.h_hi[k] - self.h_lo[k]) / self.nbins
         return self.hist[k] / max(self.samples, 1) / width
+
+    def to_dataset(self):
+        """The histograms: pdf_* and counts_* over their own bin centres (and edges) for vx,
+        vy, vz and vr, pdf_vr_2d = pdf_vr / (2 pi vr), the samples outside each range, the
+        reference profile a + b (y - y_ref) and the number of core samples."""
+        data, coords = {}, {}
+        for k, name in enumerate(self.NAMES):
+            e = self.edges(k)
+            coords[name] = (name, 0.5 * (e[1:] + e[:-1]))
+            coords[f"{name}_edge"] = (f"{name}_edge", e)
+            data[f"pdf_{name}"] = ((name,), self.pdf(k))
+            data[f"counts_{name}"] = ((name,), self.hist[k])
+        vr = coords["vr"][1]
+        data["pdf_vr_2d"] = (("vr",), self.pdf(3) / (2.0 * math.pi * vr))
+        ds = xr.Dataset(data, coords=coords)
+        ds.attrs = {}
+        ds["outside"] = (("variable",), self.outside)
+        ds = ds.assign_coords(variable=("variable", list(self.NAMES)))
+        ds["reference_a"] = (("component",), self.ref_a)
+        ds["reference_b"] = (("component",), self.ref_b)
+        ds = ds.assign_coords(component=("component", ["x", "y", "z"]))
+        ds["reference_y"] = ((), self.y_ref)
+        ds["core_samples"] = ((), self.samples)
+        return ds

@@ -1,9 +1,9 @@
 """Run a configured simulation: warm-up, then sampling; and ensembles of independent seeds.
 
-:func:`simulate` builds the engine parameters and flow tables from a
+:func:`simulate` takes the engine parameters and the flow of a
 :class:`~particles.config.SimulationConfig`, places the particles, advances them in chunks of
-``sample_every`` steps (particles/engine.py) and samples between chunks
-(particles/sampling.py):
+``sample_every`` steps (:mod:`particles.engine`) and samples between chunks
+(:mod:`particles.sampling`, whose accumulators give the output Datasets):
 
 1. warm-up of ``warmup_steps`` steps; during its second half the core-bin means are
    accumulated (the pilot) to fit the linear reference profile and the standard deviations
@@ -23,13 +23,17 @@ import math
 import platform
 import sys
 import time
+from typing import NamedTuple
 
 import numpy as np
-import xarray as xr
 
-from .config import ConfigError, SimulationConfig
-from .results import EnsembleResult, SimulationResult, _version
+from . import engine
+from ._io import package_version
+from .config import SimulationConfig
+from .errors import config_error
+from .results import EnsembleResult, SimulationResult
 from .sampling import MOMENT_KEYS, BinnedMoments, CoreHistograms
+from .state import State
 
 __all__ = ["simulate", "run_ensemble", "run_members", "ensemble_configs", "engine_params"]
 
@@ -37,20 +41,9 @@ __all__ = ["simulate", "run_ensemble", "run_members", "ensemble_configs", "engin
 BLOCKS = 10
 
 
-def _engine():
-    from . import engine
-
-    return engine
-
-
 def engine_params(cfg: SimulationConfig):
-    """The engine's EngineParams for a configuration."""
-    eng = _engine()
-    return eng.EngineParams(
-        lx=cfg.lx, ly=cfg.ly, lz=cfg.lz, diameter=cfg.diameter, tau_v=cfg.tau_v, dt=cfg.dt,
-        y_boundary=cfg.y_boundary, shear_rate=cfg.shear_rate if cfg.y_boundary == "lees-edwards" else 0.0,
-        collisions=cfg.collisions, restitution=cfg.restitution, wall_restitution=cfg.wall_restitution,
-        scheme=cfg.scheme, seed=cfg.seed, threads=cfg.threads)
+    """The engine's EngineParams for a configuration (``cfg.engine_params``)."""
+    return cfg.engine_params
 
 
 #: Seconds before the default progress bar first shows (short runs show none).
@@ -88,6 +81,30 @@ def _finite_or_none(x):
     return x if math.isfinite(x) else None
 
 
+class _Steps:
+    """The Stepper of one run: times its calls (``seconds``) and moves the progress bar."""
+
+    def __init__(self, stepper, bar):
+        self.stepper, self.bar, self.seconds = stepper, bar, 0.0
+
+    def advance(self, state, k):
+        t = time.perf_counter()
+        state, counts = self.stepper.advance(state, k)
+        self.seconds += time.perf_counter() - t
+        if self.bar is not None:
+            self.bar.update(k)
+        return state, counts
+
+
+class _Sampled(NamedTuple):
+    """The accumulators of the sampling period."""
+    prof: BinnedMoments
+    core: BinnedMoments
+    hist: CoreHistograms
+    counts: np.ndarray
+    snapshots: int
+
+
 def simulate(cfg: SimulationConfig, progress=None, initial_state=None) -> SimulationResult:
     """Run warm-up then sampling for one configuration.
 
@@ -97,7 +114,7 @@ def simulate(cfg: SimulationConfig, progress=None, initial_state=None) -> Simula
     progress : bool, optional
         Show a tqdm progress bar; by default only when stderr is a terminal, and only after
         the run has lasted PROGRESS_DELAY (2) seconds.
-    initial_state : particles.engine.State, optional
+    initial_state : particles.State, optional
         Start from this state (its step counter and Lees-Edwards offset go on) instead of
         random placement, e.g. ``res.final_state`` of an earlier run or ``State.load(path)``.
         The warm-up of ``cfg.warmup`` is still run (the trajectory goes on bit for bit
@@ -122,83 +139,79 @@ def simulate(cfg: SimulationConfig, progress=None, initial_state=None) -> Simula
     if not isinstance(cfg, SimulationConfig):
         raise TypeError(f"cfg must be a SimulationConfig, got {type(cfg).__name__}")
     t0 = time.perf_counter()
-    eng = _engine()
-    params = engine_params(cfg)
-    flow = cfg.flow
-    tables = flow.tables()
+    params = cfg.engine_params
     n = cfg.n_particles
     if initial_state is not None:
         state = _check_initial_state(initial_state, cfg, params)
     else:
         try:
-            state = eng.initial_state(params, tables, n)
+            state = engine.initial_state(params, cfg.flow, n)
         except ValueError as err:
-            raise ConfigError(f"[particles] {'n' if cfg.n is not None else 'volume_fraction'}: {err}") from None
+            raise config_error("n" if cfg.n is not None else "volume_fraction", err) from None
     first_step = state.step
-
-    n_warm, n_samp, every = cfg.warmup_steps, cfg.sample_steps, cfg.sample_every
-    core_lo, core_hi = cfg.core
+    n_warm, n_samp = cfg.warmup_steps, cfg.sample_steps
     bar = _progress_bar(n_warm + n_samp, progress, f"ffs seed {cfg.seed}")
-    stepper = eng.Stepper(params, tables)
-    state, _ = stepper.advance(state, 0)   # compiles (or loads) the step loop, outside step_seconds
-    step_seconds = 0.0                     # time in the step loop (warm-up and sampling)
+    stepper = engine.Stepper(params, cfg.flow)
+    state, _ = stepper.advance(state, 0)   # compiles (or loads) the step loop, outside the timed steps
+    steps = _Steps(stepper, bar)
+    state, pilot = _warmup(cfg, steps, state)
+    state, out = _sample(cfg, steps, state, pilot)
+    if bar is not None:
+        bar.close()
+    min_gap = engine.min_gap_over_d(state, params)
+    wall = time.perf_counter() - t0
 
-    # 1. warm-up, with the pilot pass over its second half
+    summary = _summary(cfg, out.core, out.hist, out.counts, n_samp, min_gap, wall, steps.seconds,
+                       n * (n_warm + n_samp), out.snapshots)
+    metadata = _metadata(cfg, wall)
+    metadata["initial_step"] = first_step   # > 0: continued from a given state
+    metadata["resumed"] = initial_state is not None
+    return SimulationResult(cfg, out.prof.to_dataset(cfg.flow, n, cfg.ly), out.hist.to_dataset(), summary,
+                            metadata, final_state=state)
+
+
+def _warmup(cfg, steps, state):
+    """The warm-up, with the pilot pass over its second half: (state, pilot)."""
+    core_lo, core_hi = cfg.core
     pilot = BinnedMoments(core_lo, core_hi, cfg.core_bins)
-    pilot.shift = _shift(flow, pilot.centres)
-    pilot_from = n_warm // 2
-    for k, done in _chunks(n_warm, every):
-        t = time.perf_counter()
-        state, _ = stepper.advance(state, k)
-        step_seconds += time.perf_counter() - t
+    pilot.shift = _shift(cfg.flow, pilot.centres)
+    pilot_from = cfg.warmup_steps // 2
+    for k, done in _chunks(cfg.warmup_steps, cfg.sample_every):
+        state, _ = steps.advance(state, k)
         if done > pilot_from:
             pilot.add(state.pos, state.vel)
-        if bar is not None:
-            bar.update(k)
     if pilot.counts.sum() < 2 or np.count_nonzero(pilot.counts) < 2:
         pilot.add(state.pos, state.vel)
-    ref_a, ref_b, y_ref, sigma = _reference(pilot, cfg)
+    return state, pilot
 
-    # 2. sampling
+
+def _sample(cfg, steps, state, pilot):
+    """The sampling period: (state, _Sampled)."""
+    ref_a, ref_b, y_ref, sigma = _reference(pilot, cfg)
+    core_lo, core_hi = cfg.core
+    n_samp, every = cfg.sample_steps, cfg.sample_every
     prof = BinnedMoments(0.0, cfg.ly, cfg.bins)
-    prof.shift = _shift(flow, prof.centres)
+    prof.shift = _shift(cfg.flow, prof.centres)
     n_snap = -(-n_samp // every)
     blocks = min(BLOCKS, n_snap)
     core = BinnedMoments(core_lo, core_hi, cfg.core_bins, blocks=blocks)
-    core.shift = _shift(flow, core.centres)
+    core.shift = _shift(cfg.flow, core.centres)
     hist = CoreHistograms(core_lo, core_hi, ref_a, ref_b, y_ref, sigma, cfg.hist_width, cfg.hist_bins)
     counts = np.zeros(2, dtype=np.int64)
     for i, (k, done) in enumerate(_chunks(n_samp, every)):
-        t = time.perf_counter()
-        state, c = stepper.advance(state, k)
-        step_seconds += time.perf_counter() - t
+        state, c = steps.advance(state, k)
         counts += np.asarray(c, dtype=np.int64)
         prof.add(state.pos, state.vel)
         core.add(state.pos, state.vel, block=i * blocks // n_snap)
         hist.add(state.pos, state.vel)
-        if bar is not None:
-            bar.update(k)
-    if bar is not None:
-        bar.close()
-    min_gap = eng.min_gap_over_d(state, params)
-    wall = time.perf_counter() - t0
-
-    profiles = _profiles(cfg, prof)
-    histograms = _histograms(hist)
-    summary = _summary(cfg, core, hist, counts, n_samp, min_gap, wall, step_seconds, n * (n_warm + n_samp),
-                       n_snap)
-    metadata = _metadata(cfg, wall)
-    metadata["initial_step"] = first_step   # > 0: continued from a given state
-    metadata["resumed"] = initial_state is not None
-    return SimulationResult(cfg, profiles, histograms, summary, metadata, final_state=state)
+    return state, _Sampled(prof, core, hist, counts, n_snap)
 
 
 def _check_initial_state(state, cfg, params):
     """The state simulate() was given, checked against the configuration (ValueError naming
     initial_state and the reason)."""
-    eng = _engine()
-    if not isinstance(state, eng.State):
-        raise ValueError(f"initial_state must be a particles.engine.State, got {type(state).__name__}")
+    if not isinstance(state, State):
+        raise ValueError(f"initial_state must be a particles.State, got {type(state).__name__}")
     if state.n != cfg.n_particles:
         raise ValueError(f"initial_state has {state.n} particles, the configuration {cfg.n_particles}")
     x, y, z = state.pos.T
@@ -213,7 +226,7 @@ def _check_initial_state(state, cfg, params):
     if state.le_offset >= cfg.lx:
         raise ValueError(f"initial_state: le_offset = {state.le_offset} must lie in [0, lx = {cfg.lx})")
     if cfg.collisions:
-        gap = eng.min_gap_over_d(state, params)
+        gap = engine.min_gap_over_d(state, params)
         if gap < 1.0 - 1e-9:
             raise ValueError(f"initial_state: spheres overlap (smallest centre distance / d = {gap:.6g})")
     return state
@@ -232,59 +245,6 @@ def _reference(pilot, cfg):
     # a degenerate pilot (no fluctuations, e.g. turbulence = false after relaxation): unit ranges
     sigma = np.where(sigma > 0, sigma, 1.0)
     return a, b, y_ref, sigma
-
-
-def _profiles(cfg, prof):
-    y = prof.centres
-    edges = prof.edges
-    width = np.diff(edges)
-    counts = prof.counts
-    snaps = int(prof.snapshots.sum())
-    conc = counts / (snaps * width)
-    mean = prof.mean()
-    mom = prof.moments()
-    n = cfg.n_particles
-    D = cfg.flow.diffusion(y)
-    data = {
-        "counts": (("y",), counts, {"long_name": "particle samples per bin (all snapshots)"}),
-        "concentration": (("y",), conc, {"long_name": "particles per unit y (integrates to N over [0, ly])"}),
-        "density": (("y",), conc / (n / cfg.ly), {"long_name": "number density normalised by its mean N/(lx ly lz)"}),
-        "mean_vx": (("y",), mean[:, 0], {"long_name": "mean particle velocity, x"}),
-        "mean_vy": (("y",), mean[:, 1], {"long_name": "mean particle velocity, y"}),
-        "mean_vz": (("y",), mean[:, 2], {"long_name": "mean particle velocity, z"}),
-        "fluid_U": (("y",), cfg.flow.mean_velocity(y), {"long_name": "mean fluid velocity U(y)"}),
-    }
-    for k, key in enumerate(MOMENT_KEYS):
-        data[f"moment_{key}"] = (("y",), mom[:, k], {"long_name": f"<v'_{key[0]} v'_{key[1]}> about the bin mean"})
-    for key, (i, j) in zip(("xx", "yy", "zz", "xy"), ((0, 0), (1, 1), (2, 2), (0, 1))):
-        data[f"fluid_D_{key}"] = (("y",), D[:, i, j], {"long_name": f"diffusion tensor D_{key}(y) of the flow"})
-    ds = xr.Dataset({k: xr.Variable(*v) for k, v in data.items()},
-                    coords={"y": ("y", y, {"long_name": "bin centre (wall units)"}),
-                            "y_edge": ("y_edge", edges, {"long_name": "bin edges"})})
-    ds.attrs = {}
-    return ds
-
-
-def _histograms(hist):
-    data, coords = {}, {}
-    for k, name in enumerate(hist.NAMES):
-        e = hist.edges(k)
-        coords[name] = (name, 0.5 * (e[1:] + e[:-1]))
-        coords[f"{name}_edge"] = (f"{name}_edge", e)
-        data[f"pdf_{name}"] = ((name,), hist.pdf(k))
-        data[f"counts_{name}"] = ((name,), hist.hist[k])
-    vr = coords["vr"][1]
-    data["pdf_vr_2d"] = (("vr",), hist.pdf(3) / (2.0 * math.pi * vr))
-    ds = xr.Dataset(data, coords=coords)
-    ds.attrs = {}
-    ds["outside"] = (("variable",), hist.outside)
-    ds = ds.assign_coords(variable=("variable", list(hist.NAMES)))
-    ds["reference_a"] = (("component",), hist.ref_a)
-    ds["reference_b"] = (("component",), hist.ref_b)
-    ds = ds.assign_coords(component=("component", ["x", "y", "z"]))
-    ds["reference_y"] = ((), hist.y_ref)
-    ds["core_samples"] = ((), hist.samples)
-    return ds
 
 
 def _sem(x):
@@ -335,13 +295,13 @@ def _summary(cfg, core, hist, counts, n_samp, min_gap, wall, step_seconds, parti
 
 def _metadata(cfg, wall):
     return {
-        "ffs_version": _version("ffs"),
+        "ffs_version": package_version("ffs"),
         "seed": cfg.seed,
         "wall_seconds": wall,
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "python": platform.python_version(),
-        "numpy": _version("numpy"),
-        "numba": _version("numba"),
+        "numpy": package_version("numpy"),
+        "numba": package_version("numba"),
         "platform": platform.platform(),
     }
 
