@@ -28,9 +28,10 @@ import numba
 import numpy as np
 
 from ffs.particles.engine import EngineParams, Flow, Stepper, initial_state, kick_steps, min_gap_over_d
+from ffs.theory import RE_TAU, paper_box
 
-DELTA = 52.7
-BOX = dict(lx=10 * math.pi * DELTA, ly=2 * DELTA, lz=4 * math.pi * DELTA)
+DELTA = RE_TAU
+BOX = dict(zip(("lx", "ly", "lz"), paper_box(DELTA)))
 RUNS = {
     "run13": dict(phi=7e-4, diameter=2 * DELTA / 39.3, tau_v=1018.5),
     "run1": dict(phi=9.44e-5, diameter=2 * DELTA / 76.6, tau_v=223.2),

@@ -31,7 +31,7 @@ from scipy.special import erf
 
 from ffs import kinetic
 from ffs import theory
-from ffs.particles.engine import EngineParams, State, advance, initial_state, uniform_tables
+from ffs.particles.engine import EngineParams, Flow, State, advance, initial_state
 
 N = int(os.environ.get("FFS_KP_N", "20000"))
 SEED = 7
@@ -52,8 +52,8 @@ def _sim():
     D3 = np.zeros((3, 3))
     D3[:2, :2] = D2
     D3[2, 2] = D_ZZ
-    tables = uniform_tables(L, SHEAR_RATE, D3)
-    s = initial_state(p, tables, N)
+    flow = Flow.uniform(L, SHEAR_RATE, D3)
+    s = initial_state(p, flow, N)
     rng = np.random.default_rng(SEED)
     pos = np.asarray(s.pos)
     U = SHEAR_RATE * (pos[:, 1] - 0.5 * L)
@@ -65,7 +65,7 @@ def _sim():
     out, done = [], 0
     for t in TIMES:
         k = int(round(t / DT)) - done
-        s, _ = advance(s, p, tables, k)
+        s, _ = advance(s, p, flow, k)
         done += k
         pos, v = np.asarray(s.pos), np.asarray(s.vel)
         w = v[:, :2].copy()

@@ -34,7 +34,7 @@ N = 4000, 40 tau_v of sampling; they are the module-level ``results`` and ``stri
    in. The measured T_xx (drained by O(eps) below tau_v D_xx) is used in eps and in the
    prediction, which removes that one effect to leading order.
 
-The engine is driven directly (particles.engine: EngineParams, uniform_tables, initial_state,
+The engine is driven directly (particles.engine: EngineParams, Flow.uniform, initial_state,
 advance) rather than through particles.simulate, because the comparison needs the radial speed
 distribution out to several sqrt(T_xx) in fixed bins of v_r / sqrt(T_xx), while simulate's core
 histograms span a few standard deviations of the sample. Initial velocities are the engine's
@@ -56,7 +56,7 @@ import numpy as np
 from scipy.integrate import quad
 
 from ffs import theory
-from ffs.particles.engine import EngineParams, advance, initial_state, uniform_tables
+from ffs.particles.engine import EngineParams, Flow, advance, initial_state
 
 N = int(os.environ.get("FFS_S5_N", "4000"))
 SAMPLE = float(os.environ.get("FFS_S5_SAMPLE", "40"))
@@ -93,14 +93,14 @@ def compare(eps, seed=1, n_particles=N, sample=SAMPLE, d_perp=D_PERP):
     L = box_for(eps, n_particles)
     p = EngineParams(lx=L, ly=L, lz=L, diameter=DIAMETER, tau_v=TAU_V, dt=DT, y_boundary="periodic",
                      collisions=True, seed=seed)
-    tables = uniform_tables(L, 0.0, np.diag([D_XX, d_perp, d_perp]))
-    s = initial_state(p, tables, n_particles)
-    s, _ = advance(s, p, tables, int(round(WARMUP / DT)))
+    flow = Flow.uniform(L, 0.0, np.diag([D_XX, d_perp, d_perp]))
+    s = initial_state(p, flow, n_particles)
+    s, _ = advance(s, p, flow, int(round(WARMUP / DT)))
     n_snap = max(BLOCKS, int(round(sample / DT)) // EVERY)
     per = n_snap // BLOCKS
     t_blk, r_blk, speeds, ncoll = np.zeros(BLOCKS), np.zeros(BLOCKS), [], 0
     for i in range(per * BLOCKS):
-        s, c = advance(s, p, tables, EVERY)
+        s, c = advance(s, p, flow, EVERY)
         ncoll += int(c[0])
         w = np.asarray(s.vel) - np.asarray(s.vel).mean(axis=0)
         r2 = w[:, 1] ** 2 + w[:, 2] ** 2

@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from ffs.particles.engine import EngineParams, State, Stepper, advance, initial_state, load_checkpoint, \
-    uniform_tables
+from ffs.particles.engine import EngineParams, Flow, State, Stepper, advance, initial_state, load_checkpoint
 
 
 def _system(ybc, g=0.0):
@@ -17,7 +16,7 @@ def _system(ybc, g=0.0):
     p = EngineParams(lx=40.0, ly=20.0, lz=30.0, diameter=1.5, tau_v=8.0, dt=0.5, y_boundary=ybc,
                      shear_rate=g, seed=77, restitution=0.95)
     D = np.array([[0.4, -0.1, 0.0], [-0.1, 0.2, 0.05], [0.0, 0.05, 0.3]])
-    tab = uniform_tables(p.ly, 0.02 if ybc == "walls" else g, D)
+    tab = Flow.uniform(p.ly, 0.02 if ybc == "walls" else g, D)
     return p, tab, initial_state(p, tab, 300)
 
 
@@ -27,8 +26,8 @@ def test_saved_and_loaded_run_continues_bit_for_bit(ybc, g, tmp_path):
     a, ca = advance(s0, p, tab, 40)                      # run A: uninterrupted
     stepper = Stepper(p, tab)
     b1, cb1 = stepper.advance(s0, 20)                    # run B: 20 steps, save, load, 20 more
-    path = b1.save(tmp_path / "state.nc", params=p, tables=tab)
-    loaded = State.load(path, params=p, tables=tab)
+    path = b1.save(tmp_path / "state.nc", params=p, flow=tab)
+    loaded = State.load(path, params=p, flow=tab)
     np.testing.assert_array_equal(loaded.pos, b1.pos)
     np.testing.assert_array_equal(loaded.vel, b1.vel)
     assert loaded.step == 20 and loaded.le_offset == b1.le_offset
@@ -44,23 +43,25 @@ def test_saved_and_loaded_run_continues_bit_for_bit(ybc, g, tmp_path):
 
 def test_file_holds_params_tables_and_version(tmp_path):
     p, tab, s0 = _system("lees-edwards", 0.05)
-    s0.save(tmp_path / "s.nc", params=p, tables=tab)
-    state, params, tables = load_checkpoint(tmp_path / "s.nc")
-    assert params == p
-    assert np.array_equal(tables[0], tab[0]) and np.array_equal(tables[1], tab[1])
+    s0.save(tmp_path / "s.nc", params=p, flow=tab)
+    state, params, flow = load_checkpoint(tmp_path / "s.nc")
+    assert params == p and isinstance(flow, Flow) and flow.same_tables(tab)
+    assert all(np.array_equal(a, b) for a, b in zip(flow.tables(), tab.tables()))
     with xr.open_dataset(tmp_path / "s.nc", engine="h5netcdf") as ds:
         assert ds.attrs["ffs_version"] == importlib.metadata.version("ffs")
         assert ds.pos.dtype == ds.vel.dtype == np.float64
     # only the state: no params, no tables
     s0.save(tmp_path / "bare.nc")
-    state, params, tables = load_checkpoint(tmp_path / "bare.nc")
-    assert params is None and tables is None and np.array_equal(state.vel, s0.vel)
+    state, params, flow = load_checkpoint(tmp_path / "bare.nc")
+    assert params is None and flow is None and np.array_equal(state.vel, s0.vel)
     # threads change no number and may differ; any other field may not
     State.load(tmp_path / "s.nc", params=EngineParams(**{**_fields(p), "threads": 2}))
     with pytest.raises(ValueError, match="seed"):
         State.load(tmp_path / "s.nc", params=EngineParams(**{**_fields(p), "seed": 78}))
     with pytest.raises(ValueError, match="table_knots"):
-        State.load(tmp_path / "s.nc", tables=uniform_tables(p.ly, 0.0, np.eye(3)))
+        State.load(tmp_path / "s.nc", flow=Flow.uniform(p.ly, 0.0, np.eye(3)))
+    # the tables alone serve as well as the Flow
+    State.load(tmp_path / "s.nc", params=p, flow=tab.tables())
 
 
 def _fields(p):
