@@ -103,7 +103,17 @@ def main():
     a = ap.parse_args()
     print(f"# {platform.processor() or platform.machine()}, numba {numba.__version__}, "
           f"{numba.config.NUMBA_NUM_THREADS} threads available")
-    kick_rate = {}     # particle-steps per second of the bare loop, by (run, threads)
+    kick_rate = time_runs(a)
+    if a.scaling is not None:
+        time_scaling(a)
+    if a.full:
+        time_whole_run(a, kick_rate)
+
+
+def time_runs(a):
+    """The engine and the bare kick loop on each run and thread count; returns the bare loop's
+    particle-steps per second by (run, threads)."""
+    kick_rate = {}
     for name in RUNS:
         p1, tables, s0, source = setup(name, 1)
         warm = int(round(a.warmup_tau * p1.tau_v / p1.dt))
@@ -135,39 +145,46 @@ def main():
                 print(f"    {label:26s} engine {ps / t_eng:.3e} particle-steps/s{per_core} ({t_eng:.3f} s for "
                       f"{a.steps} steps; ratio {t_kick / t_eng:.2f} of the kicks; window {k}; "
                       f"collisions pp={c[0]} wall={c[1]}; min gap/d={min_gap_over_d(s1, p):.4f})")
-    if a.scaling is not None:
-        for n in a.scaling or (1000, 10_000, 100_000, 1_000_000):
-            p, tables, s0, _ = setup("run13", 1, n=n)
-            steps = max(10, int(4e6 / n))
-            stepper = Stepper(p, tables)
-            s0 = run_stepper(s0, p, tables, a.scaling_warmup, 10, stepper)[0]
-            t = best_time(lambda: run_stepper(s0, p, tables, steps, None, stepper), 2)
-            pos, vel = np.array(s0.pos), np.array(s0.vel)
-            kick_steps(pos, vel, p, tables, 1)
-            t_kick = best_time(lambda: kick_steps(pos, vel, p, tables, steps), 2)
-            print(f"scaling (run-13 phi, lx = lz x {p.lx / BOX['lx']:.2f}, after {a.scaling_warmup} steps) N={n}: "
-                  f"{t / (n * steps) * 1e9:.1f} ns per particle-step (bare kicks {t_kick / (n * steps) * 1e9:.1f}, "
-                  f"ratio {t_kick / t:.2f})")
-    if a.full:
-        p1, tables, s0, source = setup("run13", 1)
-        nsteps = int(round(8 * p1.tau_v / p1.dt))
-        for th in a.threads:
-            p = EngineParams(**{**{f: getattr(p1, f) for f in p1.__dataclass_fields__}, "threads": th})
-            if th > 1:
-                numba.set_num_threads(th)
-            run_stepper(s0, p, tables, 2)                      # compile / warm
-            for every in (None, 10):
-                t = time.perf_counter()
-                s, c, k = run_stepper(s0, p, tables, nsteps, every)
-                t = time.perf_counter() - t
-                how = "one call" if every is None else f"calls of {every}"
-                rate = nsteps * s0.n / t
-                per_core = f", {rate / th:.3e} per core" if th > 1 else ""
-                ratio = f", ratio {rate / kick_rate['run13', th]:.2f} of the kicks" \
-                    if ("run13", th) in kick_rate else ""
-                print(f"run13 whole (8 tau_v = {nsteps} steps, N={s0.n}, {th} thread(s), {how}): {t:.2f} s "
-                      f"({rate:.3e} particle-steps/s{per_core}{ratio}); collisions pp={c[0]} wall={c[1]}; "
-                      f"min gap/d={min_gap_over_d(s, p):.4f}; window at the end {k}")
+    return kick_rate
+
+
+def time_scaling(a):
+    """Cost per particle-step of the engine and the bare kick loop at each N of --scaling."""
+    for n in a.scaling or (1000, 10_000, 100_000, 1_000_000):
+        p, tables, s0, _ = setup("run13", 1, n=n)
+        steps = max(10, int(4e6 / n))
+        stepper = Stepper(p, tables)
+        s0 = run_stepper(s0, p, tables, a.scaling_warmup, 10, stepper)[0]
+        t = best_time(lambda: run_stepper(s0, p, tables, steps, None, stepper), 2)
+        pos, vel = np.array(s0.pos), np.array(s0.vel)
+        kick_steps(pos, vel, p, tables, 1)
+        t_kick = best_time(lambda: kick_steps(pos, vel, p, tables, steps), 2)
+        print(f"scaling (run-13 phi, lx = lz x {p.lx / BOX['lx']:.2f}, after {a.scaling_warmup} steps) N={n}: "
+              f"{t / (n * steps) * 1e9:.1f} ns per particle-step (bare kicks {t_kick / (n * steps) * 1e9:.1f}, "
+              f"ratio {t_kick / t:.2f})")
+
+
+def time_whole_run(a, kick_rate):
+    """The whole of run 13 (8 tau_v) on each thread count, against the bare loop of the same run."""
+    p1, tables, s0, source = setup("run13", 1)
+    nsteps = int(round(8 * p1.tau_v / p1.dt))
+    for th in a.threads:
+        p = EngineParams(**{**{f: getattr(p1, f) for f in p1.__dataclass_fields__}, "threads": th})
+        if th > 1:
+            numba.set_num_threads(th)
+        run_stepper(s0, p, tables, 2)                      # compile / warm
+        for every in (None, 10):
+            t = time.perf_counter()
+            s, c, k = run_stepper(s0, p, tables, nsteps, every)
+            t = time.perf_counter() - t
+            how = "one call" if every is None else f"calls of {every}"
+            rate = nsteps * s0.n / t
+            per_core = f", {rate / th:.3e} per core" if th > 1 else ""
+            ratio = f", ratio {rate / kick_rate['run13', th]:.2f} of the kicks" \
+                if ("run13", th) in kick_rate else ""
+            print(f"run13 whole (8 tau_v = {nsteps} steps, N={s0.n}, {th} thread(s), {how}): {t:.2f} s "
+                  f"({rate:.3e} particle-steps/s{per_core}{ratio}); collisions pp={c[0]} wall={c[1]}; "
+                  f"min gap/d={min_gap_over_d(s, p):.4f}; window at the end {k}")
 
 
 if __name__ == "__main__":

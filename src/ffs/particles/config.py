@@ -154,7 +154,7 @@ class SimulationConfig:
     shear_rate : float
         Uniform flow only: U = shear_rate * (y - ly/2).
     D : mapping or (3, 3) array, optional
-        Uniform flow only: constant diffusion tensor components {xx, yy, zz, xy, xz, yz}
+        Uniform flow only: constant diffusion tensor components keyed as :data:`D_KEYS`
         (missing ones are 0), or the symmetric matrix. Must be symmetric positive semi-definite (eq. 2.6).
     turbulence : bool
         False sets D = 0 (drag only; the runs of eq. 4.1).
@@ -169,7 +169,7 @@ class SimulationConfig:
         Simulated time before and during sampling; default 4 tau_v and 3 tau_v (section 4).
         Both are rounded to whole steps; sample must be at least one step.
     seed : int
-        Seed of the counter-based random numbers (>= 0).
+        Seed of the counter-based random numbers, in [0, 2**63) (params.SEED_LIMIT).
     scheme : {"exact", "euler"}
         Stochastic update: exact OU step or eqs. (2.10)-(2.11).
     threads : int
@@ -290,7 +290,7 @@ class SimulationConfig:
                 raise _err("shear_rate", "a mean shear with y_boundary = 'periodic' makes U jump at the periodic "
                                          "boundary; use y_boundary = 'lees-edwards'")
         self._set("D_scale", _components("D_scale", {} if self.D_scale is None else self.D_scale, 1.0))
-        for k in ("xx", "yy", "zz"):
+        for k in D_KEYS[:3]:
             if self.D_scale[k] < 0:
                 raise _err("D_scale", f"diagonal factor {k} must be >= 0, got {self.D_scale[k]!r}")
 

@@ -1,7 +1,7 @@
 """The fluid seen by the particles: mean velocity U(y) and diffusion tensor D_ij(y).
 
 A :class:`Flow` is a set of piecewise cubic polynomials in the wall-normal coordinate y,
-for the seven components ``[U, D_xx, D_yy, D_zz, D_xy, D_xz, D_yz]`` (U the mean fluid
+for the seven components of :data:`COMPONENTS`, U then D_ij (U the mean fluid
 streamwise velocity of eq. 2.9, D the velocity-space diffusion tensor of eqs. 2.4 and 2.6).
 Profiles are interpolated by cubic splines in y as in section 3 (``scipy.interpolate.
 CubicSpline``, not-a-knot ends); a uniform flow is one interval with U linear
@@ -25,14 +25,14 @@ import os
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from ._tensor import KEYS, PAIRS, from_matrix, to_matrix
+from ._tensor import KEYS, from_matrix, to_matrix
 from .couette import couette_profile
 from .errors import config_error
 
 __all__ = ["Flow", "COMPONENTS", "as_flow"]
 
 #: Order of the components in the tables.
-COMPONENTS = ("U", "D_xx", "D_yy", "D_zz", "D_xy", "D_xz", "D_yz")
+COMPONENTS = ("U",) + tuple(f"D_{k}" for k in KEYS)
 _REQUIRED = ("y", "U", "D_xx", "D_yy", "D_zz", "D_xy")
 _OPTIONAL = ("D_xz", "D_yz")
 _CHECK_POINTS = 16      # points per interval (after the knot) of the PSD check between knots
@@ -188,7 +188,7 @@ class Flow:
         multiply their component directly.
         """
         s = {k: float(v) for k, v in dict(factors).items()}
-        diag = {k: s.get(k, 1.0) for k in ("xx", "yy", "zz")}
+        diag = {k: s.get(k, 1.0) for k in KEYS[:3]}
         if any(v < 0 for v in diag.values()):
             raise ValueError(f"D_scale: diagonal factors must be >= 0, got {diag}")
         r = {k[0]: np.sqrt(v) for k, v in diag.items()}
@@ -318,7 +318,7 @@ def _roots_in_unit_interval(c):
 def _minor_extrema(c):
     """(interval, t) of the points t in (0, 1) where one of the seven principal minors of D has a
     zero derivative: with the ends, where each minor is least on its interval. ``c`` (M, 6, 4):
-    the cubics of [xx, yy, zz, xy, xz, yz] in t = x / h of each interval, ascending powers (in t
+    the cubics of the six components of D (order of ``_tensor.KEYS``) in t = x / h of each interval, ascending powers (in t
     the roots are well conditioned whatever h)."""
     xx, yy, zz, xy, xz, yz = np.moveaxis(np.asarray(c), 1, 0)
     mul, sub = _polymul, _polysub
