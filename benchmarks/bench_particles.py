@@ -1,4 +1,4 @@
-"""Throughput of the particle engine (issue 4, performance): particle-steps per second.
+"""Throughput of the particle engine: particle-steps per second.
 
 Run:  .venv/bin/python benchmarks/bench_particles.py [--steps 2000] [--full] [--threads 1 2]
       [--warmup-tau 3] [--scaling [N ...]] [--scaling-warmup 500]
