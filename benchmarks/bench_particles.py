@@ -1,4 +1,4 @@
-"""Throughput of the particle engine (issue 4, performance): particle-steps per second.
+"""Throughput of the particle engine: particle-steps per second.
 
 Run:  .venv/bin/python benchmarks/bench_particles.py [--steps 2000] [--full] [--threads 1 2]
       [--warmup-tau 3] [--scaling [N ...]] [--scaling-warmup 500]
@@ -27,12 +27,11 @@ import time
 import numba
 import numpy as np
 
-from ffs.particles._flowkernel import make_lut
-from ffs.particles._kicks import _kick_steps_parallel, _kick_steps_serial, scheme_constants
-from ffs.particles.engine import EngineParams, Stepper, initial_state, min_gap_over_d, uniform_tables
+from ffs.particles.engine import EngineParams, Flow, Stepper, initial_state, kick_steps, min_gap_over_d
+from ffs.theory import RE_TAU, paper_box
 
-DELTA = 52.7
-BOX = dict(lx=10 * math.pi * DELTA, ly=2 * DELTA, lz=4 * math.pi * DELTA)
+DELTA = RE_TAU
+BOX = dict(zip(("lx", "ly", "lz"), paper_box(DELTA)))
 RUNS = {
     "run13": dict(phi=7e-4, diameter=2 * DELTA / 39.3, tau_v=1018.5),
     "run1": dict(phi=9.44e-5, diameter=2 * DELTA / 76.6, tau_v=223.2),
@@ -40,15 +39,15 @@ RUNS = {
 
 
 def flow_tables(tau_v, ly):
+    """The Flow of a run and where it comes from."""
     try:
         from ffs.particles.couette import couette_profile
-        from ffs.particles.flow import Flow
         p = couette_profile(tau_v)
         cols = {k: p[k] for k in ("y", "U", "D_xx", "D_yy", "D_zz", "D_xy", "D_xz", "D_yz")}
-        return Flow.from_arrays(**cols, ly=ly).tables(), "couette model (particles.couette)"
+        return Flow.from_arrays(**cols, ly=ly), "couette model (particles.couette)"
     except Exception as exc:  # noqa: BLE001 - fall back to the stand-in
         D = np.array([[190.0, -47.0, 0.0], [-47.0, 27.0, 0.0], [0.0, 0.0, 33.0]]) / tau_v ** 2
-        return uniform_tables(ly, 0.27, D), f"uniform stand-in ({type(exc).__name__})"
+        return Flow.uniform(ly, 0.27, D), f"uniform stand-in ({type(exc).__name__})"
 
 
 def setup(name, threads, n=None):
@@ -104,7 +103,17 @@ def main():
     a = ap.parse_args()
     print(f"# {platform.processor() or platform.machine()}, numba {numba.__version__}, "
           f"{numba.config.NUMBA_NUM_THREADS} threads available")
-    kick_rate = {}     # particle-steps per second of the bare loop, by (run, threads)
+    kick_rate = time_runs(a)
+    if a.scaling is not None:
+        time_scaling(a)
+    if a.full:
+        time_whole_run(a, kick_rate)
+
+
+def time_runs(a):
+    """The engine and the bare kick loop on each run and thread count; returns the bare loop's
+    particle-steps per second by (run, threads)."""
+    kick_rate = {}
     for name in RUNS:
         p1, tables, s0, source = setup(name, 1)
         warm = int(round(a.warmup_tau * p1.tau_v / p1.dt))
@@ -117,16 +126,10 @@ def main():
             run_stepper(s0, p, tables, 2)                      # compile / warm
             settled = Stepper(p, tables)                       # its tuner settled in the steady state
             run_stepper(s_warm, p, tables, 500, 10, settled)
-            knots, coef = tables
-            lut, inv = make_lut(knots)
-            cd, cn = scheme_constants(p.scheme, p.dt, p.tau_v)
-            kick = _kick_steps_parallel if th > 1 else _kick_steps_serial
-            if th > 1:
-                numba.set_num_threads(th)
             pos = np.array(s0.pos)
             vel = np.array(s0.vel)
-            kick(pos, vel, knots, coef, lut, inv, cd, cn, 1, 0, 2)
-            t_kick = best_time(lambda: kick(pos, vel, knots, coef, lut, inv, cd, cn, 1, 0, a.steps), a.repeat)
+            kick_steps(pos, vel, p, tables, 2)
+            t_kick = best_time(lambda: kick_steps(pos, vel, p, tables, a.steps), a.repeat)
             kick_rate[name, th] = ps / t_kick
             print(f"  threads={th}: kicks {ps / t_kick:.3e} particle-steps/s (bare loop)")
             for label, start, every, stepper in (("initial state, one call", s0, None, None),
@@ -142,42 +145,46 @@ def main():
                 print(f"    {label:26s} engine {ps / t_eng:.3e} particle-steps/s{per_core} ({t_eng:.3f} s for "
                       f"{a.steps} steps; ratio {t_kick / t_eng:.2f} of the kicks; window {k}; "
                       f"collisions pp={c[0]} wall={c[1]}; min gap/d={min_gap_over_d(s1, p):.4f})")
-    if a.scaling is not None:
-        for n in a.scaling or (1000, 10_000, 100_000, 1_000_000):
-            p, tables, s0, _ = setup("run13", 1, n=n)
-            steps = max(10, int(4e6 / n))
-            stepper = Stepper(p, tables)
-            s0 = run_stepper(s0, p, tables, a.scaling_warmup, 10, stepper)[0]
-            t = best_time(lambda: run_stepper(s0, p, tables, steps, None, stepper), 2)
-            knots, coef = tables
-            lut, inv = make_lut(knots)
-            cd, cn = scheme_constants(p.scheme, p.dt, p.tau_v)
-            pos, vel = np.array(s0.pos), np.array(s0.vel)
-            _kick_steps_serial(pos, vel, knots, coef, lut, inv, cd, cn, 1, 0, 1)
-            t_kick = best_time(lambda: _kick_steps_serial(pos, vel, knots, coef, lut, inv, cd, cn, 1, 0, steps), 2)
-            print(f"scaling (run-13 phi, lx = lz x {p.lx / BOX['lx']:.2f}, after {a.scaling_warmup} steps) N={n}: "
-                  f"{t / (n * steps) * 1e9:.1f} ns per particle-step (bare kicks {t_kick / (n * steps) * 1e9:.1f}, "
-                  f"ratio {t_kick / t:.2f})")
-    if a.full:
-        p1, tables, s0, source = setup("run13", 1)
-        nsteps = int(round(8 * p1.tau_v / p1.dt))
-        for th in a.threads:
-            p = EngineParams(**{**{f: getattr(p1, f) for f in p1.__dataclass_fields__}, "threads": th})
-            if th > 1:
-                numba.set_num_threads(th)
-            run_stepper(s0, p, tables, 2)                      # compile / warm
-            for every in (None, 10):
-                t = time.perf_counter()
-                s, c, k = run_stepper(s0, p, tables, nsteps, every)
-                t = time.perf_counter() - t
-                how = "one call" if every is None else f"calls of {every}"
-                rate = nsteps * s0.n / t
-                per_core = f", {rate / th:.3e} per core" if th > 1 else ""
-                ratio = f", ratio {rate / kick_rate['run13', th]:.2f} of the kicks" \
-                    if ("run13", th) in kick_rate else ""
-                print(f"run13 whole (8 tau_v = {nsteps} steps, N={s0.n}, {th} thread(s), {how}): {t:.2f} s "
-                      f"({rate:.3e} particle-steps/s{per_core}{ratio}); collisions pp={c[0]} wall={c[1]}; "
-                      f"min gap/d={min_gap_over_d(s, p):.4f}; window at the end {k}")
+    return kick_rate
+
+
+def time_scaling(a):
+    """Cost per particle-step of the engine and the bare kick loop at each N of --scaling."""
+    for n in a.scaling or (1000, 10_000, 100_000, 1_000_000):
+        p, tables, s0, _ = setup("run13", 1, n=n)
+        steps = max(10, int(4e6 / n))
+        stepper = Stepper(p, tables)
+        s0 = run_stepper(s0, p, tables, a.scaling_warmup, 10, stepper)[0]
+        t = best_time(lambda: run_stepper(s0, p, tables, steps, None, stepper), 2)
+        pos, vel = np.array(s0.pos), np.array(s0.vel)
+        kick_steps(pos, vel, p, tables, 1)
+        t_kick = best_time(lambda: kick_steps(pos, vel, p, tables, steps), 2)
+        print(f"scaling (run-13 phi, lx = lz x {p.lx / BOX['lx']:.2f}, after {a.scaling_warmup} steps) N={n}: "
+              f"{t / (n * steps) * 1e9:.1f} ns per particle-step (bare kicks {t_kick / (n * steps) * 1e9:.1f}, "
+              f"ratio {t_kick / t:.2f})")
+
+
+def time_whole_run(a, kick_rate):
+    """The whole of run 13 (8 tau_v) on each thread count, against the bare loop of the same run."""
+    p1, tables, s0, source = setup("run13", 1)
+    nsteps = int(round(8 * p1.tau_v / p1.dt))
+    for th in a.threads:
+        p = EngineParams(**{**{f: getattr(p1, f) for f in p1.__dataclass_fields__}, "threads": th})
+        if th > 1:
+            numba.set_num_threads(th)
+        run_stepper(s0, p, tables, 2)                      # compile / warm
+        for every in (None, 10):
+            t = time.perf_counter()
+            s, c, k = run_stepper(s0, p, tables, nsteps, every)
+            t = time.perf_counter() - t
+            how = "one call" if every is None else f"calls of {every}"
+            rate = nsteps * s0.n / t
+            per_core = f", {rate / th:.3e} per core" if th > 1 else ""
+            ratio = f", ratio {rate / kick_rate['run13', th]:.2f} of the kicks" \
+                if ("run13", th) in kick_rate else ""
+            print(f"run13 whole (8 tau_v = {nsteps} steps, N={s0.n}, {th} thread(s), {how}): {t:.2f} s "
+                  f"({rate:.3e} particle-steps/s{per_core}{ratio}); collisions pp={c[0]} wall={c[1]}; "
+                  f"min gap/d={min_gap_over_d(s, p):.4f}; window at the end {k}")
 
 
 if __name__ == "__main__":

@@ -247,18 +247,18 @@ def test_bad_initial_state_is_refused_before_the_run():
 
 
 def test_default_progress_bar_waits_before_showing(monkeypatch):
-    sim = importlib.import_module("ffs.particles.simulate")  # the package's name 'simulate' is the function
+    sim = importlib.import_module("ffs.particles._progress")
 
     monkeypatch.setattr(sim.sys.stderr, "isatty", lambda: True, raising=False)
-    bar = sim._progress_bar(10, None, "x")
+    bar = sim.progress_bar(10, None, "x")
     try:
         assert bar.delay == sim.PROGRESS_DELAY >= 2.0   # short runs show no bar
     finally:
         bar.close()
-    bar = sim._progress_bar(10, True, "x")              # asked for: at once
+    bar = sim.progress_bar(10, True, "x")              # asked for: at once
     try:
         assert bar.delay == 0
     finally:
         bar.close()
     monkeypatch.setattr(sim.sys.stderr, "isatty", lambda: False, raising=False)
-    assert sim._progress_bar(10, None, "x") is None      # not a terminal: none
+    assert sim.progress_bar(10, None, "x") is None      # not a terminal: none

@@ -25,8 +25,11 @@ import os
 from dataclasses import dataclass, field
 
 from .config import SimulationConfig
-from .results import EnsembleResult, SimulationResult, _version, write_json
-from .simulate import _progress_bar, simulate
+from ._io import package_version as _package_version
+from ._progress import progress_bar
+from .params import SEED_LIMIT
+from .results import EnsembleResult, SimulationResult, write_json
+from .simulate import simulate
 
 __all__ = ["Task", "Outcome", "RunError", "config_hash", "stored_identity", "stored_hash", "is_finished",
            "run_task", "run_tasks", "run_members", "ensemble_configs", "run_ensemble"]
@@ -34,7 +37,7 @@ __all__ = ["Task", "Outcome", "RunError", "config_hash", "stored_identity", "sto
 
 def package_version():
     """The ffs version that identifies result files (the ``ffs_version`` of their metadata)."""
-    return _version("ffs")
+    return _package_version("ffs")
 
 
 def config_hash(cfg):
@@ -229,7 +232,7 @@ def run_tasks(tasks, processes=1, progress=None, force=False, keep_going=False, 
         else:
             todo.append((i, t))
     todo.sort(key=lambda it: -it[1].cost)  # largest first: the pool ends sooner
-    bar = _progress_bar(sum(t.cost for _, t in todo), progress if todo else False,
+    bar = progress_bar(sum(t.cost for _, t in todo), progress if todo else False,
                         f"{desc} ({len(todo)} runs)", unit="pstep")
     failures = {}
 
@@ -281,8 +284,8 @@ def ensemble_configs(cfg: SimulationConfig, n_ensembles: int) -> list:
         raise TypeError(f"cfg must be a SimulationConfig, got {type(cfg).__name__}")
     if isinstance(n_ensembles, bool) or not isinstance(n_ensembles, int) or n_ensembles < 2:
         raise ValueError(f"n_ensembles must be an integer >= 2, got {n_ensembles!r}")
-    if cfg.seed + n_ensembles > 2 ** 63:
-        raise ValueError(f"n_ensembles: seeds {cfg.seed} .. {cfg.seed + n_ensembles - 1} exceed 2**63")
+    if cfg.seed + n_ensembles > SEED_LIMIT:
+        raise ValueError(f"n_ensembles: seeds {cfg.seed} .. {cfg.seed + n_ensembles - 1} reach {SEED_LIMIT}")
     return [cfg.replace(seed=cfg.seed + k) for k in range(n_ensembles)]
 
 
