@@ -1,9 +1,9 @@
 """Error against wall time: kinetic.solve_steady beside FiPy and fplanck, measured in one run.
 
-Run:  .venv/bin/python benchmarks/bench_kinetic.py            (FIPY_SOLVERS=scipy is set below)
+Run:  python benchmarks/bench_kinetic.py            (FIPY_SOLVERS=scipy is set below)
 Needs the optional extra ``bench`` (fipy, fplanck): pip install -e .[bench]
 
-Cases (wall units, steady states, reference = the Gaussian of theory/):
+Cases (wall units, steady states, reference = the Gaussian of ffs.theory):
   A  2-D, D with D_xy != 0 (tau_v = 2, D = [[0.5, -0.2], [-0.2, 0.3]]): ours, FiPy
   B  2-D, diagonal D (D = diag(0.5, 0.3)): ours, fplanck
   C  2-D, diagonal D with shear_rate = 0.5 (reference theory.shear_temperature): ours, fplanck
@@ -12,14 +12,12 @@ Errors: ours, the continuous relative L2 norm of f_h - f_exact over the domain; 
 fplanck (finite volumes), the discrete relative L2 norm at the cell centres.
 """
 import os
-import sys
 import time
 import warnings
 
 os.environ.setdefault("FIPY_SOLVERS", "scipy")
 import numpy as np  # noqa: E402
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from ffs import kinetic  # noqa: E402
 from ffs import theory  # noqa: E402
 

@@ -1,6 +1,6 @@
 """Throughput of the particle engine: particle-steps per second.
 
-Run:  .venv/bin/python benchmarks/bench_particles.py [--steps 2000] [--full] [--threads 1 2]
+Run:  python benchmarks/bench_particles.py [--steps 2000] [--full] [--threads 1 2]
       [--warmup-tau 3] [--scaling [N ...]] [--scaling-warmup 500]
 
 Cases: run 13 (N = 8000, phi = 7e-4, d = 105.4/39.3, tau_v = 1018.5) and run 1 (phi = 9.44e-5,
@@ -14,7 +14,7 @@ warm-up of section 4), in one call and in calls of 10 steps (simulate's sampling
 and a bare numba loop of the kicks alone with the same RNG (positions frozen); with more
 than one thread also the rate per core. Then (--full) the whole of run 13 (8 tau_v) on each
 thread count, with its ratio to the bare loop of the same run. --scaling times the engine
-and the bare loop at each N. The window-length tuner (particles/_tuning.py) starts afresh
+and the bare loop at each N. The window-length tuner (ffs.particles._tuning) starts afresh
 for the runs from the initial state and for the whole run; the steady-state runs use a
 Stepper whose tuner has settled over 500 steps of the steady state. Timings on a shared
 machine are noisy: take the best of --repeat runs.

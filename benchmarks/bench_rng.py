@@ -1,6 +1,6 @@
 """Cost of the per-particle normals: the ziggurat `gauss3` (ffs.particles.rng) against Box-Muller on the same words.
 
-Run:  .venv/bin/python benchmarks/bench_rng.py [--particles 8000] [--steps 300] [--repeat 5]
+Run:  python benchmarks/bench_rng.py [--particles 8000] [--steps 300] [--repeat 5]
 
 Each kernel draws three N(0, 1) deviates for every (particle, step) of the grid, keyed on
 (seed, particle, step, stream 0) exactly as the kick does, and sums them so that nothing is

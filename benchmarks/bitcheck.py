@@ -1,7 +1,7 @@
 """Bit-identity check of the particle engine across code changes (for performance work).
 
-Run:  .venv/bin/python benchmarks/bitcheck.py save FILE.npz    (before a change)
-      .venv/bin/python benchmarks/bitcheck.py check FILE.npz   (after it; exit 1 if any bit moved)
+Run:  python benchmarks/bitcheck.py save FILE.npz    (before a change)
+      python benchmarks/bitcheck.py check FILE.npz   (after it; exit 1 if any bit moved)
 
 Nine configurations (the run-13 set-up of Table 1 with the Couette model, at N = 8009 and
 24000 with row sorting; dense inelastic walls, periodic and Lees-Edwards boxes; large

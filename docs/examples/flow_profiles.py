@@ -1,4 +1,4 @@
-"""Profiles of the embedded Couette flow (particles/couette.py) and a round trip through
+"""Profiles of the embedded Couette flow (ffs.particles.couette) and a round trip through
 particles.eulerian: synthetic signals built to carry the model's second moments and integral
 times are turned back into D_ij(y) by diffusion_from_signals.
 

@@ -13,8 +13,8 @@ Groups expand to several names: ``table1:all`` (1-16), ``table1:a``, ``table1:b`
 each optionally with a variant (``table1:a:laminar``). Anything else is read as the path of a
 TOML configuration file.
 
-Every configuration comes from theory/data/table1_runs.csv (a copy of Table 1, read through
-:func:`theory.load_table`): the box 10 pi delta x 2 delta x 4 pi delta of section 4
+Every configuration comes from ffs/theory/data/table1_runs.csv (a copy of Table 1, read through
+:func:`ffs.theory.load_table`): the box 10 pi delta x 2 delta x 4 pi delta of section 4
 (particles.couette.LX, LY, LZ), N and tau_v from the table, d = 105.4 / (2 delta / d), the
 embedded Couette flow, walls, hard-sphere collisions, dt = 1 and seed = N; warm-up 4 tau_v and sampling 3 tau_v
 (section 4: three to five tau_v to reach the steady state, then three tau_v of sampling).
@@ -80,7 +80,7 @@ def parse_case(name):
 
 
 def case_config(name, **overrides):
-    """The :class:`particles.SimulationConfig` of a case name, with fields overridden.
+    """The :class:`ffs.particles.SimulationConfig` of a case name, with fields overridden.
 
     Parameters
     ----------

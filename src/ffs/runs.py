@@ -5,7 +5,7 @@ Table-1 case (``table1:13``, ``table1:13:laminar``; :mod:`ffs.cases`). One run i
 ``<out>/<stem>.nc``; with ``ensembles`` K >= 2 the members go to ``<out>/<stem>_seed<seed>.nc``
 (seeds seed, seed + 1, ...) and their mean and standard error to ``<out>/<stem>_ensemble.nc``.
 Each ``.nc`` has a ``.summary.json`` beside it. Members whose file is finished are kept
-(:func:`particles.runner.is_finished`, the rule ``ffs sweep`` uses too).
+(:func:`ffs.particles.runner.is_finished`, the rule ``ffs sweep`` uses too).
 """
 from __future__ import annotations
 

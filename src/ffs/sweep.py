@@ -1,9 +1,9 @@
 """``ffs sweep``: many cases and ensemble members, resumable.
 
-Each (case, member) is one :class:`particles.runner.Task`: member k of a case runs with seed =
-the case's seed + k (:func:`particles.ensemble_configs`) and is written to
+Each (case, member) is one :class:`ffs.particles.runner.Task`: member k of a case runs with seed =
+the case's seed + k (:func:`ffs.particles.ensemble_configs`) and is written to
 ``<out>/<stem>_seed<seed>.nc`` with a ``.summary.json`` beside it; the file's metadata carry
-the case name. The runner (:func:`particles.runner.run_tasks`) skips the tasks whose file is
+the case name. The runner (:func:`ffs.particles.runner.run_tasks`) skips the tasks whose file is
 finished (same configuration hash and package version) and reruns the others; one failing
 task does not stop the others, and the sweep raises :class:`SweepError` listing the failures
 at the end.

@@ -89,7 +89,7 @@ def test_config_error_is_a_value_error_and_exported():
 
 
 def test_zero_eigenvalue_of_D_is_allowed():
-    # D = [[1, 1], [1, 1]] in x-y has eigenvalues 0 and 2: semi-definite, allowed (issue 4)
+    # D = [[1, 1], [1, 1]] in x-y has eigenvalues 0 and 2: semi-definite, allowed
     cfg = SimulationConfig(**{**BASE, "D": {"xx": 1.0, "yy": 1.0, "xy": 1.0}})
     assert np.linalg.eigvalsh(cfg.flow.diffusion(5.0))[0] == pytest.approx(0.0, abs=1e-15)
 

@@ -1,4 +1,4 @@
-"""The embedded Couette flow model (particles/couette.py) against closed forms, an independent
+"""The embedded Couette flow model (ffs.particles.couette) against closed forms, an independent
 quadrature, symmetry and the numbers printed in the paper's Tables 1, 2 and 4."""
 import importlib.util
 import pathlib

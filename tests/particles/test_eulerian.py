@@ -1,4 +1,4 @@
-"""D_ij from Eulerian velocity signals (particles/eulerian.py): the FFT correlation against a
+"""D_ij from Eulerian velocity signals (ffs.particles.eulerian): the FFT correlation against a
 slow NumPy twin, and the integral against AR(1) signals whose correlation is known exactly."""
 import numpy as np
 import pytest

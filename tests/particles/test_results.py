@@ -45,7 +45,7 @@ def test_final_state_round_trips_bit_for_bit(result, tmp_path):
 
 
 def test_files_without_final_state_still_read(result, tmp_path):
-    # as written before the state was kept (or with final_state=False): no group, no state
+    # a file written with final_state=False: no group, no state
     back = SimulationResult.from_netcdf(result.to_netcdf(tmp_path / "r.nc", final_state=False))
     assert back.final_state is None
     xr.testing.assert_identical(back.profiles, result.profiles)

@@ -1,4 +1,4 @@
-"""Philox4x32-10 and the ziggurat normals of particles/_rng.py."""
+"""Philox4x32-10 and the ziggurat normals of ffs.particles._rng."""
 import ctypes
 import math
 import threading

@@ -1,4 +1,4 @@
-"""The window-length tuner (particles/_tuning.py) on synthetic costs: it must settle on the
+"""The window-length tuner (ffs.particles._tuning) on synthetic costs: it must settle on the
 cheapest length, follow a moving optimum and spend little time probing once settled."""
 import numpy as np
 import pytest

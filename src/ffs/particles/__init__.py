@@ -28,5 +28,5 @@ __all__ = ["ConfigError", "EngineError", "SimulationConfig", "Flow", "Simulation
 
 
 def default_config_path():
-    """Path of the packaged example configuration (particles/data/default.toml, run 13 of Table 1)."""
+    """Path of the packaged example configuration (ffs/particles/data/default.toml, run 13 of Table 1)."""
     return str(files(__name__) / "data" / "default.toml")

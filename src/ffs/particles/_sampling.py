@@ -1,6 +1,6 @@
 """Numba kernels of the sampling: per-bin velocity moments and core velocity histograms.
 
-Private; the wrappers in particles/sampling.py validate and convert the arrays. Both
+Private; the wrappers in ffs.particles.sampling validate and convert the arrays. Both
 kernels only add to the accumulators they are given (one pass over the particles).
 Wall units throughout.
 """

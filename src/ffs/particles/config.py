@@ -149,7 +149,7 @@ class SimulationConfig:
     tau_v : float
         Viscous relaxation time > 0 (eq. 2.5).
     profile : str or path, optional
-        "couette" (the embedded default flow, particles/couette.py) or the path of a CSV or
+        "couette" (the embedded default flow, ffs.particles.couette) or the path of a CSV or
         netCDF file with y, U, D_xx, D_yy, D_zz, D_xy (optional D_xz, D_yz). Not with D.
     shear_rate : float
         Uniform flow only: U = shear_rate * (y - ly/2).
@@ -360,7 +360,7 @@ class SimulationConfig:
 
     @property
     def flow(self):
-        """The validated :class:`particles.flow.Flow` (D_scale and turbulence applied)."""
+        """The validated :class:`ffs.particles.flow.Flow` (D_scale and turbulence applied)."""
         return self._flow
 
     @property

@@ -162,7 +162,7 @@ class Flow:
 
     @classmethod
     def from_config(cls, cfg):
-        """The flow of a :class:`particles.SimulationConfig`, with D_scale and turbulence applied."""
+        """The flow of a :class:`ffs.particles.SimulationConfig`, with D_scale and turbulence applied."""
         if cfg.profile is None:
             flow = cls.uniform(cfg.ly, cfg.shear_rate, cfg.D)
         elif cfg.profile == "couette":

@@ -2,7 +2,7 @@
 
 A :class:`SimulationResult` round-trips through one netCDF file (engine h5netcdf): the
 profiles are the root group, the histograms the group ``histograms``, the final particle
-state (when kept) the group ``final_state`` (layout of :meth:`particles.State.save`); the
+state (when kept) the group ``final_state`` (layout of :meth:`ffs.particles.State.save`); the
 configuration is stored as TOML text and the summary and metadata as JSON text in root attributes. Files are
 written to a temporary name in the same folder and renamed, so that a file with the final
 name is always complete. :class:`EnsembleResult` holds several results from independent
@@ -35,7 +35,7 @@ SUMMARY_KEYS = ("core_moments", "mean_velocity_core", "shear_rate_core", "collis
 
 
 class SimulationResult:
-    """Everything one :func:`particles.simulate` call produced.
+    """Everything one :func:`ffs.particles.simulate` call produced.
 
     Attributes
     ----------

@@ -1,9 +1,9 @@
-"""Run a configured simulation: warm-up, then sampling; and ensembles of independent seeds.
+"""Run a configured simulation: warm-up, then sampling.
 
 :func:`simulate` takes the engine parameters and the flow of a
-:class:`~particles.config.SimulationConfig`, places the particles, advances them in chunks of
-``sample_every`` steps (:mod:`particles.engine`) and samples between chunks
-(:mod:`particles.sampling`, whose accumulators give the output Datasets):
+:class:`~ffs.particles.config.SimulationConfig`, places the particles, advances them in chunks of
+``sample_every`` steps (:mod:`ffs.particles.engine`) and samples between chunks
+(:mod:`ffs.particles.sampling`, whose accumulators give the output Datasets):
 
 1. warm-up of ``warmup_steps`` steps; during its second half the core-bin means are
    accumulated (the pilot) to fit the linear reference profile and the standard deviations
