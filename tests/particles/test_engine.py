@@ -7,6 +7,8 @@ import pytest
 from scipy import linalg, stats
 
 from ffs import theory
+from ffs.particles._records import Events, Flags, Kick, Lattice, Overflow, Pairs, Rows, Stepping, Window, \
+    make_box
 from ffs.particles.engine import EngineError, EngineParams, State, Stepper, advance, evaluate_flow, \
     initial_state, min_gap_over_d, uniform_tables
 
@@ -267,29 +269,41 @@ def _run_raw(p, tab, s0, nsteps, sort_every, window_steps, event_rows=None):
     """The step loop called directly, with a chosen row sorting and collision window, and
     optionally an event store (ev, evt, ht, hi) of ``event_rows`` rows to begin with.
     Returns pos, vel, counts, the Lees-Edwards offset and the grown work arrays."""
-    from ffs.particles._flowkernel import make_lut
-    from ffs.particles._kicks import scheme_constants
-    from ffs.particles._stepper import GROWN, WORKSPACE, _run_steps_serial, new_workspace
-    knots, coef = tab
+    from ffs.particles._stepper import _run_steps_serial, new_workspace
     pos, vel = np.array(s0.pos), np.array(s0.vel)
     counts = np.zeros(2, dtype=np.int64)
     ws = new_workspace(s0.n, True, p.lx, p.ly, p.lz, sort_every)
     if event_rows is not None:
-        for name in ("ev", "evt", "ht", "hi"):
-            k = WORKSPACE.index(name)
-            ws[k] = np.zeros((event_rows,) + ws[k].shape[1:], dtype=ws[k].dtype)
-    status, off, *grown = _run_steps_serial(pos, vel, knots, coef, *make_lut(knots), p.lx, p.ly, p.lz,
-                                            p.diameter, p.dt, *scheme_constants(p.scheme, p.dt, p.tau_v),
-                                            {"walls": 0, "periodic": 1, "lees-edwards": 2}[p.y_boundary],
-                                            p.shear_rate, True, p.restitution, 1.0, p.seed, 0, nsteps, 0.0,
-                                            10 ** 6, sort_every, window_steps, False, counts, tuple(ws))
+        ws = ws._replace(**{name: np.zeros((event_rows,) + getattr(ws, name).shape[1:],
+                                           dtype=getattr(ws, name).dtype) for name in ("ev", "evt", "ht", "hi")})
+    run = Stepping(p.dt, True, p.restitution, 1.0, 10 ** 6, sort_every, window_steps)
+    status, off, grown = _run_steps_serial(pos, vel, _kick(p, tab), _box(p), run, 0, nsteps, 0.0, False, counts,
+                                           ws)
     assert status == 0 and counts[0] > 0
-    return pos, vel, counts, off, dict(zip(WORKSPACE[-GROWN:], grown))
+    return pos, vel, counts, off, grown._asdict()
 
 
-# the work arrays of _window._build_window, in the order of its arguments after (ids, pos, vel)
-_BUILD_ARRAYS = ("klo", "khi", "wbox", "ebox", "nw", "outside", "cstart", "ent", "ek", "pairs", "adj_start",
-                 "adj", "grid")
+def _kick(p, tab):
+    """The Kick record of parameters p and tables tab."""
+    from ffs.particles._flowkernel import make_lut
+    from ffs.particles._kicks import scheme_constants
+    knots, coef = tab
+    return Kick(knots, coef, *make_lut(knots), *scheme_constants(p.scheme, p.dt, p.tau_v), p.seed)
+
+
+def _box(p):
+    """The Box record of parameters p."""
+    return make_box(p.lx, p.ly, p.lz, p.diameter, {"walls": 0, "periodic": 1, "lees-edwards": 2}[p.y_boundary],
+                    p.shear_rate)
+
+
+def _build(w, pos, vel, k, dt, box, pairs=None):
+    """_serial.build_window on the work arrays ``w`` (a Workspace) for rows (pos, vel):
+    returns (status, steps of the window, Pairs)."""
+    from ffs.particles._serial import build_window
+    return build_window(Rows(w.ids, pos, vel, w.tref, w.cnt), Window(w.wbox, w.nw, w.outside),
+                        Pairs(w.pairs if pairs is None else pairs, 0, w.adj_start, w.adj),
+                        Lattice(w.cstart, w.ent, w.ek, w.grid), w.klo, w.khi, w.ebox, k, dt, box)
 
 
 def _pairs_brute_force(wbox, outside, lx, lz):
@@ -318,19 +332,18 @@ def test_pair_list_matches_brute_force_in_any_chunks(ybc, n, box, k):
     scanned in 1 to 13 chunks (each with room for the whole list), with the boxes read
     through the entries or from a copy in entry order, it packs the same list, and a pair
     store of one row is regrown to hold it."""
-    from ffs.particles._stepper import WORKSPACE, new_workspace
-    from ffs.particles._window import _build_window, _scan_pairs
+    from ffs.particles._serial import scan_pairs
+    from ffs.particles._stepper import new_workspace
     lx, ly, lz = box
     p = EngineParams(lx=lx, ly=ly, lz=lz, diameter=1.0, tau_v=2.0, dt=0.3, y_boundary=ybc, seed=5)
     tab = uniform_tables(ly, 0.0, np.eye(3) * 0.8)
     s = initial_state(p, tab, n)
     pos, vel = np.array(s.pos), np.array(s.vel)
     vel[:5] *= 12.0         # a few faster than the cells: outside the window, in no pair
-    ybc_code = {"walls": 0, "periodic": 1}[ybc]
-    w = dict(zip(WORKSPACE, new_workspace(n, True, lx, ly, lz, 0)))
-    w["pairs"] = np.zeros((1, 4), dtype=np.int32)
-    status, _, pairs, npairs, _ = _build_window(w["ids"], pos, vel, *(w[a] for a in _BUILD_ARRAYS), k, p.dt,
-                                                lx, ly, lz, 1.0, ybc_code)
+    w = new_workspace(n, True, lx, ly, lz, 0)
+    status, _, listed_pairs = _build(w, pos, vel, k, p.dt, _box(p), pairs=np.zeros((1, 4), dtype=np.int32))
+    pairs, npairs = listed_pairs.pairs, listed_pairs.npairs
+    w = w._asdict()
     assert status == 0 and npairs > 20 and w["outside"][:5].any()    # so that the comparison bites
     listed = [tuple(int(v) for v in row) for row in pairs[:npairs]]
     assert len(set(listed)) == npairs               # each (pair, image) once
@@ -341,8 +354,8 @@ def test_pair_list_matches_brute_force_in_any_chunks(ybc, n, box, k):
         store = np.full((rows, 4), -7, dtype=np.int32)
         counts = np.zeros(nchunk, dtype=np.int64)
         boxes = w["wbox"][w["ent"]] if by_entry else w["wbox"]     # the parallel scan's copy
-        _scan_pairs(n, w["ids"], w["ent"], w["ek"], boxes, by_entry, w["cstart"], store, counts, nx, ny, nz,
-                    lx, lz)
+        scan_pairs(n, w["ids"], w["ent"], w["ek"], boxes, by_entry, w["cstart"], store, counts, nx, ny, nz,
+                   lx, lz)
         assert counts.sum() == npairs
         cap = rows // nchunk
         packed = np.concatenate([store[j * cap:j * cap + counts[j]] for j in range(nchunk)])
@@ -356,13 +369,11 @@ def test_fresh_window_boxes_contain_the_first_step(ybc):
     every scale (1e-12 to 10 d per step, zeros and signed zeros), particles on the walls,
     windows of 1 to 8 steps and time steps from 1e-3 to 10."""
     from ffs.particles._collisions import _contained
-    from ffs.particles._stepper import WORKSPACE, new_workspace
-    from ffs.particles._window import _build_window
+    from ffs.particles._stepper import new_workspace
     rng = np.random.default_rng(11)
     ly, d = 200.0, 1.0
     ylo, yhi = 0.5 * d, ly - 0.5 * d
-    infl = 0.5 * d * (1.0 + 1e-9)
-    ybc_code = {"walls": 0, "periodic": 1}[ybc]
+    box = make_box(600.0, ly, 500.0, d, {"walls": 0, "periodic": 1}[ybc], 0.0)
     checked = 0
     for trial in range(24):
         n = 400
@@ -373,13 +384,12 @@ def test_fresh_window_boxes_contain_the_first_step(ybc):
         vel = rng.standard_normal((n, 3)) * 10.0 ** rng.uniform(-12, 1, (n, 1)) / dt
         vel[40:60] = 0.0
         vel[60:70] = -0.0
-        w = dict(zip(WORKSPACE, new_workspace(n, True, 600.0, ly, 500.0, 0)))
+        w = new_workspace(n, True, 600.0, ly, 500.0, 0)
         k = int(rng.integers(1, 9))
-        status, _, _, _, _ = _build_window(w["ids"], pos, vel, *(w[a] for a in _BUILD_ARRAYS), k, dt, 600.0,
-                                           ly, 500.0, d, ybc_code)
+        status, _, _ = _build(w, pos, vel, k, dt, box)
         assert status == 0
-        for i in np.flatnonzero(~w["outside"]):
-            assert _contained(*pos[i], *vel[i], *w["wbox"][i], dt, ylo, yhi, 0 if ybc == "walls" else 1, infl)
+        for i in np.flatnonzero(~w.outside):
+            assert _contained(*pos[i], *vel[i], *w.wbox[i], dt, box)
             checked += 1
     assert checked > 5000       # of 9600: most particles are inside their windows, so the check bites
 
@@ -388,7 +398,7 @@ def test_fresh_window_boxes_contain_the_first_step(ybc):
 def test_flight_goes_on_when_the_event_store_fills(ybc):
     """The flight queues events in arrays it cannot enlarge (its kernels run without
     reference counting); when they are full it returns, and after they are doubled it
-    repeats the cut look-up and goes on (_window._flight_core, NEED_ROOM). A very dense box
+    repeats the cut look-up and goes on (_flight, NEED_ROOM). A very dense box
     (phi = 0.12), started from stores of 1, 100 and 300 rows (cut at different points),
     must give the bits of a store with ample room."""
     p = EngineParams(lx=15.0, ly=15.0, lz=15.0, diameter=1.0, tau_v=2.0, dt=0.2, y_boundary=ybc, seed=9)
@@ -408,26 +418,23 @@ def test_flight_goes_on_when_the_event_store_fills(ybc):
 def test_flight_cut_at_any_event_gives_the_same_step(ybc, boost):
     """One step of the flight in a very dense box, with event stores of r rows for about 450
     lengths r up to the number the step stores: each cut (in every phase of
-    _window._flight_core) must give the bits of the uncut step. With the velocities boosted after the window was
+    _flight) must give the bits of the uncut step. With the velocities boosted after the window was
     built every particle has left its window box, and the look-ups at the start of the step
     are cut too. The flags of the parallel binding's _flag_pass (here compiled serially) give
     the same step."""
-    from ffs.particles._flowkernel import make_lut
-    from ffs.particles._kicks import scheme_constants
-    from ffs.particles._stepper import WORKSPACE, _kick_pass, new_workspace
-    from ffs.particles._window import _build_window, _flag_pass_src, _flight_window
+    from ffs.particles._flight import _flag_pass_src, _flight_window
+    from ffs.particles._serial import kick_pass
+    from ffs.particles._stepper import new_workspace
     p = EngineParams(lx=15.0, ly=15.0, lz=15.0, diameter=1.0, tau_v=2.0, dt=0.2, y_boundary=ybc, seed=9)
     tab = uniform_tables(p.ly, 0.0, np.eye(3) * 0.5)
     s = advance(initial_state(p, tab, 800), p, tab, 5)[0]
-    ybc_code = {"walls": 0, "periodic": 1}[ybc]
-    w = dict(zip(WORKSPACE, new_workspace(s.n, True, p.lx, p.ly, p.lz, 0)))
+    box = _box(p)
+    w = new_workspace(s.n, True, p.lx, p.ly, p.lz, 0)
     pos, vel = np.array(s.pos), np.array(s.vel)
-    knots, coef = tab
-    _kick_pass(w["ids"], pos, vel, knots, coef, *make_lut(knots), *scheme_constants(p.scheme, p.dt, p.tau_v),
-               p.seed, s.step)
-    _, _, pairs, npairs, adj = _build_window(w["ids"], pos, vel, *(w[a] for a in _BUILD_ARRAYS), 2, p.dt,
-                                             p.lx, p.ly, p.lz, p.diameter, ybc_code)
-    w.update(pos=pos, vel=vel * boost, pairs=pairs, adj=adj)
+    kick_pass(w.ids, pos, vel, _kick(p, tab), s.step)
+    _, _, pairs = _build(w, pos, vel, 2, p.dt, box)
+    w = w._asdict()
+    w.update(pos=pos, vel=vel * boost)
 
     flag_pass = numba.njit(_flag_pass_src)
 
@@ -435,18 +442,19 @@ def test_flight_cut_at_any_event_gives_the_same_step(ybc, boost):
         a = {k: np.array(v) for k, v in w.items()}
         for k in ("ev", "evt", "ht", "hi"):
             a[k] = np.zeros((rows,) + a[k].shape[1:], dtype=a[k].dtype)
+        win = Window(a["wbox"], a["nw"], a["outside"])
+        flags = Flags(a["escaped"], a["wflag"], a["esc"], a["wcand"])
         if flagged:
-            flag_pass(*(a[k] for k in ("pos", "vel", "wbox", "nw", "outside", "escaped", "wflag")), p.dt,
-                      p.lx, p.ly, p.lz, p.diameter, ybc_code, boost == 1.0)
-        out = _flight_window(*(a[k] for k in ("ids", "pos", "vel", "tref", "cnt", "wbox", "nw", "outside",
-                                               "escaped", "wflag", "esc", "wcand", "cstart", "ent", "ek", "head",
-                                               "nodes", "orng", "touched", "touched_count", "ovf_flag",
-                                               "ovf_list", "pairs")),
-                             npairs, *(a[k] for k in ("adj_start", "adj", "grid", "ev", "evt", "ht", "hi")),
-                             p.dt, p.lx, p.ly, p.lz, p.diameter, ybc_code, 0.0, 0.0, 1.0, 1.0, 10 ** 6,
-                             boost == 1.0, flagged)
+            flag_pass(a["pos"], a["vel"], win, flags, p.dt, box, boost == 1.0)
+        out = _flight_window(Rows(a["ids"], a["pos"], a["vel"], a["tref"], a["cnt"]), win,
+                             Pairs(pairs.pairs, pairs.npairs, a["adj_start"], pairs.adj), flags,
+                             Lattice(a["cstart"], a["ent"], a["ek"], a["grid"]),
+                             Overflow(a["head"], a["nodes"], a["orng"], a["touched"], a["touched_count"],
+                                      a["ovf_flag"], a["ovf_list"], a["ovf_meta"]),
+                             Events(a["ev"], a["evt"], a["ht"], a["hi"], a["ev_meta"]), box, p.dt, 0.0, 1.0, 1.0,
+                             10 ** 6, boost == 1.0, flagged)
         assert out[0] == 0
-        return out[1:3], a["pos"], a["vel"], a["tref"], a["cnt"], len(out[3])
+        return out[1:3], a["pos"], a["vel"], a["tref"], a["cnt"], len(out[3].ev)
 
     ref = flight(100_000)
     assert ref[0][0] > 50 and ref[5] == 100_000

@@ -28,11 +28,7 @@ from numba import njit
 
 from ._events import _canonical, _floor_div, _image, _key, _pair_time_t, _push_room, _rel
 from ._jit import no_refcount
-
-WALLS = 0
-PERIODIC = 1
-LEES_EDWARDS = 2
-
+from ._records import LEES_EDWARDS, PERIODIC, WALLS  # noqa: F401  (the boundary codes, re-exported)
 
 
 @njit(cache=True, inline="always")
@@ -50,28 +46,30 @@ def _wrap(x, length):
 
 
 @njit(cache=True, inline="always")
-def _finish_xyz(x, y, z, vx, lx, ly, lz, ylo, yhi, ybc, jump, offset_end):
-    """(x, y, z, v_x) brought back into the box at the end of a step (periodic and LE maps).
+def _finish_xyz(x, y, z, vx, box, offset_end):
+    """(x, y, z, v_x) brought back into the box (an _records.Box) at the end of a step
+    (periodic and LE maps).
 
     Works on values, not array rows: the array form kept numba from holding them in
     registers and cost 6x as much."""
-    if ybc == WALLS:
+    ly = box.ly
+    if box.ybc == WALLS:
         # round-off only: the flight never crosses a wall
-        if y < ylo:
-            y = ylo
-        elif y > yhi:
-            y = yhi
+        if y < box.ylo:
+            y = box.ylo
+        elif y > box.yhi:
+            y = box.yhi
     else:
         if y >= ly:
             y -= ly
             x -= offset_end
-            vx -= jump
+            vx -= box.jump
         elif y < 0.0:
             y += ly
             x += offset_end
-            vx += jump
+            vx += box.jump
         y = _wrap(y, ly)
-    return _wrap(x, lx), y, _wrap(z, lz), vx
+    return _wrap(x, box.lx), y, _wrap(z, box.lz), vx
 
 
 @njit(cache=True, inline="always")
@@ -87,30 +85,34 @@ def _fold(ya, yb, ylo, yhi):
 
 
 @njit(cache=True, inline="always")
-def _contained(x, y, z, vx, vy, vz, xa, xb, ya_, yb_, za, zb, h, ylo, yhi, smax, infl):
-    """Is the path (x, y, z) + (vx, vy, vz) t, 0 <= t <= h, inflated by infl (folded at the
-    walls when smax == 0) inside the box [xa, xb] x [ya_, yb_] x [za, zb]?
+def _contained(x, y, z, vx, vy, vz, xa, xb, ya_, yb_, za, zb, h, box):
+    """Is the path (x, y, z) + (vx, vy, vz) t, 0 <= t <= h, inflated by box.infl (folded at
+    the walls when box.smax == 0) inside the box [xa, xb] x [ya_, yb_] x [za, zb]?
 
     On values: the same test on array rows, or in a helper taking arrays (numba counts a
     reference per array and call), cost 3-5 times as much in the flight's loops."""
+    infl = box.infl
     ya = min(y, y + vy * h)
     yb = max(y, y + vy * h)
-    if smax == 0:
-        ya, yb = _fold(ya, yb, ylo, yhi)
+    if box.smax == 0:
+        ya, yb = _fold(ya, yb, box.ylo, box.yhi)
     return (min(x, x + vx * h) - infl >= xa and max(x, x + vx * h) + infl <= xb
             and ya - infl >= ya_ and yb + infl <= yb_
             and min(z, z + vz * h) - infl >= za and max(z, z + vz * h) + infl <= zb)
 
 
 @njit(cache=True, inline="always")
-def _in_window(a, t0, pos, vel, wbox, nw, outside, dt, lx, lz, ylo, yhi, smax, infl):
+def _in_window(a, t0, rows, win, box, dt):
     """Is the rest of a's path from t0 (inflated, folded at walls) inside its window box
     (in the coordinates of the window's start) and a not outside the window?"""
-    if outside[a]:
+    if win.outside[a]:
         return False
-    return _contained(pos[a, 0] + nw[a, 0] * lx, pos[a, 1], pos[a, 2] + nw[a, 1] * lz,
+    pos = rows.pos
+    vel = rows.vel
+    wbox = win.wbox
+    return _contained(pos[a, 0] + win.nw[a, 0] * box.lx, pos[a, 1], pos[a, 2] + win.nw[a, 1] * box.lz,
                       vel[a, 0], vel[a, 1], vel[a, 2], wbox[a, 0], wbox[a, 1], wbox[a, 2], wbox[a, 3],
-                      wbox[a, 4], wbox[a, 5], dt - t0, ylo, yhi, smax, infl)
+                      wbox[a, 4], wbox[a, 5], dt - t0, box)
 
 
 @njit(cache=True, inline="always")
@@ -146,29 +148,45 @@ def _fly_alone(i, pos, vel, dt, ylo, yhi, ybc, e_wall):
     return hits
 
 
+@njit(cache=True, inline="always")
+def _predict(i, j, s, mx, mz, t0, rows, box, dt, offset0, store):
+    """Queue the contact of the image s of i with j shifted by (mx, mz), written smaller id
+    first, if it comes before the end of the step."""
+    ids = rows.ids
+    a, b, sa, ma, na = _canonical(ids, i, j, s, mx, mz)
+    t = _pair_time_t(_rel(a, b, sa, ma, na, t0, rows, box, offset0), box.d2)
+    if t0 + t <= dt:
+        _push_room(store, t0 + t, a, b, sa, ma, na, rows.cnt[a], rows.cnt[b], _key(ids, a, b))
+
+
 @no_refcount
-def _query(i, s, t0, jmin, ids, pos, vel, tref, cnt, cstart, ent, ek, nw, head, nodes, grid, dt, lx, ly,
-           lz, infl, jump, offset0, d2, ev, evt, ht, hi, meta):
+def _query(i, s, t0, jmin, rows, win, lat, ovf, box, dt, offset0, store):
     """Predict collisions of the image s of particle i (from time t0) with the lattice entries.
 
     The image s of i sits s*ly higher, s*offset(t) further in x and moves s*jump faster.
     Entries sit in the cell of their box's lower corner and span at most 2 cells per axis,
     so a query box with k-range [qlo, qhi] meets the entries with lower corners in
     [qlo - 1, qhi]; each (entry, image) is visited once, at its unwrapped lower corner.
-    Entries are those of the window's start (see _window.py; ``nw`` counts the periodic
-    wraps since). Overflow nodes hang from every cell their box touches and are scanned in [qlo, qhi]
-    (a pair may be predicted twice there: the events are identical). Entries j < jmin and
-    j == i are skipped. The look-ups allocate nothing: events go to the store through
-    _push_room, which drops them and sets meta[FULL] when it is full (the flight then
-    enlarges it and repeats the look-up).
+    Entries are those of the window's start (see _window.py; ``win.nw`` counts the periodic
+    wraps since). Overflow nodes hang from every cell their box touches and are scanned in
+    [qlo, qhi] (a pair may be predicted twice there: the events are identical). Entries
+    j < jmin and j == i are skipped. The look-ups allocate nothing: events go to the store
+    through _push_room, which drops them and sets meta[FULL] when it is full (the flight
+    then enlarges it and repeats the look-up).
     """
+    grid = lat.grid
+    cstart = lat.cstart; ent = lat.ent; ek = lat.ek
+    nw = win.nw
+    head = ovf.head; nodes = ovf.nodes
+    pos = rows.pos; vel = rows.vel
+    infl = box.infl
     nx = int(grid[0]); ny = int(grid[1]); nz = int(grid[2])
     cx = grid[3]; cy = grid[4]; cz = grid[5]; y0 = grid[6]  # inverse cell sizes
-    h0 = t0 - tref[i]
-    px = pos[i, 0] + vel[i, 0] * h0 + s * (offset0 + jump * t0)
-    py = pos[i, 1] + vel[i, 1] * h0 + s * ly
+    h0 = t0 - rows.tref[i]
+    px = pos[i, 0] + vel[i, 0] * h0 + s * (offset0 + box.jump * t0)
+    py = pos[i, 1] + vel[i, 1] * h0 + s * box.ly
     pz = pos[i, 2] + vel[i, 2] * h0
-    wx = vel[i, 0] + s * jump
+    wx = vel[i, 0] + s * box.jump
     wy = vel[i, 1]
     wz = vel[i, 2]
     h = dt - t0
@@ -196,40 +214,30 @@ def _query(i, s, t0, jmin, ids, pos, vel, tref, cnt, cstart, ent, ek, nw, head, 
                         continue
                     # entries keep the cells of the window's start: j has since been
                     # wrapped nw[j] times
-                    mx = _image(kx, ek[p, 0], nx) + nw[j, 0]
-                    mz = _image(kz, ek[p, 2], nz) + nw[j, 1]
-                    a, b, sa, ma, na = _canonical(ids, i, j, s, mx, mz)
-                    t = _pair_time_t(_rel(a, b, sa, ma, na, t0, pos, vel, tref, lx, ly, lz, jump,
-                                         offset0), d2)
-                    if t0 + t <= dt:
-                        _push_room(ev, evt, ht, hi, meta, t0 + t, a, b, sa, ma, na,
-                                   cnt[a], cnt[b], _key(ids, a, b))
+                    _predict(i, j, s, _image(kx, ek[p, 0], nx) + nw[j, 0], _image(kz, ek[p, 2], nz) + nw[j, 1],
+                             t0, rows, box, dt, offset0, store)
                 if kx < qlo_x or ky < qlo_y or kz < qlo_z:
                     continue
                 q = head[cell]
                 while q >= 0:
                     j = nodes[q, 0]
                     if j >= jmin and j != i:
-                        mx = (kx - nodes[q, 1]) // nx
-                        mz = (kz - nodes[q, 2]) // nz
-                        a, b, sa, ma, na = _canonical(ids, i, j, s, mx, mz)
-                        t = _pair_time_t(_rel(a, b, sa, ma, na, t0, pos, vel, tref, lx, ly, lz,
-                                             jump, offset0), d2)
-                        if t0 + t <= dt:
-                            _push_room(ev, evt, ht, hi, meta, t0 + t, a, b, sa, ma, na,
-                                       cnt[a], cnt[b], _key(ids, a, b))
+                        _predict(i, j, s, (kx - nodes[q, 1]) // nx, (kz - nodes[q, 2]) // nz, t0, rows, box, dt,
+                                 offset0, store)
                     q = nodes[q, 3]
 
 
 @no_refcount
-def _query_overflow(i, t0, smax, ovf_list, novf, ids, pos, vel, tref, cnt, dt, lx, ly, lz, jump,
-                    offset0, d2, ev, evt, ht, hi, meta):
-    """Predict i against every particle whose flight left its recorded box (all images)."""
-    d = math.sqrt(d2) * (1.0 + 1e-9)    # conservative reach (round-off margin)
+def _query_overflow(i, t0, smax, ovf, rows, box, dt, offset0, store):
+    """Predict i against every particle whose flight left its recorded box (images in y
+    -smax..smax, all images in x and z)."""
+    pos = rows.pos; vel = rows.vel; tref = rows.tref
+    lx = box.lx; ly = box.ly; lz = box.lz; jump = box.jump
+    d = math.sqrt(box.d2) * (1.0 + 1e-9)    # conservative reach (round-off margin)
     h = dt - t0
     hi0 = t0 - tref[i]
-    for q in range(novf):
-        j = ovf_list[q]
+    for q in range(ovf.meta[0]):
+        j = ovf.listed[q]
         if j == i:
             continue
         hj = t0 - tref[j]
@@ -253,36 +261,32 @@ def _query_overflow(i, t0, smax, ovf_list, novf, ids, pos, vel, tref, cnt, dt, l
                 for mz in range(m0z - 1, m0z + 2):
                     if abs(rz - mz * lz) > reach_z:
                         continue
-                    a, b, sa, ma, na = _canonical(ids, i, j, s, mx, mz)
-                    t = _pair_time_t(_rel(a, b, sa, ma, na, t0, pos, vel, tref, lx, ly, lz, jump,
-                                         offset0), d2)
-                    if t0 + t <= dt:
-                        _push_room(ev, evt, ht, hi, meta, t0 + t, a, b, sa, ma, na,
-                                   cnt[a], cnt[b], _key(ids, a, b))
+                    _predict(i, j, s, mx, mz, t0, rows, box, dt, offset0, store)
 
 
 @no_refcount
-def _requery_inside(a, t0, ids, pos, vel, tref, cnt, adj_start, adj, nw, head, nodes, grid, ovf_list, meta_ovf,
-                  dt, lx, ly, lz, ylo, yhi, infl, jump, offset0, d2, ev, evt, ht, hi, meta):
+def _requery_inside(a, t0, rows, win, pairs, lat, ovf, box, dt, offset0, store):
     """Predictions for particle a after a collision at t0 when the rest of its path lies
     inside its window box (walls; periodic y needs the images of _requery).
 
-    Then a can only meet its listed partners (``adj``: partner, image at the window's
+    Then a can only meet its listed partners (``pairs.adj``: partner, image at the window's
     start) and particles that left their own window boxes, which hang as overflow nodes
     from the cells of their paths (or sit in the linear overflow list).
     """
-    tw = _wall_time(pos[a, 1], vel[a, 1], ylo, yhi)
+    pos = rows.pos; vel = rows.vel; ids = rows.ids
+    nw = win.nw
+    adj = pairs.adj
+    infl = box.infl
+    tw = _wall_time(pos[a, 1], vel[a, 1], box.ylo, box.yhi)
     if t0 + tw <= dt:
-        _push_room(ev, evt, ht, hi, meta, t0 + tw, a, -1, 0, 0, 0, cnt[a], 0, _key(ids, a, -1))
-    for q in range(adj_start[a], adj_start[a + 1]):
+        _push_room(store, t0 + tw, a, -1, 0, 0, 0, rows.cnt[a], 0, _key(ids, a, -1))
+    for q in range(pairs.adj_start[a], pairs.adj_start[a + 1]):
         j = adj[q, 0]
-        a2, b2, sa, ma, na = _canonical(ids, a, j, 0, adj[q, 1] - nw[a, 0] + nw[j, 0],
-                                        adj[q, 2] - nw[a, 1] + nw[j, 1])
-        t = _pair_time_t(_rel(a2, b2, sa, ma, na, t0, pos, vel, tref, lx, ly, lz, jump, offset0), d2)
-        if t0 + t <= dt:
-            _push_room(ev, evt, ht, hi, meta, t0 + t, a2, b2, sa, ma, na, cnt[a2], cnt[b2],
-                       _key(ids, a2, b2))
-    if meta_ovf[1] > 0:
+        _predict(a, j, 0, adj[q, 1] - nw[a, 0] + nw[j, 0], adj[q, 2] - nw[a, 1] + nw[j, 1], t0, rows, box, dt,
+                 offset0, store)
+    if ovf.meta[1] > 0:
+        grid = lat.grid
+        head = ovf.head; nodes = ovf.nodes
         nx = int(grid[0]); ny = int(grid[1]); nz = int(grid[2])
         h = dt - t0
         px = pos[a, 0]; py = pos[a, 1]; pz = pos[a, 2]
@@ -299,39 +303,35 @@ def _requery_inside(a, t0, ids, pos, vel, tref, cnt, adj_start, adj, nw, head, n
                     while q >= 0:
                         j = nodes[q, 0]
                         if j != a:
-                            a2, b2, sa, ma, na = _canonical(ids, a, j, 0, (kx - nodes[q, 1]) // nx,
-                                                            (kz - nodes[q, 2]) // nz)
-                            t = _pair_time_t(_rel(a2, b2, sa, ma, na, t0, pos, vel, tref, lx, ly, lz, jump,
-                                                  offset0), d2)
-                            if t0 + t <= dt:
-                                _push_room(ev, evt, ht, hi, meta, t0 + t, a2, b2, sa, ma, na,
-                                           cnt[a2], cnt[b2], _key(ids, a2, b2))
+                            _predict(a, j, 0, (kx - nodes[q, 1]) // nx, (kz - nodes[q, 2]) // nz, t0, rows, box,
+                                     dt, offset0, store)
                         q = nodes[q, 3]
-    if meta_ovf[0] > 0:
-        _query_overflow(a, t0, 0, ovf_list, meta_ovf[0], ids, pos, vel, tref, cnt, dt, lx, ly,
-                        lz, jump, offset0, d2, ev, evt, ht, hi, meta)
+    if ovf.meta[0] > 0:
+        _query_overflow(a, t0, 0, ovf, rows, box, dt, offset0, store)
 
 
 @no_refcount
-def _requery(a, t0, smax, ids, pos, vel, tref, cnt, wbox, outside, cstart, ent, ek, nw, head, nodes, orng,
-             touched, grid, ovf_flag, ovf_list, meta_ovf, dt, lx, ly, lz, ylo, yhi, ybc, infl, jump, offset0,
-             d2, ev, evt, ht, hi, meta):
-    """All predictions for particle a after its velocity changed at time t0.
+def _requery(a, t0, wall_event, rows, win, lat, ovf, box, dt, offset0, store):
+    """All predictions for particle a after its velocity changed at time t0 (its wall
+    event too if ``wall_event``, between walls).
 
     If the rest of a's flight leaves its window box (and its last overflow region), a is
     entered as overflow nodes into the cells of its new box; when that is not
     possible (node store full, box outside the lattice in y, or huge) it joins the linear
     overflow list, which every prediction scans over all images.
     """
-    if ybc == WALLS:
-        tw = _wall_time(pos[a, 1], vel[a, 1], ylo, yhi)
+    pos = rows.pos; vel = rows.vel
+    infl = box.infl
+    if wall_event and box.ybc == WALLS:
+        tw = _wall_time(pos[a, 1], vel[a, 1], box.ylo, box.yhi)
         if t0 + tw <= dt:
-            _push_room(ev, evt, ht, hi, meta, t0 + tw, a, -1, 0, 0, 0, cnt[a], 0,
-                       _key(ids, a, -1))
-    for s in range(-smax, smax + 1):
-        _query(a, s, t0, 0, ids, pos, vel, tref, cnt, cstart, ent, ek, nw, head, nodes,
-               grid, dt, lx, ly, lz, infl, jump, offset0, d2, ev, evt, ht, hi, meta)
-    if not ovf_flag[a]:
+            _push_room(store, t0 + tw, a, -1, 0, 0, 0, rows.cnt[a], 0, _key(rows.ids, a, -1))
+    for s in range(-box.smax, box.smax + 1):
+        _query(a, s, t0, 0, rows, win, lat, ovf, box, dt, offset0, store)
+    meta = ovf.meta
+    if not ovf.flag[a]:
+        grid = lat.grid
+        orng = ovf.orng; nodes = ovf.nodes; head = ovf.head; touched = ovf.touched
         nx = int(grid[0]); ny = int(grid[1]); nz = int(grid[2])
         h = dt - t0
         q0 = _floor_div(min(pos[a, 0], pos[a, 0] + vel[a, 0] * h) - infl, grid[3])
@@ -341,33 +341,33 @@ def _requery(a, t0, smax, ids, pos, vel, tref, cnt, wbox, outside, cstart, ent, 
         q4 = _floor_div(min(pos[a, 2], pos[a, 2] + vel[a, 2] * h) - infl, grid[5])
         q5 = _floor_div(max(pos[a, 2], pos[a, 2] + vel[a, 2] * h) + infl, grid[5])
         # inside its window box? Then its lattice entry and the pair list still cover it
-        inside = _in_window(a, t0, pos, vel, wbox, nw, outside, dt, lx, lz, ylo, yhi, smax, infl)
+        inside = _in_window(a, t0, rows, win, box, dt)
         if not inside and orng[a, 0] <= orng[a, 1]:
             inside = (q0 >= orng[a, 0] and q1 <= orng[a, 1] and q2 >= orng[a, 2] and q3 <= orng[a, 3]
                       and q4 >= orng[a, 4] and q5 <= orng[a, 5])
         if not inside:
             ncells_box = (q1 - q0 + 1) * (q3 - q2 + 1) * (q5 - q4 + 1)
             if (q2 >= 0 and q3 <= ny - 1 and ncells_box <= 64
-                    and meta_ovf[1] + ncells_box <= nodes.shape[0]
-                    and meta_ovf[2] + ncells_box <= touched.shape[0]):
+                    and meta[1] + ncells_box <= nodes.shape[0]
+                    and meta[2] + ncells_box <= touched.shape[0]):
                 for kx in range(q0, q1 + 1):
                     for ky in range(q2, q3 + 1):
                         for kz in range(q4, q5 + 1):
                             cell = (kx % nx * ny + ky) * nz + kz % nz
-                            k = meta_ovf[1]
+                            k = meta[1]
                             nodes[k, 0] = a; nodes[k, 1] = kx; nodes[k, 2] = kz
                             nodes[k, 3] = head[cell]
                             if head[cell] < 0:
-                                touched[meta_ovf[2]] = cell
-                                meta_ovf[2] += 1
+                                touched[meta[2]] = cell
+                                meta[2] += 1
                             head[cell] = k
-                            meta_ovf[1] = k + 1
+                            meta[1] = k + 1
                 orng[a, 0] = q0; orng[a, 1] = q1; orng[a, 2] = q2
                 orng[a, 3] = q3; orng[a, 4] = q4; orng[a, 5] = q5
             else:
-                ovf_flag[a] = True
-                ovf_list[meta_ovf[0]] = a
-                meta_ovf[0] += 1
-    if meta_ovf[0] > 0:
-        _query_overflow(a, t0, smax, ovf_list, meta_ovf[0], ids, pos, vel, tref, cnt,
-                        dt, lx, ly, lz, jump, offset0, d2, ev, evt, ht, hi, meta)
+                ovf.flag[a] = True
+                ovf.listed[meta[0]] = a
+                meta[0] += 1
+    if meta[0] > 0:
+        _query_overflow(a, t0, box.smax, ovf, rows, box, dt, offset0, store)
+    ovf.touched_count[0] = meta[2]

@@ -17,6 +17,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ._records import Events
+
 
 # ---------------------------------------------------------------------------
 # pair prediction and resolution
@@ -77,6 +79,13 @@ def _grow_i2(a):
     return b
 
 
+@njit(cache=True)
+def _grow_events(store):
+    """The event store (an _records.Events) rebuilt on arrays twice as long, its events and
+    counters kept."""
+    return Events(_grow_i2(store.ev), _grow_f(store.evt), _grow_f(store.ht), _grow_f(store.hi), store.meta)
+
+
 @njit(cache=True, inline="always")
 def _heap_push(ht, hi, ev, size, t, idx):
     """Queue event idx at time t; equal times are ordered by the event key ev[idx, 7]."""
@@ -114,37 +123,44 @@ def _heap_pop(ht, hi, ev, size):
 
 
 @njit(cache=True, inline="always")
-def _push_fixed(ev, evt, ht, hi, meta, t, a, b, s, mx, mz, ca, cb, key):
+def _push_fixed(store, t, a, b, s, mx, mz, ca, cb, key):
     """Store an event and queue it, in arrays known to have room (no reallocation)."""
+    ev = store.ev
+    meta = store.meta
     k = meta[STORED]
     ev[k, 0] = a; ev[k, 1] = b; ev[k, 2] = s; ev[k, 3] = mx; ev[k, 4] = mz
     ev[k, 5] = ca; ev[k, 6] = cb; ev[k, 7] = key
-    evt[k] = t
-    _heap_push(ht, hi, ev, meta[QUEUED], t, k)
+    store.evt[k] = t
+    _heap_push(store.ht, store.hi, ev, meta[QUEUED], t, k)
     meta[STORED] = k + 1
     meta[QUEUED] += 1
 
 
 @njit(cache=True, inline="always")
-def _push_room(ev, evt, ht, hi, meta, t, a, b, s, mx, mz, ca, cb, key):
-    """:func:`_push_fixed` if the arrays have room; else the event is dropped and
-    meta[FULL] set. The caller then enlarges the arrays and predicts again for the same
-    particle: an event queued twice is harmless (once the first copy is processed the
-    second is stale, its counters no longer match)."""
-    if meta[STORED] >= ev.shape[0] or meta[QUEUED] >= ht.shape[0]:
+def _push_room(store, t, a, b, s, mx, mz, ca, cb, key):
+    """:func:`_push_fixed` if the store (an _records.Events) has room; else the event is
+    dropped and meta[FULL] set. The caller then enlarges the arrays and predicts again for
+    the same particle: an event queued twice is harmless (once the first copy is processed
+    the second is stale, its counters no longer match)."""
+    meta = store.meta
+    if meta[STORED] >= store.ev.shape[0] or meta[QUEUED] >= store.ht.shape[0]:
         meta[FULL] = 1
         return
-    _push_fixed(ev, evt, ht, hi, meta, t, a, b, s, mx, mz, ca, cb, key)
+    _push_fixed(store, t, a, b, s, mx, mz, ca, cb, key)
 
 
 @njit(cache=True, inline="always")
-def _rel(a, b, s, mx, mz, t, pos, vel, tref, lx, ly, lz, jump, offset0):
-    """Relative position and velocity at time t of the image s of a and b shifted by (mx, mz)."""
-    ha = t - tref[a]
-    hb = t - tref[b]
-    rx = (pos[a, 0] + vel[a, 0] * ha + s * (offset0 + jump * t)) - (pos[b, 0] + vel[b, 0] * hb) - mx * lx
-    ry = (pos[a, 1] + vel[a, 1] * ha + s * ly) - (pos[b, 1] + vel[b, 1] * hb)
-    rz = (pos[a, 2] + vel[a, 2] * ha) - (pos[b, 2] + vel[b, 2] * hb) - mz * lz
+def _rel(a, b, s, mx, mz, t, rows, box, offset0):
+    """Relative position and velocity at time t of the image s of a and b shifted by (mx, mz)
+    (rows: an _records.Rows, box: an _records.Box, offset0: the Lees-Edwards offset at t = 0)."""
+    pos = rows.pos
+    vel = rows.vel
+    ha = t - rows.tref[a]
+    hb = t - rows.tref[b]
+    jump = box.jump
+    rx = (pos[a, 0] + vel[a, 0] * ha + s * (offset0 + jump * t)) - (pos[b, 0] + vel[b, 0] * hb) - mx * box.lx
+    ry = (pos[a, 1] + vel[a, 1] * ha + s * box.ly) - (pos[b, 1] + vel[b, 1] * hb)
+    rz = (pos[a, 2] + vel[a, 2] * ha) - (pos[b, 2] + vel[b, 2] * hb) - mz * box.lz
     return (rx, ry, rz, (vel[a, 0] + s * jump) - vel[b, 0], vel[a, 1] - vel[b, 1],
             vel[a, 2] - vel[b, 2])
 

@@ -42,6 +42,7 @@ from ._kicks import _chol3_psd, scheme_constants
 from ._rng import STREAM_VELOCITY, _gauss_block
 from ._stepper import (GROWN, SORT_EVERY, SORT_MIN, WINDOW_STEPS, _run_steps_parallel, _run_steps_serial,
                        new_workspace)
+from ._records import Kick, Stepping, make_box
 from ._tuning import WindowTuner
 
 Y_BOUNDARIES = {"walls": 0, "periodic": 1, "lees-edwards": 2}
@@ -552,6 +553,8 @@ class Stepper:
             numba.set_num_threads(min(p.threads, numba.config.NUMBA_NUM_THREADS))
             run = _run_steps_parallel
         tune = p.collisions and n > 1
+        kick = Kick(*self._tables, *self._scheme, p.seed)
+        box = make_box(p.lx, p.ly, p.lz, p.diameter, Y_BOUNDARIES[p.y_boundary], p.shear_rate)
         step, offset, left = state.step, state.le_offset, nsteps
         resume = state is self._last     # the collision window of the last call goes on
         self._last = None                # re-armed only by a call that completes
@@ -559,14 +562,14 @@ class Stepper:
             k = min(left, max(self.CHUNK_MIN_STEPS, -(-self.CHUNK_PARTICLE_STEPS // n))) if tune else left
             window = self.tuner.next_k()
             t0 = time.perf_counter()
-            status, offset, *grown = run(
-                pos, vel, *self._tables, p.lx, p.ly, p.lz, p.diameter, p.dt, *self._scheme,
-                Y_BOUNDARIES[p.y_boundary], p.shear_rate, p.collisions, p.restitution, p.wall_restitution,
-                p.seed, step, k, offset, max_events, sort_every, window, resume, counts, tuple(ws))
+            stepping = Stepping(p.dt, p.collisions, p.restitution, p.wall_restitution, max_events, sort_every,
+                                window)
+            status, offset, grown = run(pos, vel, kick, box, stepping, step, k, offset, resume, counts, ws)
             if status != 0:
                 self._ws = None      # the work arrays may be left in any state
                 raise EngineError(_STATUS.get(status, f"engine status {status}"))
-            ws[-GROWN:] = grown
+            ws = ws._replace(**dict(zip(GROWN, grown)))
+            self._ws = (n, sort_every, ws)
             resume = True
             if tune and k > 0:
                 self.tuner.record(window, (time.perf_counter() - t0) / (n * k))

@@ -1,0 +1,65 @@
+"""The per-particle passes of the step loop, as sources: the kick (eq. 2.9 over dt), the
+kick and flight without pair collisions, and the end-of-step move.
+
+Each is a loop over ``prange`` in which every iteration writes only its own particle, and
+whose random numbers depend only on (seed, particle, step): compiled serially (_serial)
+and with threads (_parallel) they give the same bits. The records' arrays are read into
+locals before the loop (parfors lose the writes made through a record's field).
+
+Wall units.
+"""
+import numpy as np
+from numba import prange
+
+from ._collisions import WALLS, _finish_xyz, _fly_alone
+from ._kicks import _kick_one
+
+
+def _kick_pass_src(ids, pos, vel, kick, step):
+    """The kick of step ``step`` (kick: an _records.Kick) of every particle."""
+    knots = kick.knots; coef = kick.coef; lut = kick.lut; inv = kick.inv
+    c_decay = kick.c_decay; c_noise = kick.c_noise; seed = kick.seed
+    for i in prange(pos.shape[0]):
+        _kick_one(i, ids[i], pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step)
+
+
+def _free_pass_src(ids, pos, vel, kick, step, dt, box, e_wall, offset_end, wall_hits):
+    """Kick and flight of particles that do not collide with each other (walls only)."""
+    knots = kick.knots; coef = kick.coef; lut = kick.lut; inv = kick.inv
+    c_decay = kick.c_decay; c_noise = kick.c_noise; seed = kick.seed
+    ylo = box.ylo; yhi = box.yhi; ybc = box.ybc
+    for i in prange(pos.shape[0]):
+        _kick_one(i, ids[i], pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step)
+        wall_hits[i] += _fly_alone(i, pos, vel, dt, ylo, yhi, ybc, e_wall)
+        pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0] = _finish_xyz(pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], box,
+                                                                 offset_end)
+
+
+def _finish_pass_src(ids, pos, vel, tref, win, dt, box, offset_end, kick_next, kick, step_next):
+    """Move every particle from its last event time to the end of the step and map it into
+    the box, counting its periodic wraps in x and z (``win.nw``) for the collision window;
+    a particle that crosses a y boundary leaves its window for good (``win.outside``).
+    With ``kick_next`` also apply the kick of step ``step_next``."""
+    nw = win.nw; outside = win.outside
+    knots = kick.knots; coef = kick.coef; lut = kick.lut; inv = kick.inv
+    c_decay = kick.c_decay; c_noise = kick.c_noise; seed = kick.seed
+    lx = box.lx; lz = box.lz; ybc = box.ybc
+    for i in prange(pos.shape[0]):
+        h = dt - tref[i]
+        tref[i] = 0.0       # the flight of the next step starts at its beginning
+        x = pos[i, 0] + vel[i, 0] * h
+        y = pos[i, 1] + vel[i, 1] * h
+        z = pos[i, 2] + vel[i, 2] * h
+        xm, ym, zm, vxm = _finish_xyz(x, y, z, vel[i, 0], box, offset_end)
+        pos[i, 0] = xm
+        pos[i, 1] = ym
+        pos[i, 2] = zm
+        vel[i, 0] = vxm
+        if ybc != WALLS and ym != y:
+            outside[i] = True
+        if xm != x:
+            nw[i, 0] += int(np.round((x - xm) / lx))
+        if zm != z:
+            nw[i, 1] += int(np.round((z - zm) / lz))
+        if kick_next:
+            _kick_one(i, ids[i], pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step_next)
