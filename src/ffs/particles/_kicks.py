@@ -76,7 +76,7 @@ def _kick_steps_src(pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, ste
             _kick_one(i, i, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step0 + s)
 
 
-# compiled as the engine's kick passes are (_stepper), so that the benchmark compares like
-# with like
+# compiled as the engine's kick passes are (_serial, _parallel), so that the benchmark
+# compares like with like
 _kick_steps_serial = no_refcount(_kick_steps_src)
 _kick_steps_parallel = no_refcount(_kick_steps_src, parallel=True)

@@ -134,6 +134,11 @@ def make_step_loop(passes):
     window of the last call goes on (pos and vel must be where that call left them;
     ``ws.window`` keeps its pairs and steps left), the collision counters (added to) and
     the Workspace. It returns (status, Lees-Edwards offset, the _records.Grown arrays).
+
+    The factories take a module, not the pass kernels themselves: numba caches a closure
+    under a hash of what it closes over, and a module pickles by its name, the same in
+    every process, where a compiled kernel pickles with an id drawn anew in each (its
+    closure would never be found in the cache).
     """
     def run_steps(pos, vel, kick, box, run, step0, nsteps, le_offset, resume, counts, ws):
         n = pos.shape[0]

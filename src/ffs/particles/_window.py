@@ -15,13 +15,14 @@ listed pair. Every other particle (its kick or a collision of an earlier step to
 of the skin, it crossed a y boundary, or its box was too wide for the cells) is *escaped*
 for this step: it is entered as overflow nodes with its step box and looked up in the
 lattice like a particle after a collision (_collisions._requery), which finds every
-particle whose window box meets its step box. The events of the step are then processed
-exactly as before, so the results do not depend on k or on where a window starts; only
-the cost does. After a collision, a particle whose remaining path still lies inside its
-window box is predicted only against its listed partners and the overflow nodes
-(_collisions._requery_inside): every particle off its window box has nodes. Positions stay mapped into the box; ``nw`` counts the periodic wraps of
-each particle in x and z since the window began, which turns the images of the window's
-start into those of the present positions.
+particle whose window box meets its step box. Every contact of the step is thus
+predicted, and the events are processed in time order, so the results do not depend on k
+or on where a window starts; only the cost does. After a collision, a particle whose
+remaining path still lies inside its window box is predicted only against its listed
+partners and the overflow nodes (_collisions._requery_inside): every particle off its
+window box has nodes. Positions stay mapped into the box; ``nw`` counts the periodic
+wraps of each particle in x and z since the window began, which turns the images of the
+window's start into those of the present positions.
 
 This module builds the window (:func:`make_build_window`); the flight of its steps is
 _flight.py.
