@@ -5,8 +5,6 @@ lists what is over."""
 import ast
 import pathlib
 
-import pytest
-
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 DIRS = ("src", "benchmarks", "docs/examples")
 FUNCTION_LINES, KERNEL_LINES, KERNEL_PARAMS, MODULE_LINES = 60, 120, 16, 600
@@ -74,7 +72,6 @@ def test_the_checker_sees_kernels():
     assert _kernels(tree) == {"a", "b_src"}
 
 
-@pytest.mark.xfail(reason="kernels with long argument lists remain", strict=False)
 def test_functions_kernels_and_modules_are_within_their_sizes():
     assert offenders() == []
 

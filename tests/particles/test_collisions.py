@@ -130,7 +130,7 @@ def test_hard_sphere_gas_conserves_momentum_energy_no_overlap():
 
 
 def test_hard_sphere_gas_1e5_collisions():
-    """Issue 4, check 3: over 1e5 collisions (about 3 s)."""
+    """Over 1e5 collisions (about 3 s): no overlap, momentum and energy kept."""
     dP, dE, counts, gap = _hard_sphere_gas(2400, 100)
     assert counts[0] > 100_000
     assert dP < 1e-12 and dE < 1e-12    # sqrt(1.1e5) * 1e-16 = 3e-14 (measured 4.2e-14 and 6.0e-14)
