@@ -8,8 +8,8 @@ from hypothesis import strategies as st
 
 import naive
 from ffs.particles._events import _collide, _heap_pop, _heap_push, _pair_time
-from ffs.particles.engine import EngineError, EngineParams, State, advance, initial_state, \
-    min_gap_over_d, uniform_tables
+from ffs.particles.engine import EngineError, EngineParams, Flow, State, advance, initial_state, \
+    min_gap_over_d
 
 # components 0 or of magnitude >= 1e-6 (the twin's textbook root underflows for |w|^2 ~ 1e-390)
 vec = st.lists(st.floats(-5, 5).filter(lambda x: x == 0 or abs(x) > 1e-6), min_size=3,
@@ -83,7 +83,7 @@ def test_flight_matches_brute_force_twin(ybc, g, e):
     equals the brute-force event loop over all pairs and images, to round-off."""
     rng = np.random.default_rng(5)
     p = _free_params(ybc, g, e)
-    tab = uniform_tables(p.ly, 0.0, np.zeros((3, 3)))
+    tab = Flow.uniform(p.ly, 0.0, np.zeros((3, 3))).tables()
     for trial in range(3):
         s = initial_state(EngineParams(**{**_asdict(p), "seed": trial}), tab, 40)
         s = State(s.pos, rng.normal(size=(40, 3)), 0, 1.3 if ybc == "lees-edwards" else 0.0)
@@ -107,7 +107,7 @@ def _hard_sphere_gas(n_steps, chunk):
     N, phi = 400, 0.2
     L = (N * math.pi / 6 / phi) ** (1 / 3)
     p = EngineParams(lx=L, ly=L, lz=L, diameter=1.0, tau_v=1e300, dt=0.05, y_boundary="periodic")
-    tab = uniform_tables(L, 0.0, np.zeros((3, 3)))
+    tab = Flow.uniform(L, 0.0, np.zeros((3, 3))).tables()
     s = initial_state(p, tab, N)
     v = np.random.default_rng(1).normal(size=(N, 3))
     s = State(s.pos, v - v.mean(0))
@@ -162,7 +162,7 @@ def _wall_path(y0, vy, t, a, b, e):
 def test_single_sphere_reflects_specularly():
     p = EngineParams(lx=30.0, ly=8.0, lz=30.0, diameter=1.0, tau_v=1e300, dt=0.5, restitution=1.0,
                      wall_restitution=0.6)
-    tab = uniform_tables(p.ly, 0.0, np.zeros((3, 3)))
+    tab = Flow.uniform(p.ly, 0.0, np.zeros((3, 3))).tables()
     # one sphere heading for the lower wall: hits it at t = 0.25 and comes back at 0.6 * 2
     s = State(np.array([[1.0, 1.0, 2.0]]), np.array([[0.3, -2.0, 0.1]]))
     s1, c = advance(s, p, tab, 1)
@@ -181,7 +181,7 @@ def test_wall_bounces_follow_closed_form_paths(e_w):
     [d/2, ly - d/2] hides nothing: a missed or mis-timed bounce moves y off the path.
     Walls put no bound on |v_y| dt, so the fastest sphere crosses the channel 3 times a step."""
     p = EngineParams(lx=30.0, ly=8.0, lz=30.0, diameter=1.0, tau_v=1e300, dt=0.5, wall_restitution=e_w)
-    tab = uniform_tables(p.ly, 0.0, np.zeros((3, 3)))
+    tab = Flow.uniform(p.ly, 0.0, np.zeros((3, 3))).tables()
     a, b = 0.5, 7.5
     vy = np.array([0.0, -0.37, -1.1, 2.93, -6.4, 15.7, -40.1, 1e-3])
     n = len(vy)
@@ -227,7 +227,7 @@ def test_forced_spheres_in_a_channel_never_overlap():
     [d/2, ly - d/2] is enforced by the end-of-step clamp; the bounces themselves are
     checked by the closed-form paths above and by the brute-force twin.)"""
     p = EngineParams(lx=30.0, ly=8.0, lz=30.0, diameter=1.0, tau_v=5.0, dt=0.5)
-    tab = uniform_tables(p.ly, 0.0, np.diag([0.5, 0.5, 0.5]))
+    tab = Flow.uniform(p.ly, 0.0, np.diag([0.5, 0.5, 0.5])).tables()
     s = initial_state(p, tab, 300)
     walls = 0
     for _ in range(20):
@@ -240,7 +240,7 @@ def test_forced_spheres_in_a_channel_never_overlap():
 
 def test_event_cap_raises():
     p = _free_params("periodic")
-    tab = uniform_tables(p.ly, 0.0, np.zeros((3, 3)))
+    tab = Flow.uniform(p.ly, 0.0, np.zeros((3, 3))).tables()
     s = initial_state(p, tab, 40)
     s = State(s.pos, np.random.default_rng(0).normal(size=(40, 3)))
     with pytest.raises(EngineError, match="collapse"):
@@ -252,7 +252,7 @@ def test_one_sphere_faster_than_half_a_period_per_step_raises(axis):
     """A single sphere that could reach its own periodic image within a step is refused, even
     among slow ones (the collision cells are sized for most particles, not the fastest)."""
     p = _free_params("periodic", L=20.0)
-    tab = uniform_tables(p.ly, 0.0, np.zeros((3, 3)))
+    tab = Flow.uniform(p.ly, 0.0, np.zeros((3, 3))).tables()
     s = initial_state(p, tab, 400)         # many slow spheres: the rms speed stays small
     v = 0.01 * np.random.default_rng(1).normal(size=(400, 3))
     v[7, axis] = 0.6 * (p.lx, p.ly, p.lz)[axis] / p.dt      # 0.6 of the period per step
@@ -268,7 +268,7 @@ def test_flight_with_fast_particles_matches_brute_force(ybc):
     cells (overflow nodes, linear overflow list) and the flight must still be exact."""
     rng = np.random.default_rng(8)
     p = _free_params(ybc, 0.3 if ybc == "lees-edwards" else 0.0, dt=0.25, L=16.0)
-    tab = uniform_tables(p.ly, 0.0, np.zeros((3, 3)))
+    tab = Flow.uniform(p.ly, 0.0, np.zeros((3, 3))).tables()
     for trial in range(3):
         s = initial_state(EngineParams(**{**_asdict(p), "seed": 10 + trial}), tab, 250)
         v = 0.3 * rng.normal(size=(250, 3))
@@ -318,7 +318,7 @@ def test_many_collisions_per_step_match_brute_force(ybc, phi):
     nodes (with the overflow entry switched off, 5 of 24 such steps went wrong)."""
     n = 80
     L = (n * math.pi / 6 / phi) ** (1 / 3)
-    tab = uniform_tables(L, 0.0, np.zeros((3, 3)))
+    tab = Flow.uniform(L, 0.0, np.zeros((3, 3))).tables()
     for seed in range(6):
         p = EngineParams(lx=L, ly=L, lz=L, diameter=1.0, tau_v=1e300, dt=0.3, y_boundary=ybc,
                          seed=seed)

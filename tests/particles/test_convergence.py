@@ -33,7 +33,8 @@ import pytest
 from scipy import linalg
 
 from ffs import theory
-from ffs.particles.engine import EngineParams, advance, evaluate_flow, initial_state, uniform_tables
+from ffs.particles.engine import EngineParams, Flow, advance, initial_state
+from ffs.particles.flow import as_flow
 
 # the paper's tensor tau_v^2 D (section 3.1, fig. 3); St_gamma = g tau_v = 1.5
 TAU2D = np.array([[210.34, -17.40, 0.0], [-17.40, 4.46, 0.0], [0.0, 0.0, 31.51]])
@@ -103,9 +104,9 @@ def test_engine_shear_covariance_follows_discrete_form_as_dt_shrinks(scheme):
         p = EngineParams(lx=400.0, ly=400.0, lz=400.0, diameter=1.0, tau_v=TAU, dt=dt,
                          y_boundary="lees-edwards", shear_rate=G_RATE, collisions=False, scheme=scheme,
                          seed=21)
-        tab = uniform_tables(p.ly, G_RATE, D)
+        tab = Flow.uniform(p.ly, G_RATE, D).tables()
         s, _ = advance(initial_state(p, tab, n), p, tab, int(round(10 / ratio)))
-        U, _ = evaluate_flow(tab, s.pos[:, 1])
+        U = as_flow(tab).mean_velocity(s.pos[:, 1])
         v = np.array(s.vel)
         v[:, 0] -= U
         Sh = _sigma_h(dt, scheme)

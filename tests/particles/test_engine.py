@@ -9,8 +9,9 @@ from scipy import linalg, stats
 from ffs import theory
 from ffs.particles._records import Events, Flags, Kick, Lattice, Overflow, Pairs, Rows, Stepping, Window, \
     make_box
-from ffs.particles.engine import EngineError, EngineParams, State, Stepper, advance, evaluate_flow, \
-    initial_state, min_gap_over_d, uniform_tables
+from ffs.particles.engine import EngineError, EngineParams, Flow, State, Stepper, advance, initial_state, \
+    min_gap_over_d
+from ffs.particles.flow import as_flow
 
 # the paper's tensor tau_v^2 D (section 3.1, fig. 3): xx, yy, zz, xy
 TAU2D = np.array([[210.34, -17.40, 0.0], [-17.40, 4.46, 0.0], [0.0, 0.0, 31.51]])
@@ -24,7 +25,7 @@ def _cov_se(T, n):
 
 
 def _fluct(state, tables):
-    U, _ = evaluate_flow(tables, state.pos[:, 1])
+    U = as_flow(tables).mean_velocity(state.pos[:, 1])
     v = np.array(state.vel)
     v[:, 0] -= U
     return v
@@ -81,7 +82,7 @@ def test_state_handed_over_by_the_engine_is_checked_not_copied():
 
 def test_tables_must_cover_channel():
     p = EngineParams(lx=10, ly=10, lz=10, diameter=1, tau_v=1, dt=0.1)
-    knots, coef = uniform_tables(5.0, 0.0, np.eye(3))
+    knots, coef = Flow.uniform(5.0, 0.0, np.eye(3)).tables()
     with pytest.raises(ValueError, match="cover"):
         initial_state(p, (knots, coef), 5)
 
@@ -92,7 +93,7 @@ def test_initial_state_non_overlapping_and_local_gaussian():
     tau, g = 4.0, 0.02
     D = TAU2D / 100.0
     p = EngineParams(lx=300.0, ly=100.0, lz=300.0, diameter=2.0, tau_v=tau, dt=1.0, seed=3)
-    tab = uniform_tables(p.ly, g, D)
+    tab = Flow.uniform(p.ly, g, D).tables()
     s = initial_state(p, tab, 20000)
     assert s.pos[:, 1].min() >= 1.0 and s.pos[:, 1].max() <= 99.0
     assert min_gap_over_d(s, p) >= 1.0
@@ -105,7 +106,7 @@ def test_initial_state_non_overlapping_and_local_gaussian():
 
 def test_initial_state_refuses_impossible_density():
     p = EngineParams(lx=10, ly=10, lz=10, diameter=1, tau_v=1, dt=0.1, y_boundary="periodic")
-    tab = uniform_tables(10, 0.0, np.eye(3))
+    tab = Flow.uniform(10, 0.0, np.eye(3)).tables()
     with pytest.raises(ValueError, match="volume_fraction"):
         initial_state(p, tab, 800)           # phi = 0.42
     with pytest.raises(ValueError, match="n ="):
@@ -125,7 +126,7 @@ def test_homogeneous_paper_tensor_no_collisions(tau):
     """
     D = TAU2D / tau ** 2
     p = EngineParams(**BOX, tau_v=tau, dt=tau / 8, y_boundary="periodic", collisions=False, seed=11)
-    tab = uniform_tables(p.ly, 0.0, D)
+    tab = Flow.uniform(p.ly, 0.0, D).tables()
     s0 = initial_state(p, tab, 100_000)
     s = State(s0.pos, np.zeros_like(s0.vel))
     nsteps = 64                                   # t = 8 tau_v
@@ -151,7 +152,7 @@ def test_both_schemes_converge_as_dt_shrinks(ratio):
     for scheme in ("exact", "euler"):
         p = EngineParams(**BOX, tau_v=tau, dt=ratio * tau, y_boundary="periodic", collisions=False,
                          scheme=scheme, seed=5)
-        tab = uniform_tables(p.ly, 0.0, D)
+        tab = Flow.uniform(p.ly, 0.0, D).tables()
         s, _ = advance(initial_state(p, tab, n), p, tab, int(round(12 / ratio)))
         out[scheme] = np.cov(np.array(s.vel).T)
     T_exact = tau * D
@@ -193,7 +194,7 @@ def test_uniform_shear_lees_edwards_matches_theory(scheme):
     dt = 1.0
     p = EngineParams(**BOX, tau_v=tau, dt=dt, y_boundary="lees-edwards", shear_rate=g,
                      collisions=False, scheme=scheme, seed=9)
-    tab = uniform_tables(p.ly, g, D)
+    tab = Flow.uniform(p.ly, g, D).tables()
     n = 20000
     s, _ = advance(initial_state(p, tab, n), p, tab, 300)    # 15 tau_v
     assert 0 <= s.le_offset < p.lx
@@ -213,7 +214,7 @@ def test_collisions_preserve_maxwellian_with_isotropic_forcing():
     n, phi = 1500, 0.1
     L = (n * math.pi / 6 / phi) ** (1 / 3)
     p = EngineParams(lx=L, ly=L, lz=L, diameter=1.0, tau_v=tau, dt=0.2, y_boundary="periodic", seed=2)
-    tab = uniform_tables(L, 0.0, d0 * np.eye(3))
+    tab = Flow.uniform(L, 0.0, d0 * np.eye(3)).tables()
     s = initial_state(p, tab, n)
     covs = []
     total = np.zeros(2, dtype=np.int64)
@@ -234,7 +235,7 @@ def _channel(threads=1, ybc="walls", g=0.0):
     p = EngineParams(lx=120.0, ly=30.0, lz=60.0, diameter=1.5, tau_v=8.0, dt=0.5, y_boundary=ybc,
                      shear_rate=g, seed=123, threads=threads, restitution=0.95)
     D = np.array([[0.4, -0.1, 0.0], [-0.1, 0.2, 0.05], [0.0, 0.05, 0.3]])
-    return p, uniform_tables(p.ly, 0.02 if ybc == "walls" else g, D)
+    return p, Flow.uniform(p.ly, 0.02 if ybc == "walls" else g, D).tables()
 
 
 @pytest.mark.parametrize("ybc, g", [("walls", 0.0), ("lees-edwards", 0.05)])
@@ -336,7 +337,7 @@ def test_pair_list_matches_brute_force_in_any_chunks(ybc, n, box, k):
     from ffs.particles._stepper import new_workspace
     lx, ly, lz = box
     p = EngineParams(lx=lx, ly=ly, lz=lz, diameter=1.0, tau_v=2.0, dt=0.3, y_boundary=ybc, seed=5)
-    tab = uniform_tables(ly, 0.0, np.eye(3) * 0.8)
+    tab = Flow.uniform(ly, 0.0, np.eye(3) * 0.8).tables()
     s = initial_state(p, tab, n)
     pos, vel = np.array(s.pos), np.array(s.vel)
     vel[:5] *= 12.0         # a few faster than the cells: outside the window, in no pair
@@ -402,7 +403,7 @@ def test_flight_goes_on_when_the_event_store_fills(ybc):
     (phi = 0.12), started from stores of 1, 100 and 300 rows (cut at different points),
     must give the bits of a store with ample room."""
     p = EngineParams(lx=15.0, ly=15.0, lz=15.0, diameter=1.0, tau_v=2.0, dt=0.2, y_boundary=ybc, seed=9)
-    tab = uniform_tables(p.ly, 0.0, np.eye(3) * 0.5)
+    tab = Flow.uniform(p.ly, 0.0, np.eye(3) * 0.5).tables()
     s0 = initial_state(p, tab, 800)
     ref = _run_raw(p, tab, s0, 20, 0, 2, event_rows=100_000)
     assert len(ref[4]["ev"]) == 100_000                   # never full
@@ -426,7 +427,7 @@ def test_flight_cut_at_any_event_gives_the_same_step(ybc, boost):
     from ffs.particles._serial import kick_pass
     from ffs.particles._stepper import new_workspace
     p = EngineParams(lx=15.0, ly=15.0, lz=15.0, diameter=1.0, tau_v=2.0, dt=0.2, y_boundary=ybc, seed=9)
-    tab = uniform_tables(p.ly, 0.0, np.eye(3) * 0.5)
+    tab = Flow.uniform(p.ly, 0.0, np.eye(3) * 0.5).tables()
     s = advance(initial_state(p, tab, 800), p, tab, 5)[0]
     box = _box(p)
     w = new_workspace(s.n, True, p.lx, p.ly, p.lz, 0)

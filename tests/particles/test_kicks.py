@@ -9,7 +9,7 @@ import naive
 from ffs import theory
 from ffs.particles._flowkernel import _eval_flow_many, make_lut
 from ffs.particles._kicks import _chol3_psd, _kick_steps_serial, scheme_constants
-from ffs.particles.engine import evaluate_flow
+from ffs.particles.flow import as_flow
 
 
 def _lower(l):
@@ -101,7 +101,8 @@ def test_flow_kernel_matches_twin_and_scipy():
     got = _eval_flow_many(knots, coef, *make_lut(knots), ys)
     np.testing.assert_allclose(got, naive.eval_flow(knots, coef, ys), rtol=1e-13, atol=1e-14)
     np.testing.assert_allclose(got, cs(ys), rtol=1e-12, atol=1e-13)
-    U, D = evaluate_flow((knots, coef), ys)
+    flow = as_flow((knots, coef))
+    U, D = flow.mean_velocity(ys), flow.diffusion(ys)
     np.testing.assert_allclose(U, cs(ys)[:, 0], rtol=1e-12, atol=1e-13)
     np.testing.assert_allclose(D[:, 0, 1], cs(ys)[:, 4], rtol=1e-12)
     np.testing.assert_array_equal(D, np.swapaxes(D, 1, 2))

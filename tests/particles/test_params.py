@@ -10,7 +10,7 @@ import pytest
 import naive
 from ffs import theory
 from ffs.particles import SimulationConfig, couette, rng
-from ffs.particles.engine import EngineParams, Flow, State, advance, initial_state, kick_steps, uniform_tables
+from ffs.particles.engine import EngineParams, Flow, State, advance, initial_state, kick_steps
 from ffs.particles.errors import ConfigError, ParameterError
 from ffs.particles.params import SEED_LIMIT
 
@@ -66,8 +66,8 @@ def test_uniform_flow_from_a_matrix_or_a_mapping_has_the_same_tables():
     a = Flow.uniform(20.0, 0.3, D)
     b = Flow.uniform(20.0, 0.3, {"xx": 3e-3, "yy": 2e-3, "zz": 2.5e-3, "xy": -1e-3, "xz": 2e-4, "yz": 1e-4})
     assert a.same_tables(b)
-    knots, coef = uniform_tables(20.0, 0.3, D)
-    assert np.array_equal(knots, a.tables()[0]) and np.array_equal(coef, a.tables()[1])
+    knots, coef = a.tables()
+    assert np.array_equal(knots, [0.0, 20.0])
     assert coef[0, 0, 0] == -0.5 * 0.3 * 20.0 and coef[0, 0, 1] == 0.3     # U = 0.3 (y - 10)
 
 

@@ -62,26 +62,13 @@ from .params import SCHEMES, Y_BOUNDARIES, EngineParams, check_placement
 from .state import State, load_checkpoint
 
 __all__ = ["EngineParams", "Flow", "State", "Stepper", "initial_state", "advance", "min_gap_over_d",
-           "load_checkpoint", "kick_steps", "EngineError", "ParameterError", "Y_BOUNDARIES", "SCHEMES",
-           "uniform_tables", "evaluate_flow"]
+           "load_checkpoint", "kick_steps", "EngineError", "ParameterError", "Y_BOUNDARIES", "SCHEMES"]
 
 
 def _count(value, name, lo):
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
         raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
     return int(value)
-
-
-def uniform_tables(ly, shear_rate, D):
-    """The tables of :meth:`Flow.uniform` (ly, shear_rate, D): ``Flow.uniform(...).tables()``."""
-    return Flow.uniform(ly, shear_rate, D).tables()
-
-
-def evaluate_flow(flow, y):
-    """Mean velocity U (M,) and diffusion tensor D (M, 3, 3) of a Flow (or its tables) at y."""
-    flow = as_flow(flow)
-    y = np.atleast_1d(np.asarray(y, dtype=np.float64)).ravel()
-    return flow.mean_velocity(y), flow.diffusion(y)
 
 
 def initial_state(params, flow, n):
