@@ -11,6 +11,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ._records import LEES_EDWARDS, WALLS
 from ._rng import STREAM_POSITION, _philox4x32, _uniform
 
 MAX_CELLS_PER_PARTICLE = 4
@@ -42,11 +43,11 @@ def _offsets(n, periodic):
 def _place_random(n, lx, ly, lz, diameter, ybc, seed, max_attempts):
     """Random sequential addition of n spheres; returns (pos, number placed).
 
-    x in [0, lx), z in [0, lz); y in [d/2, ly - d/2] for walls (ybc == 0), else [0, ly)
+    x in [0, lx), z in [0, lz); y in [d/2, ly - d/2] for walls (ybc == WALLS), else [0, ly)
     periodic. Uniform trial points from Philox stream 2 keyed on (particle, attempt).
     """
     d2 = diameter * diameter
-    periodic_y = ybc != 0
+    periodic_y = ybc != WALLS
     y0 = 0.0 if periodic_y else 0.5 * diameter
     yspan = ly if periodic_y else ly - diameter
     nx, ny, nz = _grid_dims(lx, ly, lz, diameter, diameter, diameter, max(8, 2 * n))
@@ -122,8 +123,8 @@ def _place_random(n, lx, ly, lz, diameter, ybc, seed, max_attempts):
 def _image_dist2(pos, i, j, lx, ly, lz, ybc, offset):
     """Smallest squared distance between i and the images of j (x, z periodic; y per ybc)."""
     best = np.inf
-    smin = 0 if ybc == 0 else -1
-    smax = 0 if ybc == 0 else 1
+    smin = 0 if ybc == WALLS else -1
+    smax = 0 if ybc == WALLS else 1
     for sy in range(smin, smax + 1):
         dy = pos[i, 1] - (pos[j, 1] + sy * ly)
         dx = pos[i, 0] - (pos[j, 0] + sy * offset)
@@ -158,7 +159,7 @@ def _min_dist_cells(pos, lx, ly, lz, ybc, offset, c):
     """
     n = pos.shape[0]
     nx, ny, nz = _grid_dims(lx, ly, lz, c, c, c, max(27, 4 * n))
-    if nx < 3 or nz < 3 or (ybc != 0 and ny < 3):
+    if nx < 3 or nz < 3 or (ybc != WALLS and ny < 3):
         return np.inf
     cx = lx / nx; cy = ly / ny; cz = lz / nz
     head = -np.ones(nx * ny * nz, dtype=np.int64)
@@ -180,9 +181,9 @@ def _min_dist_cells(pos, lx, ly, lz, ybc, offset, c):
             jy = iy + b
             extra = 0
             if jy < 0 or jy >= ny:
-                if ybc == 0:
+                if ybc == WALLS:
                     continue
-                if ybc == 2:
+                if ybc == LEES_EDWARDS:
                     extra = 1  # widen the x search across the sheared boundary
                 jy = jy % ny
             for a in range(-1 - extra, 2 + extra):

@@ -33,7 +33,6 @@ from .params import (SCHEMES, Y_BOUNDARIES, EngineParams, check_channel, check_c
 __all__ = ["ConfigError", "SimulationConfig", "SECTIONS", "D_KEYS"]
 
 _SECTION_OF = {k: s for s, keys in SECTIONS.items() for k in keys}
-_err = config_error
 #: The paper's box 10 pi delta x 2 delta x 4 pi delta (section 4): the default box.
 _PAPER_LX, _PAPER_LY, _PAPER_LZ = paper_box()
 
@@ -72,34 +71,34 @@ def _is_real(x):
 
 def _real(name, x, *, lo=None, lo_open=False, hi=None, hi_open=False):
     if not _is_real(x):
-        raise _err(name, f"must be a number, got {x!r}")
+        raise config_error(name, f"must be a number, got {x!r}")
     x = float(x)
     if not math.isfinite(x):
-        raise _err(name, f"must be finite, got {x!r}")
+        raise config_error(name, f"must be finite, got {x!r}")
     if lo is not None and (x <= lo if lo_open else x < lo):
-        raise _err(name, f"must be {'>' if lo_open else '>='} {lo}, got {x!r}")
+        raise config_error(name, f"must be {'>' if lo_open else '>='} {lo}, got {x!r}")
     if hi is not None and (x >= hi if hi_open else x > hi):
-        raise _err(name, f"must be {'<' if hi_open else '<='} {hi}, got {x!r}")
+        raise config_error(name, f"must be {'<' if hi_open else '<='} {hi}, got {x!r}")
     return x
 
 
 def _int(name, x, *, lo):
     if not _is_int(x):
-        raise _err(name, f"must be an integer, got {x!r}")
+        raise config_error(name, f"must be an integer, got {x!r}")
     if x < lo:
-        raise _err(name, f"must be >= {lo}, got {x!r}")
+        raise config_error(name, f"must be >= {lo}, got {x!r}")
     return int(x)
 
 
 def _bool(name, x):
     if not isinstance(x, bool):
-        raise _err(name, f"must be true or false, got {x!r}")
+        raise config_error(name, f"must be true or false, got {x!r}")
     return x
 
 
 def _choice(name, x, options):
     if x not in options:
-        raise _err(name, f"must be one of {', '.join(repr(o) for o in options)}, got {x!r}")
+        raise config_error(name, f"must be one of {', '.join(repr(o) for o in options)}, got {x!r}")
     return x
 
 
@@ -112,16 +111,17 @@ def _components(name, x, default):
             a = None
         if a is not None and a.shape == (3, 3):
             if not np.allclose(a, a.T, rtol=0.0, atol=1e-12 * max(float(np.max(np.abs(a))), 1e-300)):
-                raise _err(name, f"a (3, 3) D must be symmetric, got {a.tolist()}")
+                raise config_error(name, f"a (3, 3) D must be symmetric, got {a.tolist()}")
             x = from_matrix(a)
     if not isinstance(x, dict):
-        raise _err(name, f"must be a table like {{ xx = ..., yy = ... }} with keys {', '.join(D_KEYS)}, got {x!r}")
+        raise config_error(name, f"must be a table like {{ xx = ..., yy = ... }} with keys {', '.join(D_KEYS)}, "
+                                 f"got {x!r}")
     out = dict.fromkeys(D_KEYS, default)
     for k, v in x.items():
         if k not in D_KEYS:
-            raise _err(name, f"unknown component {k!r} (allowed: {', '.join(D_KEYS)})")
+            raise config_error(name, f"unknown component {k!r} (allowed: {', '.join(D_KEYS)})")
         if not _is_real(v) or not math.isfinite(float(v)):
-            raise _err(name, f"component {k} must be a finite number, got {v!r}")
+            raise config_error(name, f"component {k} must be a finite number, got {v!r}")
         out[k] = float(v)
     return FrozenDict(out)
 
@@ -240,15 +240,16 @@ class SimulationConfig:
 
     def _check_particles(self):
         if self.diameter is None:
-            raise _err("diameter", "is required")
+            raise config_error("diameter", "is required")
         d = _real("diameter", self.diameter, lo=0.0, lo_open=True)
         self._set("diameter", d)
         for name, length in (("lx", self.lx), ("lz", self.lz)) + ((("ly", self.ly),) if self.y_boundary != "walls" else ()):
             if length < 2.0 * d:
-                raise _err(name, f"the box must be at least two diameters long (2 d = {2 * d:g}), got {length:g}")
+                raise config_error(name, f"the box must be at least two diameters long (2 d = {2 * d:g}), "
+                                         f"got {length:g}")
         _rule(check_channel, d, self.ly, self.y_boundary)
         if (self.n is None) == (self.volume_fraction is None):
-            raise _err("n", "give exactly one of n and volume_fraction" + (
+            raise config_error("n", "give exactly one of n and volume_fraction" + (
                 " (both were given)" if self.n is not None else " (neither was given)"))
         if self.n is not None:
             _int("n", self.n, lo=1)
@@ -256,7 +257,7 @@ class SimulationConfig:
             self._set("volume_fraction", _real("volume_fraction", self.volume_fraction, lo=0.0, lo_open=True,
                                                hi=1.0, hi_open=True))
             if self.n_particles < 1:
-                raise _err("volume_fraction", f"{self.volume_fraction:g} gives no particle in this box")
+                raise config_error("volume_fraction", f"{self.volume_fraction:g} gives no particle in this box")
         _rule(check_placement, self.n_particles, d, self.lx, self.ly, self.lz, self.y_boundary,
               name="n" if self.n is not None else "volume_fraction")
         _bool("collisions", self.collisions)
@@ -265,7 +266,7 @@ class SimulationConfig:
 
     def _check_fluid(self):
         if self.tau_v is None:
-            raise _err("tau_v", "is required")
+            raise config_error("tau_v", "is required")
         self._set("tau_v", _real("tau_v", self.tau_v, lo=0.0, lo_open=True))
         self._set("shear_rate", _real("shear_rate", self.shear_rate))
         _bool("turbulence", self.turbulence)
@@ -273,26 +274,27 @@ class SimulationConfig:
             self._set("profile", os.fspath(self.profile))
         if self.profile is not None:
             if not isinstance(self.profile, str) or not self.profile:
-                raise _err("profile", f"must be 'couette' or the path of a CSV/netCDF file, got {self.profile!r}")
+                raise config_error("profile", "must be 'couette' or the path of a CSV/netCDF file, "
+                                              f"got {self.profile!r}")
             if self.profile != "couette":  # absolute, so that a stored configuration reloads anywhere
                 self._set("profile", os.path.abspath(self.profile))
             if self.D is not None:
-                raise _err("D", "give either profile or the uniform form (shear_rate, D), not both")
+                raise config_error("D", "give either profile or the uniform form (shear_rate, D), not both")
             if self.shear_rate != 0.0:
-                raise _err("shear_rate", "give either profile or the uniform form (shear_rate, D), not both")
+                raise config_error("shear_rate", "give either profile or the uniform form (shear_rate, D), not both")
             if self.y_boundary == "lees-edwards":
-                raise _err("y_boundary", "'lees-edwards' needs the uniform form (shear_rate, D), not a profile")
+                raise config_error("y_boundary", "'lees-edwards' needs the uniform form (shear_rate, D), not a profile")
         else:
             if self.D is None:
-                raise _err("D", "give the uniform diffusion tensor D = { xx = ..., ... } or a profile")
+                raise config_error("D", "give the uniform diffusion tensor D = { xx = ..., ... } or a profile")
             self._set("D", _components("D", self.D, 0.0))
             if self.y_boundary == "periodic" and self.shear_rate != 0.0:
-                raise _err("shear_rate", "a mean shear with y_boundary = 'periodic' makes U jump at the periodic "
-                                         "boundary; use y_boundary = 'lees-edwards'")
+                raise config_error("shear_rate", "a mean shear with y_boundary = 'periodic' makes U jump at the "
+                                                 "periodic boundary; use y_boundary = 'lees-edwards'")
         self._set("D_scale", _components("D_scale", {} if self.D_scale is None else self.D_scale, 1.0))
         for k in D_KEYS[:3]:
             if self.D_scale[k] < 0:
-                raise _err("D_scale", f"diagonal factor {k} must be >= 0, got {self.D_scale[k]!r}")
+                raise config_error("D_scale", f"diagonal factor {k} must be >= 0, got {self.D_scale[k]!r}")
 
     def _check_run(self):
         dt = _real("dt", self.dt, lo=0.0, lo_open=True)
@@ -301,9 +303,9 @@ class SimulationConfig:
         self._set("sample", 3.0 * self.tau_v if self.sample is None
                   else _real("sample", self.sample, lo=0.0, lo_open=True))
         if self.sample_steps < 1:
-            raise _err("sample", f"must be at least one time step dt = {dt:g}, got {self.sample:g}")
+            raise config_error("sample", f"must be at least one time step dt = {dt:g}, got {self.sample:g}")
         if self.warmup_steps + self.sample_steps > 2 ** 62:
-            raise _err("sample", "too many time steps")
+            raise config_error("sample", "too many time steps")
         _rule(check_seed, self.seed)
         _rule(check_choice, "scheme", self.scheme, SCHEMES)
         _rule(check_euler, self.scheme, dt, self.tau_v)
@@ -323,11 +325,12 @@ class SimulationConfig:
         except ConfigError:
             raise
         except (ValueError, OSError) as err:
-            raise _err("profile" if self.profile is not None else "D", str(err)) from None
-        self._set("_params", _rule(EngineParams, self.lx, self.ly, self.lz, self.diameter, self.tau_v, self.dt,
-                                   self.y_boundary, self.shear_rate if self.y_boundary == "lees-edwards" else 0.0,
-                                   self.collisions, self.restitution, self.wall_restitution, self.scheme,
-                                   self.seed, self.threads))
+            raise config_error("profile" if self.profile is not None else "D", str(err)) from None
+        self._set("_params", _rule(lambda: EngineParams(
+            lx=self.lx, ly=self.ly, lz=self.lz, diameter=self.diameter, tau_v=self.tau_v, dt=self.dt,
+            y_boundary=self.y_boundary, shear_rate=self.shear_rate if self.y_boundary == "lees-edwards" else 0.0,
+            collisions=self.collisions, restitution=self.restitution, wall_restitution=self.wall_restitution,
+            scheme=self.scheme, seed=self.seed, threads=self.threads)))
 
     # ------------------------------------------------------------------ derived
     @property
@@ -453,7 +456,7 @@ def _named_unknown_fields(init):
     def __init__(self, *args, **kwargs):
         unknown = sorted(set(kwargs) - _INIT_FIELDS)
         if unknown:
-            raise _err(unknown[0], f"unknown field (the fields are {', '.join(sorted(_INIT_FIELDS))})")
+            raise config_error(unknown[0], f"unknown field (the fields are {', '.join(sorted(_INIT_FIELDS))})")
         init(self, *args, **kwargs)
     return __init__
 

@@ -51,10 +51,10 @@ import numpy as np
 from ._cells import _min_dist_brute, _min_dist_cells, _place_random
 from ._flowkernel import _eval_flow_many, make_lut
 from ._kicks import _chol3_psd, _kick_steps_parallel, _kick_steps_serial, scheme_constants
+from ._records import LEES_EDWARDS, Kick, Stepping, make_box
 from ._rng import STREAM_VELOCITY, _gauss_block
 from ._stepper import (GROWN, SORT_EVERY, SORT_MIN, WINDOW_STEPS, _run_steps_parallel, _run_steps_serial,
                        new_workspace)
-from ._records import Kick, Stepping, make_box
 from ._tuning import WindowTuner
 from .errors import EngineError, ParameterError
 from .flow import Flow, as_flow
@@ -69,6 +69,14 @@ def _count(value, name, lo):
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
         raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
     return int(value)
+
+
+def _threaded(threads):
+    """Whether a call with ``threads`` runs the parallel binding; if so, numba's thread count
+    is set for it (at most what numba was started with)."""
+    if threads > 1:
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    return threads > 1
 
 
 def initial_state(params, flow, n):
@@ -118,7 +126,6 @@ _STATUS = {
 }
 
 
-
 class Stepper:
     """:func:`advance` for many calls with the same parameters, keeping what can be kept.
 
@@ -161,10 +168,8 @@ class Stepper:
             raise ValueError("params must be an EngineParams")
         self._flow = as_flow(flow, params.ly)
         knots, coef = self._flow.tables()
-        if max_events_per_step is not None and (
-                isinstance(max_events_per_step, bool) or not isinstance(max_events_per_step, (int, np.integer))
-                or max_events_per_step < 1):
-            raise ValueError(f"max_events_per_step must be an integer >= 1, got {max_events_per_step!r}")
+        if max_events_per_step is not None:
+            max_events_per_step = _count(max_events_per_step, "max_events_per_step", 1)
         self._params = params
         self._lock = threading.Lock()      # one call at a time: the work arrays are shared
         self._max_events = max_events_per_step
@@ -214,15 +219,12 @@ class Stepper:
     def _advance(self, state, nsteps):
         p = self._params
         n = state.n
-        max_events = 100 * n + 10000 if self._max_events is None else int(self._max_events)
+        max_events = 100 * n + 10000 if self._max_events is None else self._max_events
         pos = np.array(state.pos, dtype=np.float64, order="C")
         vel = np.array(state.vel, dtype=np.float64, order="C")
         counts = np.zeros(2, dtype=np.int64)
         sort_every, ws = self._workspace(n)
-        run = _run_steps_serial
-        if p.threads > 1:
-            numba.set_num_threads(min(p.threads, numba.config.NUMBA_NUM_THREADS))
-            run = _run_steps_parallel
+        run = _run_steps_parallel if _threaded(p.threads) else _run_steps_serial
         tune = p.collisions and n > 1
         kick = Kick(*self._tables, *self._scheme, p.seed)
         box = make_box(p.lx, p.ly, p.lz, p.diameter, Y_BOUNDARIES[p.y_boundary], p.shear_rate)
@@ -252,8 +254,6 @@ class Stepper:
             offset = 0.0
         self._last = State._handed_over(pos, vel, step, offset)
         return self._last, counts
-
-
 
 
 def advance(state, params, flow, nsteps, max_events_per_step=None):
@@ -323,10 +323,7 @@ def kick_steps(pos, vel, params, flow, nsteps, step0=0):
     knots, coef = as_flow(flow, params.ly).tables()
     lut, inv = make_lut(knots)
     c_decay, c_noise = scheme_constants(params.scheme, params.dt, params.tau_v)
-    kick = _kick_steps_serial
-    if params.threads > 1:
-        numba.set_num_threads(min(params.threads, numba.config.NUMBA_NUM_THREADS))
-        kick = _kick_steps_parallel
+    kick = _kick_steps_parallel if _threaded(params.threads) else _kick_steps_serial
     kick(pos, vel, knots, coef, lut, inv, c_decay, c_noise, params.seed, _count(step0, "step0", 0),
          _count(nsteps, "nsteps", 0))
 
@@ -338,7 +335,7 @@ def min_gap_over_d(state, params):
     if n < 2:
         return math.inf
     ybc = Y_BOUNDARIES[params.y_boundary]
-    off = state.le_offset if ybc == 2 else 0.0
+    off = state.le_offset if ybc == LEES_EDWARDS else 0.0
     if n <= 2000:
         r = _min_dist_brute(pos, params.lx, params.ly, params.lz, ybc, off)
     else:

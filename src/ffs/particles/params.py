@@ -33,13 +33,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._records import LEES_EDWARDS, PERIODIC, WALLS
 from .errors import ParameterError
 
 __all__ = ["EngineParams", "Y_BOUNDARIES", "SCHEMES", "SEED_LIMIT", "PLACEMENT_LIMIT", "RANDOM_FILL_LIMIT",
            "check_choice", "check_channel", "check_seed", "check_euler", "check_placement"]
 
 #: Boundary conditions in y and the code the kernels know each by.
-Y_BOUNDARIES = {"walls": 0, "periodic": 1, "lees-edwards": 2}
+Y_BOUNDARIES = {"walls": WALLS, "periodic": PERIODIC, "lees-edwards": LEES_EDWARDS}
 #: Kick schemes: the exact Ornstein-Uhlenbeck step, or eqs. (2.10)-(2.11).
 SCHEMES = ("exact", "euler")
 #: Seeds lie in [0, SEED_LIMIT).

@@ -28,22 +28,17 @@ import numpy as np
 
 from . import engine
 from ._io import package_version
+from ._progress import progress_bar
 from .config import SimulationConfig
 from .errors import config_error
-from ._progress import progress_bar
 from .results import SimulationResult
 from .sampling import MOMENT_KEYS, BinnedMoments, CoreHistograms
 from .state import State
 
-__all__ = ["simulate", "engine_params"]
+__all__ = ["simulate"]
 
 #: Time blocks of the sampling period for the batch-means standard errors of the core scalars.
 BLOCKS = 10
-
-
-def engine_params(cfg: SimulationConfig):
-    """The engine's EngineParams for a configuration (``cfg.engine_params``)."""
-    return cfg.engine_params
 
 
 def _chunks(nsteps, every):
