@@ -2,6 +2,7 @@
 import json
 
 from ffs.cli import main
+from ffs.particles import runner
 
 
 CONFIG = """
@@ -33,21 +34,25 @@ def test_run_writes_result_and_summary(tmp_path):
     (tmp_path / "case.toml").write_text(CONFIG)
     out = tmp_path / "out"
     assert main(["run", str(tmp_path / "case.toml"), "--out", str(out), "--no-progress"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["case.nc", "case.summary.json"]
-    res = particles.SimulationResult.from_netcdf(out / "case.nc")
-    assert json.loads((out / "case.summary.json").read_text()) == res.summary()
-    assert res.config == particles.SimulationConfig.from_toml(CONFIG)
+    assert sorted(p.name for p in out.iterdir()) == ["case_member0.nc", "case_member0.summary.json"]
+    res = particles.SimulationResult.from_netcdf(out / "case_member0.nc")
+    assert json.loads((out / "case_member0.summary.json").read_text()) == {**res.summary(), "case": "case", "member": 0}
+    # member 0 of case "case": the seed drawn from (seed 3, the case name, member 0)
+    seed = runner.member_seed(3, "case", 0)
+    assert res.config == particles.SimulationConfig.from_toml(CONFIG).replace(seed=seed) and seed != 3
+    assert (res.metadata["case"], res.metadata["member"], res.metadata["base_seed"]) == ("case", 0, 3)
 
 
 def test_run_ensembles(tmp_path):
     (tmp_path / "case.toml").write_text(CONFIG)
     out = tmp_path / "out"
-    assert main(["run", str(tmp_path / "case.toml"), "--out", str(out), "--ensembles", "2", "--no-progress"]) == 0
+    assert main(["run", str(tmp_path / "case.toml"), "--out", str(out), "--ensembles", "2", "--workers", "0",
+                 "--no-progress"]) == 0
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["case_ensemble.nc", "case_ensemble.summary.json", "case_seed3.nc", "case_seed3.summary.json",
-                     "case_seed4.nc", "case_seed4.summary.json"]
+    assert names == ["case_ensemble.nc", "case_ensemble.summary.json", "case_member0.nc", "case_member0.summary.json",
+                     "case_member1.nc", "case_member1.summary.json"]
     s = json.loads((out / "case_ensemble.summary.json").read_text())
-    assert s["n_ensembles"] == 2 and s["seeds"] == [3, 4]
+    assert s["n_ensembles"] == 2 and s["seeds"] == [runner.member_seed(3, "case", k) for k in (0, 1)]
 
 
 def test_bad_config_names_the_key_and_writes_nothing(tmp_path, capsys):
@@ -61,15 +66,16 @@ def test_bad_config_names_the_key_and_writes_nothing(tmp_path, capsys):
 def test_rerun_keeps_finished_members(tmp_path, capsys):
     (tmp_path / "case.toml").write_text(CONFIG)
     out = tmp_path / "out"
-    args = ["run", str(tmp_path / "case.toml"), "--out", str(out), "--ensembles", "2", "--no-progress"]
+    args = ["run", str(tmp_path / "case.toml"), "--out", str(out), "--ensembles", "2", "--workers", "0",
+            "--no-progress"]
     assert main(args) == 0
-    (out / "case_seed4.nc").unlink()  # as if interrupted before the second member finished
-    before = (out / "case_seed3.nc").stat().st_mtime_ns
+    (out / "case_member1.nc").unlink()  # as if interrupted before the second member finished
+    before = (out / "case_member0.nc").stat().st_mtime_ns
     capsys.readouterr()
     assert main(args) == 0
     log = capsys.readouterr().out
-    assert "kept" in log and "case_seed3.nc" in log.split("kept")[1].splitlines()[0]
-    assert (out / "case_seed3.nc").stat().st_mtime_ns == before and (out / "case_seed4.nc").exists()
+    assert "kept" in log and "case_member0.nc" in log.split("kept")[1].splitlines()[0]
+    assert (out / "case_member0.nc").stat().st_mtime_ns == before and (out / "case_member1.nc").exists()
     # a changed configuration is not taken for a finished one
     (tmp_path / "case.toml").write_text(CONFIG.replace("tau_v = 2.0", "tau_v = 2.5"))
     capsys.readouterr()
@@ -85,7 +91,8 @@ def test_run_and_sweep_share_one_finished_rule(tmp_path, capsys, monkeypatch):
     out = tmp_path / "out"
     paths = sweep.run_sweep([str(tmp_path / "case.toml")], out, ensembles=2, progress=False)
     mtimes = [(out / p).stat().st_mtime_ns for p in paths]
-    args = ["run", str(tmp_path / "case.toml"), "--out", str(out), "--ensembles", "2", "--no-progress"]
+    args = ["run", str(tmp_path / "case.toml"), "--out", str(out), "--ensembles", "2", "--workers", "0",
+            "--no-progress"]
     capsys.readouterr()
     assert main(args) == 0                                  # the sweep's files are finished for run
     assert capsys.readouterr().out.count("kept") == 2

@@ -2,8 +2,8 @@
 
 Independent references: Table 1 itself (theory.load_table, with its printed rounding), Stokes'
 law (theory.relaxation_time), the embedded flow (particles.couette.couette_profile), the
-paper's box (theory.paper_box), SHA-256 of the stored configuration text, bit-identical results
-between serial and parallel sweeps (counter-based random numbers), conservation of the
+paper's box (theory.paper_box), SHA-256 of the stored configuration text, the member seeds of
+numpy's SeedSequence (particles.runner.member_seed), conservation of the
 particle count by the concentration profile, and theory.f_factor on the stored profiles.
 Real runs never happen here: every simulation is a few dozen particles for a few dozen steps.
 """
@@ -93,9 +93,9 @@ def _summary(path):
 def test_sweep_skips_finished_and_redoes_stale(tmp_path, monkeypatch):
     out = tmp_path / "runs"
     paths = fsweep.run_sweep(["table1:7"], out, ensembles=2, progress=False, **TINY)
-    assert [os.path.basename(p) for p in paths] == ["table1_7_seed7.nc", "table1_7_seed8.nc"]
-    assert sorted(os.listdir(out)) == sorted(["table1_7_seed7.nc", "table1_7_seed8.nc",
-                                              "table1_7_seed7.summary.json", "table1_7_seed8.summary.json"])
+    assert [os.path.basename(p) for p in paths] == ["table1_7_member0.nc", "table1_7_member1.nc"]
+    assert sorted(os.listdir(out)) == sorted(["table1_7_member0.nc", "table1_7_member1.nc",
+                                              "table1_7_member0.summary.json", "table1_7_member1.summary.json"])
     # the stored hash is the SHA-256 of the configuration text stored in the same file and
     # of the package version
     with h5netcdf.File(paths[0], "r") as f:
@@ -103,7 +103,9 @@ def test_sweep_skips_finished_and_redoes_stale(tmp_path, monkeypatch):
     text = f"{toml_text}\n# ffs {runner.package_version()}\n"
     assert meta["config_sha256"] == hashlib.sha256(text.encode()).hexdigest()
     assert meta["case"] == "table1:7" and meta["member"] == 0
-    assert particles.SimulationConfig.from_toml(toml_text) == fcases.case_config("table1:7", **TINY)
+    assert meta["base_seed"] == 7 and meta["seed"] == runner.member_seed(7, "table1:7", 0)
+    assert particles.SimulationConfig.from_toml(toml_text) == fcases.case_config("table1:7", **TINY).replace(
+        seed=meta["seed"])
 
     mtimes = [os.stat(p).st_mtime_ns for p in paths]
     fsweep.run_sweep(["table1:7"], out, ensembles=2, progress=False, **TINY)
@@ -127,18 +129,9 @@ def test_sweep_skips_finished_and_redoes_stale(tmp_path, monkeypatch):
     assert all(os.stat(p).st_mtime_ns != m for p, m in zip(paths, mtimes))
 
 
-def test_parallel_sweep_equals_serial(tmp_path):
-    cases = ["table1:1", "table1:1:laminar", "table1:13"]
-    serial = fsweep.run_sweep(cases, tmp_path / "s", processes=1, progress=False, **TINY)
-    parallel = fsweep.run_sweep(cases, tmp_path / "p", processes=2, progress=False, **TINY)
-    for a, b in zip(serial, parallel):
-        sa, sb = _summary(a), _summary(b)
-        # counter-based random numbers: the same numbers whatever the process
-        assert sa["core_moments"] == sb["core_moments"] and sa["collisions"] == sb["collisions"]
-
-
 def test_sweep_rejects_bad_input_before_work(tmp_path):
     for kwargs, word in ((dict(ensembles=0), "ensembles"), (dict(processes=0), "processes"),
+                         (dict(workers=-1), "workers"),
                          (dict(n=-1), "n")):
         with pytest.raises(ValueError, match=word):
             fsweep.run_sweep(["table1:7", "table1:8"], tmp_path / "x", progress=False, **{**TINY, **kwargs})
@@ -160,7 +153,7 @@ def test_sweep_failures_are_collected(tmp_path, monkeypatch):
     with pytest.raises(fsweep.SweepError, match="boom") as err:
         fsweep.run_sweep(["table1:7", "table1:8", "table1:9"], tmp_path, progress=False, **TINY)
     assert sorted(calls) == ["table1:7", "table1:8", "table1:9"]     # the others still ran
-    assert list(err.value.failures) == [str(tmp_path / "table1_8_seed8.nc")]
+    assert list(err.value.failures) == [str(tmp_path / "table1_8_member0.nc")]
 
 
 def test_overrides_parse_as_toml_values():
@@ -190,10 +183,10 @@ def test_report_tables_hold_the_results(tiny_results):
     for p in pngs:                                                   # linked relative to the report
         assert f"](fig/{p})" in text
     t1 = theory.load_table("table1")
-    res13 = particles.SimulationResult.from_netcdf(out / "runs" / "table1_13_seed13.nc")
+    res13 = particles.SimulationResult.from_netcdf(out / "runs" / "table1_13_member0.nc")
     seen = 0
     for run in (1, 7, 13):
-        pw = _summary(out / "runs" / f"table1_{run}_seed{run}.nc")["collision_times"]["particle_wall"]
+        pw = _summary(out / "runs" / f"table1_{run}_member0.nc")["collision_times"]["particle_wall"]
         row = next(ln for ln in text.splitlines() if ln.startswith(f"| {run} | {t1['tau_c_pp'][run - 1]:.4g} /"))
         if pw is None:
             assert f"{t1['tau_c_pw'][run - 1]:.4g} / — (—)" in row
@@ -207,7 +200,7 @@ def test_report_tables_hold_the_results(tiny_results):
     xy = res13.summary()["core_moments"]["xy"]
     assert f"{t4['T_xy'][3]:.3g} / {xy:.3g}" in row4
     # F of eq. (4.1) recomputed from the two stored profiles
-    lam = particles.SimulationResult.from_netcdf(out / "runs" / "table1_13_laminar_seed13.nc").profiles
+    lam = particles.SimulationResult.from_netcdf(out / "runs" / "table1_13_laminar_member0.nc").profiles
     mt = np.array([res13.profiles[f"moment_{k}"].values for k in ("xx", "yy", "zz")])
     m0 = np.array([lam[f"moment_{k}"].values for k in ("xx", "yy", "zz")])
     ok = np.all(np.isfinite(mt), axis=0) & np.all(np.isfinite(m0), axis=0)
@@ -241,16 +234,16 @@ def test_registered_commands_run(tmp_path, capsys):
     parser = build_parser()
     runs = tmp_path / "runs"
     args = parser.parse_args(["sweep", "table1:9", "--out", str(runs), "--set", "n=30", "--set", "warmup=10",
-                              "--set", "sample=20", "--ensembles", "2", "--no-progress"])
+                              "--set", "sample=20", "--ensembles", "2", "--workers", "0", "--no-progress"])
     args.func(args)
-    assert _summary(runs / "table1_9_seed10.nc")["particle_steps"] == 30 * 30
+    assert _summary(runs / "table1_9_member1.nc")["particle_steps"] == 30 * 30
     args = parser.parse_args(["report", str(runs), "--out", str(tmp_path / "rep")])
     args.func(args)
     assert "wrote" in capsys.readouterr().out
     text = (tmp_path / "rep" / "report.md").read_text()
     assert "| table1:9 | 30 |" in text and "| 2 |" in text       # two members, averaged
     args = parser.parse_args(["reproduce", "--quick", "--out", str(tmp_path / "q")])
-    assert args.quick and args.processes == 2 and args.func.__name__ == "_reproduce"
+    assert args.quick and args.workers is None and args.func.__name__ == "_reproduce"   # one worker per core
 
 
 def test_quick_reproduction_set(tmp_path):
@@ -259,7 +252,7 @@ def test_quick_reproduction_set(tmp_path):
     assert len(names) == 13 and base == {"warmup_tau": 3.0, "sample_tau": 2.0}
     full = fcases.expand_cases(frepro.FULL[0])
     assert len(full) == 16 + 5 + 7 + 5 and frepro.FULL[1] == {"warmup_tau": 5.0, "sample_tau": 3.0}
-    path = frepro.reproduce(tmp_path, quick=True, processes=1, progress=False, n=20, warmup=5.0, sample=10.0)
+    path = frepro.reproduce(tmp_path, quick=True, workers=0, progress=False, n=20, warmup=5.0, sample=10.0)
     text = open(path).read()
     assert text.startswith("# Reproduction (quick set)") and "13 run files" in text
     assert len([f for f in os.listdir(tmp_path / "runs") if f.endswith(".nc")]) == 13

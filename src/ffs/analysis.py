@@ -143,6 +143,7 @@ def load_cases(paths):
     if isinstance(paths, (str, os.PathLike)):
         p = os.fspath(paths)
         paths = sorted(glob.glob(os.path.join(p, "*.nc"))) if os.path.isdir(p) else sorted(glob.glob(p))
+        paths = [q for q in paths if not q.endswith("_ensemble.nc")]  # aggregates of ffs run, not runs
     paths = list(paths)
     if not paths:
         raise ValueError("no result files (*.nc) to report on")

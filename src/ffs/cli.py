@@ -34,6 +34,31 @@ def _progress(args):
     return False if args.no_progress else None
 
 
+def _where(args):
+    """{workers, scheduler} of --workers / --scheduler (or $FFS_SCHEDULER): a LocalCluster of one
+    worker per core by default, 0 workers: in this process."""
+    if args.scheduler and args.workers is not None:
+        raise ValueError("give --workers or --scheduler, not both")
+    scheduler = args.scheduler or (os.environ.get("FFS_SCHEDULER") if args.workers is None else None)
+    if scheduler:
+        return {"workers": 0, "scheduler": scheduler}
+    if args.workers is None:
+        from ffs.particles.cluster import default_workers
+
+        return {"workers": default_workers(), "scheduler": None}
+    return {"workers": args.workers, "scheduler": None}
+
+
+def _add_where(p):
+    p.add_argument("--workers", type=int, default=None,
+                   help="Dask LocalCluster of N single-threaded worker processes (default: one per core); "
+                        "0 runs in this process")
+    p.add_argument("--processes", type=int, dest="workers", help=argparse.SUPPRESS)
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="address of a running Dask scheduler, e.g. tcp://host:8786 (default: $FFS_SCHEDULER); "
+                        "the output folder must be shared with its workers")
+
+
 def _theory(args):
     from .theory_report import write_theory_report
 
@@ -43,16 +68,16 @@ def _theory(args):
 def _run(args):
     from .runs import run_config
 
-    run_config(args.config, args.out, ensembles=args.ensembles, processes=args.processes, seed=args.seed,
-               force=args.force, progress=_progress(args))
+    run_config(args.config, args.out, ensembles=args.ensembles, seed=args.seed, force=args.force,
+               progress=_progress(args), **_where(args))
 
 
 def _sweep(args):
     from .sweep import run_sweep
 
     t0 = time.perf_counter()
-    paths = run_sweep(args.cases, args.out, processes=args.processes, ensembles=args.ensembles,
-                      progress=_progress(args), force=args.force, **parse_overrides(args.set))
+    paths = run_sweep(args.cases, args.out, ensembles=args.ensembles, progress=_progress(args), force=args.force,
+                      **_where(args), **parse_overrides(args.set))
     print(f"{len(paths)} result file(s) in {args.out} ({time.perf_counter() - t0:.1f} s)")
 
 
@@ -66,8 +91,8 @@ def _report(args):
 def _reproduce(args):
     from .reproduce import reproduce
 
-    out = reproduce(args.out, quick=args.quick, processes=args.processes, ensembles=args.ensembles,
-                    report=args.report, figures=args.figures, progress=_progress(args), force=args.force)
+    out = reproduce(args.out, quick=args.quick, ensembles=args.ensembles, report=args.report, figures=args.figures,
+                    progress=_progress(args), force=args.force, **_where(args))
     print(f"wrote {out}")
 
 
@@ -78,13 +103,14 @@ def _add_theory(sub):
 
 
 def _add_run(sub):
-    p = sub.add_parser("run", help="run one simulation (or an ensemble of seeds) from a TOML configuration")
+    p = sub.add_parser("run", help="run one simulation (or an ensemble of members) from a TOML configuration")
     p.add_argument("config", help="TOML configuration file (schema: docs/configuration.md), 'default' for the "
                                   "packaged example (run 13 of Table 1), or a Table-1 case such as table1:13, "
                                   "table1:13:laminar, table1:3:dxx0")
     p.add_argument("--out", default="results/run", help="output folder (default: %(default)s)")
-    p.add_argument("--ensembles", type=int, default=1, help="independent seeds seed, seed+1, ... (default: 1)")
-    p.add_argument("--processes", type=int, default=1, help="worker processes for ensembles (default: 1)")
+    p.add_argument("--ensembles", type=int, default=1,
+                   help="independent members, each with its own seed drawn from (seed, case, member) (default: 1)")
+    _add_where(p)
     p.add_argument("--seed", type=int, default=None, help="override [run] seed")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--force", action="store_true",
@@ -99,8 +125,8 @@ def _add_sweep(sub):
     p.add_argument("cases", nargs="+", help="table1:N[:laminar|:dxx0], groups table1:all|a|b|c|N-M[:variant], "
                                             "or TOML files")
     p.add_argument("--out", default="results/sweep", help="output folder (default: %(default)s)")
-    p.add_argument("--processes", type=int, default=1, help="worker processes (default: 1)")
-    p.add_argument("--ensembles", type=int, default=1, help="independent seeds per case (default: 1)")
+    _add_where(p)
+    p.add_argument("--ensembles", type=int, default=1, help="independent members per case (default: 1)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a configuration field for every case (e.g. warmup_tau=2, n=2000); repeatable")
     p.add_argument("--force", action="store_true", help="redo finished cases too")
@@ -122,8 +148,8 @@ def _add_reproduce(sub):
     p = sub.add_parser("reproduce", help="run the Table-1 reproduction (or --quick) and write the report")
     p.add_argument("--out", default="results/reproduction", help="output folder (default: %(default)s)")
     p.add_argument("--quick", action="store_true", help="reduced set that runs in a few minutes on 2 cores")
-    p.add_argument("--processes", type=int, default=2, help="worker processes (default: %(default)s)")
-    p.add_argument("--ensembles", type=int, default=1, help="seeds per case (default: 1)")
+    _add_where(p)
+    p.add_argument("--ensembles", type=int, default=1, help="members per case (default: 1)")
     p.add_argument("--report", default=None, help="markdown report path (default: OUT/report.md)")
     p.add_argument("--figures", default=None, help="figure folder (default: figures beside the report)")
     p.add_argument("--force", action="store_true", help="redo finished runs too")

@@ -1,11 +1,13 @@
-"""``ffs run``: one configuration, or an ensemble of seeds, through the particles runner.
+"""``ffs run``: one configuration, or an ensemble of members, through the particles runner.
 
 A configuration is a TOML file, ``default`` (the packaged example, run 13 of Table 1) or a
-Table-1 case (``table1:13``, ``table1:13:laminar``; :mod:`ffs.cases`). One run is written to
-``<out>/<stem>.nc``; with ``ensembles`` K >= 2 the members go to ``<out>/<stem>_seed<seed>.nc``
-(seeds seed, seed + 1, ...) and their mean and standard error to ``<out>/<stem>_ensemble.nc``.
-Each ``.nc`` has a ``.summary.json`` beside it. Members whose file is finished are kept
-(:func:`ffs.particles.runner.is_finished`, the rule ``ffs sweep`` uses too).
+Table-1 case (``table1:13``, ``table1:13:laminar``; :mod:`ffs.cases`). Member k goes to
+``<out>/<stem>_member<k>.nc`` (k = 0 for a single run), with the seed drawn from (the
+configuration's seed, the case name, k) (:func:`ffs.particles.runner.member_seed`); with
+``ensembles`` K >= 2 their mean and standard error go to ``<out>/<stem>_ensemble.nc``. Each
+``.nc`` has a ``.summary.json`` beside it. These are the files and seeds of ``ffs sweep``, so
+either command keeps the members the other finished
+(:func:`ffs.particles.runner.is_finished`).
 """
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ from ffs.particles import runner
 from ffs.particles.results import write_json
 
 from .cases import case_config, case_stem
+from .sweep import case_name
 
 __all__ = ["resolve_config", "run_config"]
 
@@ -38,7 +41,8 @@ def _report(outcome, echo):
         echo(f"wrote {t.summary_path}")
 
 
-def run_config(config, out_dir, ensembles=1, processes=1, seed=None, force=False, progress=None, echo=print):
+def run_config(config, out_dir, ensembles=1, workers=0, seed=None, force=False, progress=None, echo=print,
+               scheduler=None, processes=None):
     """Run a configuration (or an ensemble of it) into ``out_dir``; returns the files written or kept.
 
     Parameters
@@ -48,17 +52,22 @@ def run_config(config, out_dir, ensembles=1, processes=1, seed=None, force=False
     out_dir : str
         Output folder (created once the configuration is valid).
     ensembles : int
-        Members (seeds seed, seed + 1, ...), >= 1.
-    processes : int
-        Worker processes, >= 1. Results do not depend on it.
+        Members, >= 1.
+    workers : int
+        0 (default): in this process; N >= 1: a Dask LocalCluster of N workers. Results do not
+        depend on it.
     seed : int, optional
-        Replaces the configuration's seed.
+        Replaces the configuration's seed (the base seed of the members).
     force : bool
         Rerun members whose file is finished.
     progress : bool, optional
         Progress bar (default: on a terminal).
     echo : callable
         Called with one line per file written or kept.
+    scheduler : str, optional
+        Address of a running Dask scheduler to submit to.
+    processes : int, optional
+        The older form of ``workers`` (1: in this process).
 
     Returns
     -------
@@ -67,24 +76,20 @@ def run_config(config, out_dir, ensembles=1, processes=1, seed=None, force=False
     cfg, stem = resolve_config(config)  # a bad file stops here, before any output
     if seed is not None:
         cfg = cfg.replace(seed=seed)
-    if ensembles < 1:
-        raise ValueError(f"--ensembles must be >= 1, got {ensembles}")
-    if processes < 1:
-        raise ValueError(f"--processes must be >= 1, got {processes}")
+    if isinstance(ensembles, bool) or not isinstance(ensembles, int) or ensembles < 1:
+        raise ValueError(f"--ensembles must be an integer >= 1, got {ensembles!r}")
+    workers = runner.resolve_workers(workers, processes)
     out_dir = os.fspath(out_dir)
-    if ensembles == 1:
-        tasks = [runner.Task(cfg, os.path.join(out_dir, stem + ".nc"))]
-    else:
-        tasks = [runner.Task(m, os.path.join(out_dir, f"{stem}_seed{m.seed}.nc"))
-                 for m in runner.ensemble_configs(cfg, ensembles)]
+    case = "default" if config == "default" else case_name(config)
+    tasks = runner.member_tasks(cfg, ensembles, case, out_dir, stem)
     os.makedirs(out_dir, exist_ok=True)
-    outcomes = runner.run_tasks(tasks, processes=processes, progress=progress, force=force,
+    outcomes = runner.run_tasks(tasks, workers=workers, progress=progress, force=force, scheduler=scheduler,
                                 on_done=lambda o: _report(o, echo), desc="ffs run")
     paths = [t.path for t in tasks]
     if ensembles > 1:
         ens = particles.EnsembleResult([o.result() for o in outcomes])
-        paths.append(ens.to_netcdf(os.path.join(out_dir, stem + "_ensemble.nc")))
+        paths.append(ens.to_netcdf(runner.ensemble_path(out_dir, stem)))
         echo(f"wrote {paths[-1]}")
-        paths.append(write_json(os.path.join(out_dir, stem + "_ensemble.summary.json"), ens.summary()))
+        paths.append(write_json(os.path.splitext(paths[-1])[0] + ".summary.json", ens.summary()))
         echo(f"wrote {paths[-1]}")
     return paths

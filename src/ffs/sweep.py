@@ -1,12 +1,15 @@
-"""``ffs sweep``: many cases and ensemble members, resumable.
+"""``ffs sweep``: many cases and ensemble members, resumable, on Dask distributed.
 
-Each (case, member) is one :class:`ffs.particles.runner.Task`: member k of a case runs with seed =
-the case's seed + k (:func:`ffs.particles.ensemble_configs`) and is written to
-``<out>/<stem>_seed<seed>.nc`` with a ``.summary.json`` beside it; the file's metadata carry
-the case name. The runner (:func:`ffs.particles.runner.run_tasks`) skips the tasks whose file is
-finished (same configuration hash and package version) and reruns the others; one failing
-task does not stop the others, and the sweep raises :class:`SweepError` listing the failures
-at the end.
+Each (case, member) is one :class:`ffs.particles.runner.Task`. Member k of a case runs with the
+seed drawn from (the case's seed, the case name, k) by :func:`ffs.particles.runner.member_seed`
+and is written to ``<out>/<stem>_member<k>.nc`` with a ``.summary.json`` beside it, for one
+member as for many (the files of ``ffs run``); the file's metadata carry the case name and the
+member index. The case name is ``table1:N[:variant]`` for a Table-1 case and the file stem for
+a TOML file. The runner (:func:`ffs.particles.runner.run_tasks`) skips the tasks whose file is
+finished (same configuration hash and package version) and runs the others in this process
+(``workers=0``, the default here), on a Dask LocalCluster (``workers=N``) or on a running
+scheduler (``scheduler=ADDRESS``); one failing task does not stop the others, and the sweep
+raises :class:`SweepError` listing the failures at the end.
 
 No physics here: configurations come from :mod:`ffs.cases`, runs from the particles runner.
 """
@@ -18,7 +21,7 @@ from ffs.particles import runner
 
 from .cases import case_config, case_stem, expand_cases
 
-__all__ = ["Task", "SweepError", "config_hash", "plan_sweep", "run_sweep", "stored_hash"]
+__all__ = ["Task", "SweepError", "config_hash", "case_name", "plan_sweep", "run_sweep", "stored_hash"]
 
 #: One simulation of a sweep (the runner's task).
 Task = runner.Task
@@ -26,6 +29,15 @@ Task = runner.Task
 SweepError = runner.RunError
 config_hash = runner.config_hash
 stored_hash = runner.stored_hash
+
+
+def case_name(name):
+    """The name a case's members are stored and seeded under: ``table1:N[:variant]`` (without
+    ``:turbulent``), or the stem of a TOML file (``runs/hot.toml`` -> ``hot``)."""
+    s = os.fspath(name) if isinstance(name, os.PathLike) else str(name).strip()
+    if s.startswith("table1:"):
+        return s[: -len(":turbulent")] if s.endswith(":turbulent") else s
+    return case_stem(s)
 
 
 def plan_sweep(cases, out_dir, ensembles=1, **overrides):
@@ -38,7 +50,7 @@ def plan_sweep(cases, out_dir, ensembles=1, **overrides):
     out_dir : str
         Output folder.
     ensembles : int
-        Members per case (seeds seed, seed + 1, ...), >= 1.
+        Members per case (:func:`ffs.particles.runner.member_seed`), >= 1.
     **overrides
         Passed to :func:`ffs.cases.case_config` for every case.
 
@@ -51,17 +63,19 @@ def plan_sweep(cases, out_dir, ensembles=1, **overrides):
     names = expand_cases(cases)
     if not names:
         raise ValueError("cases: give at least one case")
-    tasks = []
+    tasks, seen = [], {}
     for name in names:
+        stem = case_stem(name)
+        if stem in seen:
+            raise ValueError(f"cases: {name!r} and {seen[stem]!r} would write the same files ({stem}_member*.nc)")
+        seen[stem] = name
         base = case_config(name, **dict(overrides))
-        members = [base] if ensembles == 1 else runner.ensemble_configs(base, ensembles)
-        for k, cfg in enumerate(members):
-            path = os.path.join(os.fspath(out_dir), f"{case_stem(name)}_seed{cfg.seed}.nc")
-            tasks.append(Task(cfg, path, case=name, member=k))
+        tasks += runner.member_tasks(base, ensembles, case_name(name), out_dir, stem)
     return tasks
 
 
-def run_sweep(cases, out_dir, processes=1, ensembles=1, progress=None, force=False, **overrides):
+def run_sweep(cases, out_dir, workers=0, ensembles=1, progress=None, force=False, scheduler=None, client=None,
+              processes=None, **overrides):
     """Run every (case, member) whose result file is not finished; return all result paths.
 
     Parameters
@@ -69,13 +83,20 @@ def run_sweep(cases, out_dir, processes=1, ensembles=1, progress=None, force=Fal
     cases, ensembles, **overrides
         As :func:`plan_sweep`.
     out_dir : str
-        Output folder (created).
-    processes : int
-        Worker processes (spawn context); 1 runs in this process. Results do not depend on it.
+        Output folder (created); shared by all machines when the workers are remote.
+    workers : int
+        0 (default): in this process; N >= 1: a Dask LocalCluster of N single-threaded workers.
+        Results do not depend on it.
     progress : bool, optional
-        Progress bar over the particle steps (default: when stderr is a terminal).
+        Progress bar over the runs (default: when stderr is a terminal).
     force : bool
         Redo finished tasks too.
+    scheduler : str, optional
+        Address of a running Dask scheduler to submit to (``tcp://host:8786``).
+    client : distributed.Client, optional
+        A connected client to submit to (left open).
+    processes : int, optional
+        The older form of ``workers`` (1: in this process).
 
     Returns
     -------
@@ -87,10 +108,9 @@ def run_sweep(cases, out_dir, processes=1, ensembles=1, progress=None, force=Fal
     SweepError
         After all other tasks finished, when some failed.
     """
-    if isinstance(processes, bool) or not isinstance(processes, int) or processes < 1:
-        raise ValueError(f"processes must be an integer >= 1, got {processes!r}")
+    workers = runner.resolve_workers(workers, processes)
     tasks = plan_sweep(cases, out_dir, ensembles, **overrides)
     os.makedirs(out_dir, exist_ok=True)
-    runner.run_tasks(tasks, processes=processes, progress=progress, force=force, keep_going=True,
-                     desc="ffs sweep")
+    runner.run_tasks(tasks, workers=workers, progress=progress, force=force, keep_going=True, desc="ffs sweep",
+                     scheduler=scheduler, client=client)
     return [t.path for t in tasks]

@@ -159,7 +159,7 @@ def test_ensemble_mean_and_standard_error():
     cfg = SimulationConfig(lx=15.0, ly=15.0, lz=15.0, y_boundary="periodic", n=40, diameter=1.0, collisions=False,
                            tau_v=1.0, D={"xx": 1.0, "yy": 1.0, "zz": 1.0}, dt=0.1, warmup=1.0, sample=5.0, seed=20)
     ens = particles.run_ensemble(cfg, 3)
-    assert [r.config.seed for r in ens.results] == [20, 21, 22]
+    assert [r.config.seed for r in ens.results] == [c.seed for c in particles.ensemble_configs(cfg, 3)]
     xs = np.array([r.summary()["core_moments"]["xx"] for r in ens.results])
     s = ens.summary()
     assert s["mean"]["core_moments"]["xx"] == pytest.approx(xs.mean(), rel=1e-12)
@@ -174,8 +174,8 @@ def test_ensemble_mean_and_standard_error():
 def test_ensemble_in_processes_gives_the_same_members():
     cfg = SimulationConfig(lx=15.0, ly=15.0, lz=15.0, y_boundary="periodic", n=30, diameter=1.0, collisions=False,
                            tau_v=1.0, D={"xx": 1.0, "yy": 1.0, "zz": 1.0}, dt=0.1, warmup=1.0, sample=3.0, seed=2)
-    a = particles.run_ensemble(cfg, 2, processes=2)
-    b = particles.run_ensemble(cfg, 2, processes=1)
+    a = particles.run_ensemble(cfg, 2, workers=2)
+    b = particles.run_ensemble(cfg, 2, workers=0)
     for x, y in zip(a.results, b.results):
         assert x.config == y.config
         for var in ("counts", "moment_xx", "mean_vx"):

@@ -196,6 +196,9 @@ class EnsembleResult:
         mean, sem = self.profiles_mean, self.profiles_sem
         metadata = {"ffs_version": package_version("ffs"), "seeds": [r.config.seed for r in self.results],
                     "member_ffs_versions": [r.metadata.get("ffs_version") for r in self.results],
+                    "case": self.results[0].metadata.get("case"),
+                    "members": [r.metadata.get("member") for r in self.results],
+                    "seed_scheme": self.results[0].metadata.get("seed_scheme"),
                     "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
         mean.attrs = {"format": "ffs.EnsembleResult/1", "summary_json": json.dumps(self.summary(), allow_nan=False),
                       "config_toml": self.results[0].config.to_toml(), "metadata_json": json.dumps(metadata)}

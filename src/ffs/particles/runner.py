@@ -1,20 +1,32 @@
 """Run many simulations: one runner and one rule for "finished?", used by every caller.
 
-A :class:`Task` is one configuration and, optionally, the result file it goes to. The runner
-:func:`run_tasks` takes a list of tasks and gives back one :class:`Outcome` per task, in
-order, running the unfinished ones in this process or in worker processes; a progress bar
-counts particle steps. ``ffs run``, ``ffs sweep``, ``ffs reproduce`` and
-:func:`run_ensemble` all go through it.
+A :class:`Task` is one member run: a configuration, optionally the result file it goes to,
+and the case and member index it belongs to. The runner :func:`run_tasks` takes a list of
+tasks and gives back one :class:`Outcome` per task, in order. It runs the unfinished ones in
+this process (``workers=0``) or on Dask distributed (:mod:`ffs.particles.cluster`): a
+LocalCluster of ``workers`` single-threaded worker processes, an existing scheduler
+(``scheduler=ADDRESS``) or a given ``distributed.Client``. ``ffs run``, ``ffs sweep``,
+``ffs reproduce`` and :func:`run_ensemble` all go through it. A progress bar counts the runs
+done, failed and left.
+
+Member seeds (scheme :data:`SEED_SCHEME`): member k of a case runs with the seed drawn by
+``numpy.random.SeedSequence([base seed, case key, k])``, the case key being the first 8
+bytes of the SHA-256 of the case name (:func:`case_key`); so two cases, or two members,
+never share a random stream, and member 0 is the same whatever the number of members.
+Member k of a case with file stem S is written to ``<out>/S_member<k>.nc``
+(:func:`member_path`), the ensemble aggregate to ``<out>/S_ensemble.nc``.
 
 The rule for "finished": a task with a path is finished when that file exists and the
 configuration hash stored in its metadata equals :func:`config_hash` of the task's
 configuration, the SHA-256 of the configuration's TOML text and of the package version. A
 file of another configuration, of another version, or one that cannot be read is redone.
 Files are written by :meth:`SimulationResult.to_netcdf` (temporary name, then rename), so a
-file with the final name is always complete; a ``.summary.json`` goes beside it.
+file with the final name is always complete; a ``.summary.json`` goes beside it. On Dask,
+the worker that ran a task writes its file, so the output folder must be shared by the
+machines; a task without a path returns its result to the caller.
 
-Results do not depend on the number of processes (counter-based random numbers). Worker
-processes use the spawn context; numba's caches are shared through ``cache=True``.
+Results do not depend on where they run (counter-based random numbers): serially, on one
+or two local workers or on a remote cluster, files are identical apart from timing fields.
 """
 from __future__ import annotations
 
@@ -24,6 +36,8 @@ import json
 import os
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .config import SimulationConfig
 from ._io import package_version as _package_version
 from ._progress import progress_bar
@@ -32,7 +46,15 @@ from .results import EnsembleResult, SimulationResult, write_json
 from .simulate import simulate
 
 __all__ = ["Task", "Outcome", "RunError", "config_hash", "stored_identity", "stored_hash", "is_finished",
-           "run_task", "run_tasks", "run_members", "ensemble_configs", "run_ensemble"]
+           "run_task", "run_tasks", "run_members", "ensemble_configs", "run_ensemble", "case_key", "member_seed",
+           "member_path", "ensemble_path", "member_tasks", "resolve_workers", "run_on_worker", "SEED_SCHEME",
+           "METADATA_VERSION"]
+
+#: How member seeds are drawn; stored in every member file's metadata as ``seed_scheme``.
+SEED_SCHEME = "ffs.member-seed/1: SeedSequence([base_seed, case_key, member]), first uint64 >> 1"
+#: Version of the metadata of member files: 2 adds case_key, member, base_seed and seed_scheme
+#: (1: member k ran with seed base_seed + k).
+METADATA_VERSION = 2
 
 
 def package_version():
@@ -79,12 +101,14 @@ class Task:
         returned, nothing is written and nothing is kept.
     case : str, optional
         A case name stored in the file's metadata and summary (``ffs report`` groups by it),
-        with ``member``, the index of the member within its case.
+        with ``member``, the index of the member within its case, and ``base_seed``, the seed
+        the member's seed was drawn from (:func:`member_seed`).
     """
     config: SimulationConfig
     path: str | None = None
     case: str | None = None
     member: int | None = None
+    base_seed: int | None = None
 
     def __post_init__(self):
         if not isinstance(self.config, SimulationConfig):
@@ -109,7 +133,9 @@ class Task:
 
     @property
     def label(self):
-        return self.path if self.path is not None else f"seed {self.config.seed}"
+        if self.path is not None:
+            return self.path
+        return f"{self.case} member {self.member}" if self.case is not None else f"seed {self.config.seed}"
 
 
 def is_finished(task):
@@ -143,24 +169,95 @@ class RunError(RuntimeError):
         super().__init__(f"{len(self.failures)} task(s) failed:\n{lines}")
 
 
+def case_key(case):
+    """The stable 64-bit integer key of a case name: the first 8 bytes (big-endian) of the
+    SHA-256 of its UTF-8 text; the same on every machine and in every Python run."""
+    if not isinstance(case, str) or not case:
+        raise ValueError(f"case must be a non-empty string, got {case!r}")
+    return int.from_bytes(hashlib.sha256(case.encode("utf-8")).digest()[:8], "big")
+
+
+def member_seed(base_seed, case, member):
+    """The seed of member ``member`` of case ``case`` (scheme :data:`SEED_SCHEME`): the first
+    64-bit word of ``SeedSequence([base_seed, case_key(case), member])``, halved into [0, 2**63)."""
+    if isinstance(base_seed, bool) or not isinstance(base_seed, (int, np.integer)) or not 0 <= base_seed < SEED_LIMIT:
+        raise ValueError(f"base_seed must be an integer in [0, 2**63), got {base_seed!r}")
+    if isinstance(member, bool) or not isinstance(member, (int, np.integer)) or member < 0:
+        raise ValueError(f"member must be an integer >= 0, got {member!r}")
+    words = np.random.SeedSequence([int(base_seed), case_key(case), int(member)]).generate_state(1, dtype=np.uint64)
+    return int(words[0]) >> 1
+
+
+def _key_name(cfg, case):
+    """The text a case key is drawn from: the case name, or for an unnamed configuration its
+    TOML text with the seed set to 0."""
+    return case if case is not None else cfg.replace(seed=0).to_toml()
+
+
+def member_path(out_dir, stem, member):
+    """``<out_dir>/<stem>_member<member>.nc``: the file of one member, whatever the number of members."""
+    return os.path.join(os.fspath(out_dir), f"{stem}_member{int(member)}.nc")
+
+
+def ensemble_path(out_dir, stem):
+    """``<out_dir>/<stem>_ensemble.nc``: the mean and standard error over the members of a case."""
+    return os.path.join(os.fspath(out_dir), f"{stem}_ensemble.nc")
+
+
+def ensemble_configs(cfg: SimulationConfig, n_ensembles: int, case=None) -> list:
+    """The member configurations of a case: member k gets :func:`member_seed` (cfg.seed, case, k).
+
+    ``case`` names the case (``table1:13``, a TOML file's stem); None keys the members on the
+    configuration's TOML text with the seed set to 0.
+    """
+    if not isinstance(cfg, SimulationConfig):
+        raise TypeError(f"cfg must be a SimulationConfig, got {type(cfg).__name__}")
+    if isinstance(n_ensembles, bool) or not isinstance(n_ensembles, int) or n_ensembles < 1:
+        raise ValueError(f"n_ensembles must be an integer >= 1, got {n_ensembles!r}")
+    name = _key_name(cfg, case)
+    return [cfg.replace(seed=member_seed(cfg.seed, name, k)) for k in range(n_ensembles)]
+
+
+def member_tasks(cfg, n_members, case=None, out_dir=None, stem=None):
+    """The tasks of the ``n_members`` members of a case, with their files under ``out_dir``
+    (:func:`member_path` of ``stem``) or, without ``out_dir``, kept in memory."""
+    if out_dir is not None and not stem:
+        raise ValueError("stem: give the file stem of the case's members")
+    configs = ensemble_configs(cfg, n_members, case)
+    return [Task(c, None if out_dir is None else member_path(out_dir, stem, k), case=case, member=k,
+                 base_seed=cfg.seed) for k, c in enumerate(configs)]
+
+
+def _stamp(res, task):
+    """The task's identity in the result's metadata: case, member and how its seed was drawn."""
+    if task.case is not None:
+        res.metadata["case"] = task.case
+    if task.member is not None and task.base_seed is not None:
+        res.metadata.update(member=int(task.member), base_seed=int(task.base_seed),
+                            case_key=case_key(_key_name(task.config, task.case)), seed_scheme=SEED_SCHEME,
+                            metadata_version=METADATA_VERSION)
+
+
 def run_task(task):
-    """Simulate one task; with a path, stamp the hash (and case) into the metadata and write the
-    result file and its summary. Returns the result (in worker processes: None when written)."""
+    """Simulate one task; with a path, stamp the hash, case and member into the metadata and
+    write the result file and its summary. Returns the result."""
     res = simulate(task.config, progress=False)
+    _stamp(res, task)
     if task.path is None:
         return res
     res.metadata["config_sha256"] = task.sha256
     summary = res.summary()
     if task.case is not None:
-        res.metadata["case"] = task.case
-        res.metadata["member"] = task.member
         summary["case"] = task.case
+        summary["member"] = task.member
     res.to_netcdf(task.path)
     write_json(task.summary_path, summary)
     return res
 
 
-def _run_in_worker(task):
+def run_on_worker(task):
+    """:func:`run_task` as a Dask task: a task with a path writes its file and returns None
+    (nothing but the outcome travels back), one without returns its result."""
     res = run_task(task)
     return res if task.path is None else None
 
@@ -175,33 +272,73 @@ def _run_serial(todo, finish):
             finish(i, res, None)
 
 
-def _run_pool(todo, processes, finish):
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
-    with ProcessPoolExecutor(max_workers=min(processes, len(todo)),
-                             mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {pool.submit(_run_in_worker, t): i for i, t in todo}
-        try:
-            for fut in as_completed(futures):
-                err = fut.exception()
-                finish(futures[fut], None if err else fut.result(), err)
-        except BaseException:
-            for fut in futures:
-                fut.cancel()
-            raise
+def resolve_workers(workers=0, processes=None):
+    """The worker count of ``workers`` (>= 0; 0 runs in this process), or of the older
+    ``processes`` (>= 1; 1 runs in this process) when that is given."""
+    if processes is not None:
+        if isinstance(processes, bool) or not isinstance(processes, int) or processes < 1:
+            raise ValueError(f"processes must be an integer >= 1, got {processes!r}")
+        workers = 0 if processes == 1 else processes
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
+        raise ValueError(f"workers must be an integer >= 0 (0: in this process), got {workers!r}")
+    return workers
 
 
-def run_tasks(tasks, processes=1, progress=None, force=False, keep_going=False, on_done=None, desc="ffs runs"):
+class _RunBar:
+    """One progress bar over the runs, with the counts done, failed and left."""
+
+    def __init__(self, n, progress, desc):
+        self.done, self.failed, self.left = 0, 0, n
+        self.bar = progress_bar(n, progress if n else False, f"{desc} ({n} runs)", unit="run")
+        self._show()
+
+    def update(self, failed):
+        self.left -= 1
+        self.failed += bool(failed)
+        self.done += not failed
+        if self.bar is not None:
+            self._show()
+            self.bar.update(1)
+
+    def _show(self):
+        if self.bar is not None:
+            self.bar.set_postfix_str(f"done {self.done}, failed {self.failed}, left {self.left}", refresh=False)
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _split(tasks, force, on_done):
+    """(outcomes with the finished tasks kept, the (index, task) pairs to run, largest first)."""
+    outcomes, todo = [None] * len(tasks), []
+    for i, t in enumerate(tasks):
+        if not isinstance(t, Task):
+            raise TypeError(f"tasks must hold Task objects, got {type(t).__name__}")
+    for i, t in enumerate(tasks):
+        if not force and is_finished(t):
+            outcomes[i] = Outcome(t, "kept")
+            if on_done is not None:
+                on_done(outcomes[i])
+        else:
+            todo.append((i, t))
+    todo.sort(key=lambda it: -it[1].cost)  # largest first: the workers end sooner
+    return outcomes, todo
+
+
+def run_tasks(tasks, workers=0, progress=None, force=False, keep_going=False, on_done=None, desc="ffs runs",
+              scheduler=None, client=None, processes=None, echo=None):
     """Run every task that is not finished; one Outcome per task, in the order of ``tasks``.
 
     Parameters
     ----------
     tasks : sequence of Task
-    processes : int
-        Worker processes (spawn context); 1 runs in this process. Results do not depend on it.
+    workers : int
+        0 (default): in this process. N >= 1: on a Dask LocalCluster of N single-threaded
+        worker processes (:func:`ffs.particles.cluster.dask_client`), when more than one task
+        is to run (one runs in this process). Results do not depend on it.
     progress : bool, optional
-        Progress bar over the particle steps to run (default: on a terminal, after 2 s).
+        Progress bar over the runs (default: on a terminal, after 2 s).
     force : bool
         Run finished tasks too.
     keep_going : bool
@@ -211,29 +348,23 @@ def run_tasks(tasks, processes=1, progress=None, force=False, keep_going=False, 
         Called as ``on_done(outcome)`` when a task is kept, has run, or failed.
     desc : str
         Label of the progress bar.
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://host:8786``) to submit to instead.
+    client : distributed.Client, optional
+        A connected client to submit to instead (it is left open).
+    processes : int, optional
+        The older form of ``workers`` (1: in this process, P > 1: P workers).
+    echo : callable, optional
+        Called with the line that names a started LocalCluster and its dashboard (default: stderr).
 
     Returns
     -------
     list of Outcome
     """
     tasks = list(tasks)
-    for t in tasks:
-        if not isinstance(t, Task):
-            raise TypeError(f"tasks must hold Task objects, got {type(t).__name__}")
-    if isinstance(processes, bool) or not isinstance(processes, int) or processes < 1:
-        raise ValueError(f"processes must be an integer >= 1, got {processes!r}")
-    outcomes = [None] * len(tasks)
-    todo = []
-    for i, t in enumerate(tasks):
-        if not force and is_finished(t):
-            outcomes[i] = Outcome(t, "kept")
-            if on_done is not None:
-                on_done(outcomes[i])
-        else:
-            todo.append((i, t))
-    todo.sort(key=lambda it: -it[1].cost)  # largest first: the pool ends sooner
-    bar = progress_bar(sum(t.cost for _, t in todo), progress if todo else False,
-                        f"{desc} ({len(todo)} runs)", unit="pstep")
+    workers = resolve_workers(workers, processes)
+    outcomes, todo = _split(tasks, force, on_done)
+    bar = _RunBar(len(todo), progress, desc)
     failures = {}
 
     def finish(i, res, err):
@@ -244,28 +375,30 @@ def run_tasks(tasks, processes=1, progress=None, force=False, keep_going=False, 
             failures[t.label] = f"{type(err).__name__}: {err}"
         outcomes[i] = Outcome(t, "failed" if err is not None else "ran",
                               None if err is None else failures[t.label], res)
-        if bar is not None:
-            bar.update(t.cost)
+        bar.update(err is not None)
         if on_done is not None:
             on_done(outcomes[i])
 
     try:
-        if processes == 1 or len(todo) <= 1:
+        local = scheduler is None and client is None
+        if local and (workers == 0 or len(todo) == 1):  # one run alone needs no cluster
             _run_serial(todo, finish)
-        else:
-            _run_pool(todo, processes, finish)
+        elif todo:
+            from .cluster import run_on_dask
+
+            run_on_dask(todo, run_on_worker, finish, workers=workers, scheduler=scheduler, client=client, echo=echo)
     finally:
-        if bar is not None:
-            bar.close()
+        bar.close()
     if failures:
         raise RunError(failures)
     return outcomes
 
 
-def run_members(configs, processes: int = 1, progress=None, on_result=None) -> list:
+def run_members(configs, workers: int = 0, progress=None, on_result=None, processes=None, **where) -> list:
     """Simulate several configurations (nothing written); the results in the order of ``configs``.
 
-    ``on_result(index, result)`` is called as each one is done. See :func:`run_tasks`.
+    ``on_result(index, result)`` is called as each one is done. ``workers``, ``processes`` and
+    ``where`` (``scheduler``, ``client``) as :func:`run_tasks`.
     """
     tasks = [Task(c) for c in configs]
     index = {id(t): i for i, t in enumerate(tasks)}
@@ -274,37 +407,37 @@ def run_members(configs, processes: int = 1, progress=None, on_result=None) -> l
         if on_result is not None:
             on_result(index[id(outcome.task)], outcome.result())
 
-    return [o.result() for o in run_tasks(tasks, processes=processes, progress=progress,
-                                          on_done=done, desc="ffs members")]
+    return [o.result() for o in run_tasks(tasks, workers=workers, progress=progress, on_done=done,
+                                          desc="ffs members", processes=processes, **where)]
 
 
-def ensemble_configs(cfg: SimulationConfig, n_ensembles: int) -> list:
-    """The member configurations of an ensemble: seeds cfg.seed, cfg.seed + 1, ..."""
-    if not isinstance(cfg, SimulationConfig):
-        raise TypeError(f"cfg must be a SimulationConfig, got {type(cfg).__name__}")
-    if isinstance(n_ensembles, bool) or not isinstance(n_ensembles, int) or n_ensembles < 2:
-        raise ValueError(f"n_ensembles must be an integer >= 2, got {n_ensembles!r}")
-    if cfg.seed + n_ensembles > SEED_LIMIT:
-        raise ValueError(f"n_ensembles: seeds {cfg.seed} .. {cfg.seed + n_ensembles - 1} reach {SEED_LIMIT}")
-    return [cfg.replace(seed=cfg.seed + k) for k in range(n_ensembles)]
-
-
-def run_ensemble(cfg: SimulationConfig, n_ensembles: int, processes: int = 1, progress=None) -> EnsembleResult:
-    """Run ``n_ensembles`` independent simulations with seeds cfg.seed, cfg.seed + 1, ...
+def run_ensemble(cfg: SimulationConfig, n_ensembles: int, workers: int = 0, progress=None, case=None,
+                 processes=None, **where) -> EnsembleResult:
+    """Run ``n_ensembles`` independent members of a configuration (seeds of :func:`ensemble_configs`).
 
     Parameters
     ----------
     cfg : SimulationConfig
+        Its seed is the base seed of the members.
     n_ensembles : int
         Number of members, >= 2 (the standard error needs two).
-    processes : int
-        Worker processes (1: run in this process). Results do not depend on it.
+    workers : int
+        0 (default): in this process; N: a Dask LocalCluster of N workers. Results do not depend on it.
     progress : bool, optional
         Progress bar (default: when stderr is a terminal).
+    case : str, optional
+        Case name the member seeds are keyed on (``table1:13`` gives the members of
+        ``ffs run table1:13 --ensembles K``); None keys them on the configuration.
+    processes, **where
+        ``processes`` (the older form of ``workers``), ``scheduler``, ``client``: as :func:`run_tasks`.
 
     Returns
     -------
     EnsembleResult
-        ``.results`` in seed order, ``.profiles_mean``, ``.profiles_sem``, ``.summary()``.
+        ``.results`` in member order, ``.profiles_mean``, ``.profiles_sem``, ``.summary()``.
     """
-    return EnsembleResult(run_members(ensemble_configs(cfg, n_ensembles), processes=processes, progress=progress))
+    if isinstance(n_ensembles, bool) or not isinstance(n_ensembles, int) or n_ensembles < 2:
+        raise ValueError(f"n_ensembles must be an integer >= 2, got {n_ensembles!r}")
+    tasks = member_tasks(cfg, n_ensembles, case)
+    outcomes = run_tasks(tasks, workers=workers, progress=progress, desc="ffs members", processes=processes, **where)
+    return EnsembleResult([o.result() for o in outcomes])
