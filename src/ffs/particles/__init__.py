@@ -5,7 +5,7 @@ Public API (the contract of API.md)::
     cfg = particles.SimulationConfig.from_toml(path_or_text)   # or SimulationConfig(...)
     res = particles.simulate(cfg)
     res.summary(); res.profiles; res.to_netcdf(path); particles.SimulationResult.from_netcdf(path)
-    ens = particles.run_ensemble(cfg, n_ensembles, processes=1)
+    ens = particles.run_ensemble(cfg, n_ensembles, workers=0)     # 0: in this process; N: Dask workers
     res.final_state.save(path); particles.State.load(path)       # the particle state, bit for bit
     particles.simulate(cfg.replace(warmup=0.0), initial_state=res.final_state)   # continues the run
 
