@@ -53,6 +53,10 @@ def test_run_ensembles(tmp_path):
                      "case_member1.nc", "case_member1.summary.json"]
     s = json.loads((out / "case_ensemble.summary.json").read_text())
     assert s["n_ensembles"] == 2 and s["seeds"] == [runner.member_seed(3, "case", k) for k in (0, 1)]
+    # ffs report reads the members of ffs run (the ensemble aggregate is no run of its own)
+    assert main(["report", str(out), "--out", str(tmp_path / "rep")]) == 0
+    row = next(ln for ln in (tmp_path / "rep" / "report.md").read_text().splitlines() if ln.startswith("| case | 40 |"))
+    assert "| 2 |" in row                                    # two members, averaged
 
 
 def test_bad_config_names_the_key_and_writes_nothing(tmp_path, capsys):
