@@ -93,7 +93,10 @@ def test_run_and_sweep_share_one_finished_rule(tmp_path, capsys, monkeypatch):
 
     (tmp_path / "case.toml").write_text(CONFIG)
     out = tmp_path / "out"
+    assert main(["run", str(tmp_path / "case.toml"), "--out", str(out), "--no-progress"]) == 0   # member 0 alone
+    single = (out / "case_member0.nc").stat().st_mtime_ns
     paths = sweep.run_sweep([str(tmp_path / "case.toml")], out, ensembles=2, progress=False)
+    assert (out / "case_member0.nc").stat().st_mtime_ns == single                  # kept by the sweep
     mtimes = [(out / p).stat().st_mtime_ns for p in paths]
     args = ["run", str(tmp_path / "case.toml"), "--out", str(out), "--ensembles", "2", "--workers", "0",
             "--no-progress"]
