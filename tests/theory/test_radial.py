@@ -255,3 +255,18 @@ def test_forced_mean_square_is_the_first_order_renewal_with_forcing(eps):
     assert float(theory.radial_mean_square_forced(T, 1e-300, tau * Dyy, tau * Dzz)) == pytest.approx(
         np.trace(T_yz), rel=1e-12)
     assert float(theory.radial_mean_square_forced(T, eps, 0.0, 0.0)) == float(theory.radial_mean_square(T, eps))
+
+
+def test_collision_parameter_refuses_a_particle_count():
+    """collision_parameter(223.2, 8000, 1.377, 4.3): 8000 spheres of d = 1.377 per unit volume
+    fill 11000 times the volume (phi = 8000 pi d^3 / 6), so it must be refused, while the
+    number density of run 1 (N / (lx ly lz)) gives the printed eps = 0.2148 (Table 3 / eq. 5.15)."""
+    with pytest.raises(ValueError, match=r"volume fraction .* > 0\.74 .* not a particle count"):
+        theory.collision_parameter(223.2, 8000, 1.377, 4.3)
+    with pytest.raises(ValueError, match="number_density"):
+        theory.collision_frequency(-1.0, 1.0, 1.0)
+    eps = theory.collision_parameter(tau_v=223.2, number_density=6.905e-5, d=1.377, T_xx=4.30)
+    assert float(eps) == pytest.approx(0.2148, abs=5e-5)
+    # the limit is the densest packing pi / sqrt(18) = 0.7405: just below it is accepted
+    n_max = 0.74 * 6 / np.pi
+    assert float(theory.collision_frequency(n_max, 1.0, 1.0)) == pytest.approx(2 * n_max * np.sqrt(np.pi))

@@ -31,7 +31,7 @@ with scipy.integrate.quad).
 import numpy as np
 from scipy.special import gammaln, k0e, zeta
 
-from .validation import finite, nonnegative, positive
+from .validation import finite, nonnegative, number_density_of_spheres, positive
 
 _EULER_GAMMA = 0.57721566490153286061
 _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(16)
@@ -109,16 +109,19 @@ def _check_eps(eps, upper=None):
     return e
 
 
-def collision_frequency(n, d, T_xx):
+def collision_frequency(number_density, d, T_xx):
     """Collision frequency 2 n d^2 sqrt(pi T_xx) of a particle in the streamwise gas (5.1).
 
     The rate n d^2 int dk (w.k)_+ of eq. (5.13) with the relative velocity w = w_x e_x,
-    w_x Gaussian of variance 2 T_xx: n pi d^2 <|w_x|> = 2 n d^2 sqrt(pi T_xx).
+    w_x Gaussian of variance 2 T_xx: n pi d^2 <|w_x|> = 2 n d^2 sqrt(pi T_xx), n the number
+    density.
 
     Parameters
     ----------
-    n : float or array
-        Number density of particles (per wall unit cubed), > 0.
+    number_density : float or array
+        Particles per unit volume (per wall unit cubed), > 0; never a particle count: a value
+        whose volume fraction number_density pi d^3 / 6 exceeds 0.74 (the densest packing of
+        spheres) is refused.
     d : float or array
         Particle diameter (wall units), > 0.
     T_xx : float or array
@@ -130,24 +133,26 @@ def collision_frequency(n, d, T_xx):
 
     Examples
     --------
-    >>> round(float(collision_frequency(1.0, 1.0, 1.0 / np.pi)), 12)  # 2 n d^2 sqrt(pi T)
+    >>> round(float(collision_frequency(0.1, 1.0, 100.0 / np.pi)), 12)  # 2 n d^2 sqrt(pi T)
     2.0
     """
-    n = positive(n, "n")
     d = positive(d, "d")
+    n = number_density_of_spheres(number_density, d)
     T = positive(T_xx, "T_xx")
     return 2.0 * n * d ** 2 * np.sqrt(np.pi * T)
 
 
-def collision_parameter(tau_v, n, d, T_xx):
+def collision_parameter(tau_v, number_density, d, T_xx):
     """eps = 2 tau_v n d^2 sqrt(pi T_xx) of eq. (5.15): tau_v over the mean time between collisions.
 
     Parameters
     ----------
     tau_v : float or array
         Viscous relaxation time, > 0.
-    n, d, T_xx : float or array
-        Number density, diameter and streamwise mean square velocity (wall units), > 0.
+    number_density : float or array
+        Particles per unit volume, > 0 (N / (lx ly lz), not N: see :func:`collision_frequency`).
+    d, T_xx : float or array
+        Diameter and streamwise mean square velocity (wall units), > 0.
 
     Returns
     -------
@@ -166,7 +171,7 @@ def collision_parameter(tau_v, n, d, T_xx):
     >>> round(float(collision_parameter(223.2, 6.905e-5, 1.377, 4.30)), 4)  # run 1
     0.2148
     """
-    return positive(tau_v, "tau_v") * collision_frequency(n, d, T_xx)
+    return positive(tau_v, "tau_v") * collision_frequency(number_density, d, T_xx)
 
 
 def radial_influx(v_r, T_xx, eps, tau_v):

@@ -56,3 +56,21 @@ def symmetric_matrix(D, name, semidefinite=False, dims=(1, 2, 3)):
                 f"(det {name}[:{k}, :{k}]) is {minor:.6g} <= 0"
             )
     return a
+
+
+#: Volume fraction of the densest packing of equal spheres, pi / sqrt(18).
+DENSEST_PACKING = 0.7405
+
+
+def number_density_of_spheres(number_density, d):
+    """Return ``number_density`` (particles per unit volume) after checking it is > 0 and that
+    its volume fraction number_density pi d^3 / 6 is at most 0.74: a larger value is
+    impossible for hard spheres, and usually a particle count passed by mistake."""
+    n = positive(number_density, "number_density")
+    phi = n * np.pi * np.asarray(d, dtype=float) ** 3 / 6.0
+    if np.any(phi > DENSEST_PACKING):
+        worst = float(np.max(phi))
+        raise ValueError(f"number_density {number_density!r} with d = {d!r} gives the volume fraction "
+                         f"{worst:.3g} > 0.74 (the densest packing of spheres): number_density is particles "
+                         f"per unit volume, N / (lx ly lz), not a particle count")
+    return n
