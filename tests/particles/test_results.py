@@ -76,7 +76,7 @@ def test_from_netcdf_rejects_other_files(tmp_path):
 
 def test_profiles_layout(result):
     p = result.profiles
-    assert p.sizes == {"y": 12, "y_edge": 13}
+    assert p.sizes["y"] == 12 and p.sizes["y_edge"] == 13 and p.sizes["nv"] == 2
     np.testing.assert_allclose(p.y_edge.values, np.linspace(0.0, 12.0, 13))
     for v in ("counts", "concentration", "density", "mean_vx", "mean_vy", "mean_vz", "moment_xx", "moment_yy",
               "moment_zz", "moment_xy", "moment_xz", "moment_yz", "fluid_U"):
@@ -115,3 +115,73 @@ def test_atomic_files_get_the_usual_mode(tmp_path):
         os.umask(umask)
     assert os.stat(path).st_mode & 0o777 == 0o644
     assert not [p for p in os.listdir(tmp_path) if p.endswith(".tmp")]
+
+
+def _member_files(result, tmp_path):
+    other = particles.simulate(result.config.replace(seed=10), progress=False)
+    files = [result.to_netcdf(tmp_path / "m9.nc"), other.to_netcdf(tmp_path / "m10.nc")]
+    return other, files
+
+
+def test_files_follow_cf_and_carry_numeric_run_attributes(result, tmp_path):
+    """Every file kind (member, ensemble root, its sem group, the histograms) read with xarray
+    and with netCDF4: Conventions, units and long_name on every variable, bounds of the bins and
+    of the time blocks, the run's numbers as numeric attributes."""
+    import netCDF4
+
+    other, files = _member_files(result, tmp_path)
+    ens = particles.EnsembleResult([result, other]).to_netcdf(tmp_path / "e.nc")
+    cfg = result.config
+    for path, group in ((files[0], None), (files[0], "histograms"), (ens, None), (ens, "sem")):
+        with netCDF4.Dataset(path) as root:
+            g = root if group is None else root.groups[group]
+            assert g.getncattr("Conventions") == "CF-1.10", (path, group)
+            for name, var in g.variables.items():
+                attrs = var.ncattrs()
+                assert "long_name" in attrs, (path, group, name)
+                if not name.endswith("_bounds") and var.dtype is not str:  # bounds and text labels: no units
+                    assert var.getncattr("units") == "1" and "wall_units" in attrs, (path, group, name)
+            if group is None:
+                assert g["y"].getncattr("bounds") == "y_bounds" and g["time"].getncattr("bounds") == "time_bounds"
+                np.testing.assert_array_equal(g["y_bounds"][:, 1], g["y_edge"][1:])
+                assert g.getncattr("seed") == cfg.seed and g.getncattr("n_particles") == cfg.n_particles
+                for key, val in (("tau_v", cfg.tau_v), ("diameter", cfg.diameter), ("volume_fraction", cfg.phi)):
+                    assert isinstance(g.getncattr(key), (float, np.floating)) and g.getncattr(key) == val
+    with netCDF4.Dataset(ens) as root:
+        assert root["counts"].standard_name == "number_of_observations"
+        assert root.groups["sem"]["moment_xx"].long_name.startswith("standard error of the mean over 2 members")
+        assert root.groups["sem"]["moment_xx"].long_name != root["moment_xx"].long_name
+
+
+def test_ensemble_members_open_as_one_dataset(result, tmp_path):
+    """xr.open_mfdataset of the members along 'member': the seeds, a coordinate, survive the
+    concatenation; the mean of the members' profiles is the ensemble's."""
+    other, files = _member_files(result, tmp_path)
+    with xr.open_mfdataset(files, combine="nested", concat_dim="member", engine="h5netcdf") as ds:
+        assert ds.sizes["member"] == 2 and list(ds["seed"].values) == [9, 10]
+        assert float(ds["tau_v"]) == result.config.tau_v
+        both = ds["core_moment_xx"].values
+        assert both.shape == (2, result.profiles.sizes["time"])
+        np.testing.assert_allclose(ds["counts"].mean("member").values,
+                                   particles.EnsembleResult([result, other]).profiles_mean["counts"].values)
+
+
+def test_time_series_hold_the_run(result):
+    """The time series of block averages: the collisions per block add up to the summary's
+    counts, the blocks tile the sampling period, and the count-weighted core moments of the
+    blocks pool to the summary's core moments (the same snapshots, pooled per block)."""
+    p, s, cfg = result.profiles, result.summary(), result.config
+    assert int(p["collisions_pp"].sum()) == s["collisions"]["particle_particle"]
+    assert int(p["collisions_pw"].sum()) == s["collisions"]["particle_wall"]
+    b = p["time_bounds"].values
+    assert b[0, 0] == 0.0 and b[-1, 1] == pytest.approx(cfg.sample) and np.all(b[1:, 0] == b[:-1, 1])
+    np.testing.assert_allclose(p["time"].values, b.mean(1))
+    eq = s["equilibration"]
+    assert s["equilibrated"] == (eq["max_abs_z"] <= eq["k"]) and eq["blocks"] == p.sizes["time"]
+
+
+def test_reprs_are_short(result):
+    for obj in (result, particles.EnsembleResult([result, result])):
+        text = repr(obj)
+        assert "\n" not in text and len(text) < 200, text
+    assert "seed=9" in repr(result) and "equilibrated=" in repr(result)

@@ -20,6 +20,7 @@ import os
 import numpy as np
 import xarray as xr
 
+from . import _cf
 from ._io import atomic_write, package_version, write_json
 from .config import SimulationConfig
 from .state import State, load_checkpoint
@@ -76,26 +77,33 @@ class SimulationResult:
         return copy.deepcopy(self._summary)
 
     def __repr__(self):
-        s = self._summary
-        return (f"SimulationResult(N={self.config.n_particles}, seed={self.config.seed}, "
-                f"core_moments={s['core_moments']}, wall_seconds={s['wall_seconds']:.3g})")
+        s, c = self._summary, self.config
+        T = ", ".join(f"T_{k}={_fmt(s['core_moments'].get(k))}" for k in ("xx", "yy", "xy"))
+        eq = s.get("equilibrated")
+        flag = "" if eq is None else f", equilibrated={eq}"
+        case = self.metadata.get("case")
+        return (f"SimulationResult({f'{case}, ' if case else ''}N={c.n_particles}, tau_v={c.tau_v:g}, "
+                f"seed={c.seed}, {T}{flag})")
 
     # ------------------------------------------------------------------ files
     def to_netcdf(self, path, final_state=True):
         """Write one netCDF file (h5netcdf); returns the path. ``final_state=False`` leaves the
         final particle state (6 float64 per particle) out of the file."""
-        root = self.profiles.copy()
+        root = _cf.decorate(self.profiles.copy())
         root.attrs = {
+            **_cf.run_attrs(self.config, self.metadata.get("case")),
             "format": FORMAT,
             "config_toml": self.config.to_toml(),
             "summary_json": json.dumps(self._summary, allow_nan=False),
             "metadata_json": json.dumps(self.metadata),
         }
         state = self.final_state.to_dataset() if final_state and self.final_state is not None else None
+        hist = _cf.decorate(self.histograms.copy())
+        hist.attrs.setdefault("Conventions", _cf.CONVENTIONS)
 
         def write(tmp):
             root.to_netcdf(tmp, mode="w", engine="h5netcdf")
-            self.histograms.to_netcdf(tmp, mode="a", engine="h5netcdf", group="histograms")
+            hist.to_netcdf(tmp, mode="a", engine="h5netcdf", group="histograms")
             if state is not None:
                 state.to_netcdf(tmp, mode="a", engine="h5netcdf", group=STATE_GROUP)
         return atomic_write(path, write)
@@ -117,6 +125,10 @@ class SimulationResult:
             state = load_checkpoint(path, group=STATE_GROUP)[0]
         return cls(config, root, hist, json.loads(attrs["summary_json"]), json.loads(attrs["metadata_json"]),
                    final_state=state)
+
+
+def _fmt(x):
+    return "None" if x is None else f"{x:.4g}"
 
 
 def _has_group(path, name):
@@ -165,6 +177,11 @@ class EnsembleResult:
     def n_ensembles(self):
         return len(self.results)
 
+    def __repr__(self):
+        c = self.results[0].config
+        return (f"EnsembleResult({self.n_ensembles} members, seeds {[r.config.seed for r in self.results]}, "
+                f"N={c.n_particles}, tau_v={c.tau_v:g})")
+
     def _stack(self):
         return xr.concat([r.profiles for r in self.results], dim="ensemble")
 
@@ -193,11 +210,14 @@ class EnsembleResult:
         """One file with the mean profiles (root) and their standard errors (group 'sem');
         root attributes format, summary_json, config_toml (first member) and metadata_json
         (ffs version, seeds, the members' ffs versions, UTC date)."""
-        mean, sem = self.profiles_mean, self.profiles_sem
+        mean, sem = _cf.decorate(self.profiles_mean), _cf.sem_attrs(_cf.decorate(self.profiles_sem), self.n_ensembles)
+        cfg = self.results[0].config
+        sem.attrs = {"Conventions": _cf.CONVENTIONS, "title": "standard errors of the ensemble mean"}
         metadata = {"ffs_version": package_version("ffs"), "seeds": [r.config.seed for r in self.results],
                     "member_ffs_versions": [r.metadata.get("ffs_version") for r in self.results],
                     "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
-        mean.attrs = {"format": "ffs.EnsembleResult/1", "summary_json": json.dumps(self.summary(), allow_nan=False),
+        mean.attrs = {**_cf.run_attrs(cfg, self.results[0].metadata.get("case")), "n_members": np.int64(self.n_ensembles),
+                      "format": "ffs.EnsembleResult/1", "summary_json": json.dumps(self.summary(), allow_nan=False),
                       "config_toml": self.results[0].config.to_toml(), "metadata_json": json.dumps(metadata)}
 
         def write(tmp):

@@ -25,11 +25,12 @@ import math
 import numpy as np
 import xarray as xr
 
+from . import _cf
 from ._sampling import _bin_moments, _core_histograms
 from ._tensor import KEYS as MOMENT_KEYS
 from ._tensor import PAIRS as _PAIRS
 
-__all__ = ["BinnedMoments", "CoreHistograms", "MOMENT_KEYS", "linear_fit"]
+__all__ = ["BinnedMoments", "CoreHistograms", "TimeSeries", "MOMENT_KEYS", "linear_fit"]
 
 
 def _snapshot(pos, vel):
@@ -219,10 +220,10 @@ class BinnedMoments:
         for key, (i, j) in zip(MOMENT_KEYS[:4], _PAIRS[:4]):
             data[f"fluid_D_{key}"] = (("y",), D[:, i, j], {"long_name": f"diffusion tensor D_{key}(y) of the flow"})
         ds = xr.Dataset({k: xr.Variable(*v) for k, v in data.items()},
-                        coords={"y": ("y", y, {"long_name": "bin centre (wall units)"}),
-                                "y_edge": ("y_edge", edges, {"long_name": "bin edges"})})
+                        coords={"y": ("y", y), "y_edge": ("y_edge", edges),
+                                "y_bounds": (("y", "nv"), np.stack([edges[:-1], edges[1:]], -1))})
         ds.attrs = {}
-        return ds
+        return _cf.decorate(ds)
 
 
 class CoreHistograms:
@@ -291,7 +292,8 @@ class CoreHistograms:
         vr = coords["vr"][1]
         data["pdf_vr_2d"] = (("vr",), self.pdf(3) / (2.0 * math.pi * vr))
         ds = xr.Dataset(data, coords=coords)
-        ds.attrs = {}
+        ds.attrs = {"Conventions": _cf.CONVENTIONS,
+                    "title": "core velocity distributions about the linear reference profile"}
         ds["outside"] = (("variable",), self.outside)
         ds = ds.assign_coords(variable=("variable", list(self.NAMES)))
         ds["reference_a"] = (("component",), self.ref_a)
@@ -299,4 +301,49 @@ class CoreHistograms:
         ds = ds.assign_coords(component=("component", ["x", "y", "z"]))
         ds["reference_y"] = ((), self.y_ref)
         ds["core_samples"] = ((), self.samples)
-        return ds
+        return _cf.decorate(ds)
+
+
+class TimeSeries:
+    """Block averages over the sampling period: the core moments and mean v_x, the collision
+    counts and the concentration in the bins at the two walls, per time block.
+
+    Parameters
+    ----------
+    core : BinnedMoments
+        Core bins with one block per time block (``core.blocks`` blocks).
+    ly : float
+        Channel height.
+    wall_bin : float
+        Width of the wall bins (the profile bin width).
+    """
+
+    def __init__(self, core, ly, wall_bin):
+        self.core, self.ly, self.wall_bin = core, float(ly), float(wall_bin)
+        self.collisions = np.zeros((core.blocks, 2), dtype=np.int64)
+        self.wall = np.zeros((core.blocks, 2), dtype=np.int64)
+
+    def add(self, pos, vel, block, collisions=(0, 0)):
+        """One snapshot into time block ``block``, with the collisions (pp, pw) since the last one."""
+        self.core.add(pos, vel, block=block)
+        y = np.asarray(pos)[:, 1]
+        self.wall[block] += (np.count_nonzero(y < self.wall_bin), np.count_nonzero(y >= self.ly - self.wall_bin))
+        self.collisions[block] += np.asarray(collisions, dtype=np.int64)
+
+    def to_dataset(self, edges):
+        """Over ``time`` (block centres; ``edges`` (blocks + 1,) the block limits in time since the
+        start of sampling): core_moment_xx ... core_moment_yz, core_mean_vx, collisions_pp,
+        collisions_pw, concentration_wall_lower and concentration_wall_upper."""
+        edges = np.asarray(edges, dtype=np.float64)
+        snaps = np.maximum(self.core.snapshots, 1).astype(np.float64)
+        mom = self.core.pooled_moments(per_block=True)
+        data = {f"core_moment_{k}": (("time",), mom[:, i]) for i, k in enumerate(MOMENT_KEYS)}
+        data["core_mean_vx"] = (("time",), self.core.pooled_mean(per_block=True)[:, 0])
+        data["collisions_pp"] = (("time",), self.collisions[:, 0])
+        data["collisions_pw"] = (("time",), self.collisions[:, 1])
+        conc = self.wall / (snaps[:, None] * self.wall_bin)
+        data["concentration_wall_lower"] = (("time",), conc[:, 0])
+        data["concentration_wall_upper"] = (("time",), conc[:, 1])
+        coords = {"time": ("time", 0.5 * (edges[1:] + edges[:-1])),
+                  "time_bounds": (("time", "nv"), np.stack([edges[:-1], edges[1:]], -1))}
+        return _cf.decorate(xr.Dataset(data, coords=coords))

@@ -22,6 +22,7 @@ import datetime
 import math
 import platform
 import time
+import warnings
 from typing import NamedTuple
 
 import numpy as np
@@ -32,13 +33,26 @@ from ._progress import progress_bar
 from .config import SimulationConfig
 from .errors import config_error
 from .results import SimulationResult
-from .sampling import MOMENT_KEYS, BinnedMoments, CoreHistograms
+from . import _cf
+from .sampling import MOMENT_KEYS, BinnedMoments, CoreHistograms, TimeSeries
 from .state import State
 
-__all__ = ["simulate"]
+__all__ = ["simulate", "EquilibrationWarning", "equilibration_test", "EQUILIBRATION_K"]
 
 #: Time blocks of the sampling period for the batch-means standard errors of the core scalars.
 BLOCKS = 10
+#: Time blocks of the stored time series (the ``time`` dimension) and of the equilibration test.
+TIME_BLOCKS = 20
+#: The equilibration test flags a run whose two halves of sampling differ by more than this
+#: many standard errors in one of its observables (docs/configuration.md: false-alarm rate).
+EQUILIBRATION_K = 4.0
+#: The time series the equilibration test compares.
+EQUILIBRATION_SERIES = ("core_moment_xx", "core_moment_yy", "core_moment_zz", "core_moment_xy",
+                        "concentration_wall")
+
+
+class EquilibrationWarning(UserWarning):
+    """The two halves of the sampling period disagree: the run was not in its steady state."""
 
 
 def _chunks(nsteps, every):
@@ -82,6 +96,8 @@ class _Sampled(NamedTuple):
     hist: CoreHistograms
     counts: np.ndarray
     snapshots: int
+    series: TimeSeries
+    block_edges: np.ndarray
 
 
 def simulate(cfg: SimulationConfig, progress=None, initial_state=None) -> SimulationResult:
@@ -142,11 +158,64 @@ def simulate(cfg: SimulationConfig, progress=None, initial_state=None) -> Simula
 
     summary = _summary(cfg, out.core, out.hist, out.counts, n_samp, min_gap, wall, steps.seconds,
                        n * (n_warm + n_samp), out.snapshots)
+    series = out.series.to_dataset(out.block_edges)
+    summary["equilibration"] = equilibration_test(series)
+    summary["equilibrated"] = summary["equilibration"]["equilibrated"]
+    if not summary["equilibrated"]:
+        eq = summary["equilibration"]
+        warnings.warn(f"seed {cfg.seed}: the two halves of sampling differ by {eq['max_abs_z'] or math.inf:.1f} standard "
+                      f"errors in {eq['worst']} (> {EQUILIBRATION_K:g}): not in the steady state; lengthen "
+                      f"the warm-up", EquilibrationWarning, stacklevel=2)
     metadata = _metadata(cfg, wall)
     metadata["initial_step"] = first_step   # > 0: continued from a given state
     metadata["resumed"] = initial_state is not None
-    return SimulationResult(cfg, out.prof.to_dataset(cfg.flow, n, cfg.ly), out.hist.to_dataset(), summary,
-                            metadata, final_state=state)
+    profiles = out.prof.to_dataset(cfg.flow, n, cfg.ly).merge(series)
+    profiles = _cf.decorate(profiles.assign_coords(_run_coords(cfg)))
+    return SimulationResult(cfg, profiles, out.hist.to_dataset(), summary, metadata, final_state=state)
+
+
+def _run_coords(cfg):
+    """Scalar coordinates of a run (kept by xr.concat of several files)."""
+    return {"seed": np.int64(cfg.seed), "tau_v": float(cfg.tau_v), "n_particles": np.int64(cfg.n_particles),
+            "diameter": float(cfg.diameter), "volume_fraction": float(cfg.phi)}
+
+
+def _half_z(x):
+    """z of the second half's mean against the first's: (m2 - m1) / sqrt(se1^2 + se2^2), the
+    standard errors from the block values about their half's mean, inflated by the AR(1)
+    factor (1 + r) / (1 - r) of their lag-1 correlation r (clipped to [0, 0.9]). None for
+    fewer than four finite blocks."""
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    h = x.size // 2
+    if h < 2:
+        return None
+    a, b = x[:h], x[-h:]
+    ra, rb = a - a.mean(), b - b.mean()
+    ss = float(np.sum(ra * ra) + np.sum(rb * rb))
+    diff = float(b.mean() - a.mean())
+    if ss <= 0.0:
+        return 0.0 if diff == 0.0 else math.copysign(math.inf, diff)
+    r = float(np.sum(ra[1:] * ra[:-1]) + np.sum(rb[1:] * rb[:-1])) / ss
+    r = min(max(r, 0.0), 0.9)
+    var_half = ss / (2 * h - 2) / h * (1.0 + r) / (1.0 - r)
+    return diff / math.sqrt(2.0 * var_half)
+
+
+def equilibration_test(series, k=EQUILIBRATION_K):
+    """The two halves of the sampling period compared, per observable of EQUILIBRATION_SERIES
+    (the core T_xx, T_yy, T_zz, T_xy and the concentration at the two walls together):
+    {"z": {name: z}, "max_abs_z", "worst", "k", "blocks", "equilibrated"} (max |z| <= k)."""
+    vals = {name: series[name].values for name in EQUILIBRATION_SERIES[:-1]}
+    vals["concentration_wall"] = (series["concentration_wall_lower"].values
+                                  + series["concentration_wall_upper"].values)
+    z = {name: _half_z(v) for name, v in vals.items()}
+    finite = {name: abs(v) for name, v in z.items() if v is not None and not math.isnan(v)}
+    worst = max(finite, key=finite.get) if finite else None
+    zmax = finite[worst] if worst else 0.0
+    return {"z": {name: _finite_or_none(v) if v is not None else None for name, v in z.items()},
+            "max_abs_z": _finite_or_none(zmax), "worst": worst,
+            "k": float(k), "blocks": int(series.sizes["time"]), "equilibrated": bool(zmax <= k)}
 
 
 def _warmup(cfg, steps, state):
@@ -176,14 +245,23 @@ def _sample(cfg, steps, state, pilot):
     core = BinnedMoments(core_lo, core_hi, cfg.core_bins, blocks=blocks)
     core.shift = _shift(cfg.flow, core.centres)
     hist = CoreHistograms(core_lo, core_hi, ref_a, ref_b, y_ref, sigma, cfg.hist_width, cfg.hist_bins)
+    nt = min(TIME_BLOCKS, n_snap)
+    ts_core = BinnedMoments(core_lo, core_hi, cfg.core_bins, blocks=nt)
+    ts_core.shift = core.shift
+    series = TimeSeries(ts_core, cfg.ly, prof.width)
     counts = np.zeros(2, dtype=np.int64)
+    edges = np.zeros(nt + 1)
     for i, (k, done) in enumerate(_chunks(n_samp, every)):
         state, c = steps.advance(state, k)
-        counts += np.asarray(c, dtype=np.int64)
+        c = np.asarray(c, dtype=np.int64)
+        counts += c
         prof.add(state.pos, state.vel)
         core.add(state.pos, state.vel, block=i * blocks // n_snap)
         hist.add(state.pos, state.vel)
-    return state, _Sampled(prof, core, hist, counts, n_snap)
+        b = i * nt // n_snap
+        series.add(state.pos, state.vel, b, c)
+        edges[b + 1] = done * cfg.dt
+    return state, _Sampled(prof, core, hist, counts, n_snap, series, edges)
 
 
 def _check_initial_state(state, cfg, params):
