@@ -10,8 +10,13 @@ A case name is ``table1:N`` (run N of Table 1, N = 1 ... 16) optionally followed
 
 Groups expand to several names: ``table1:all`` (1-16), ``table1:a``, ``table1:b``,
 ``table1:c`` (the regimes of Table 1: runs 1-5, 6-9, 10-16), ``table1:1-5`` (a range),
-each optionally with a variant (``table1:a:laminar``). Anything else is read as the path of a
-TOML configuration file.
+each optionally with a variant (``table1:a:laminar``). ``default`` is an alias of ``table1:13``
+(the run of the packaged example). Anything else is read as the path of a TOML configuration
+file.
+
+Overrides (``ffs run/sweep/reproduce --set key=value``) go through one function,
+:func:`apply_overrides`: SimulationConfig fields, plus ``warmup_tau`` and ``sample_tau``
+(warm-up and sampling in units of tau_v).
 
 Every configuration comes from ffs/theory/data/table1_runs.csv (a copy of Table 1, read through
 :func:`ffs.theory.load_table`): the box 10 pi delta x 2 delta x 4 pi delta of section 4
@@ -22,6 +27,7 @@ Wall units throughout.
 """
 from __future__ import annotations
 
+import math
 import os
 import re
 
@@ -29,8 +35,11 @@ import numpy as np
 
 from ffs import theory
 
-__all__ = ["VARIANTS", "REGIMES", "WARMUP_TAU", "SAMPLE_TAU", "table1_run", "case_config", "expand_cases",
-           "parse_case", "case_stem"]
+__all__ = ["VARIANTS", "REGIMES", "ALIASES", "WARMUP_TAU", "SAMPLE_TAU", "table1_run", "case_config",
+           "apply_overrides", "expand_cases", "parse_case", "case_stem", "canonical_case", "modified_fields"]
+
+#: Case names that stand for another.
+ALIASES = {"default": "table1:13"}
 
 #: Variant -> changes to the configuration.
 VARIANTS = {
@@ -65,9 +74,16 @@ def table1_run(run):
     return row
 
 
+def canonical_case(name):
+    """The case an alias stands for (``default`` -> ``table1:13``); other names unchanged."""
+    if isinstance(name, os.PathLike):
+        return name
+    return ALIASES.get(str(name).strip(), name)
+
+
 def parse_case(name):
     """Split a single case name into (run, variant); a group or a path raises ValueError."""
-    m = _NAME.match(str(name).strip())
+    m = _NAME.match(str(canonical_case(name)).strip())
     if not m or not m.group("sel").isdigit():
         raise ValueError(f"case name must look like 'table1:N' or 'table1:N:variant' with N in 1-16, got {name!r}")
     run = int(m.group("sel"))
@@ -111,39 +127,73 @@ def case_config(name, **overrides):
     from ffs import particles  # lazily: ``ffs --help`` does not need numba
     from ffs.particles.couette import LX, LY, LZ
 
-    warmup_tau = overrides.pop("warmup_tau", None)
-    sample_tau = overrides.pop("sample_tau", None)
-    for key, val in (("warmup_tau", warmup_tau), ("sample_tau", sample_tau)):
-        if val is not None and (isinstance(val, bool) or not isinstance(val, (int, float)) or not val >= 0):
-            raise ValueError(f"{key} must be a number >= 0, got {val!r}")
+    name = canonical_case(name)
     if isinstance(name, os.PathLike) or not str(name).startswith("table1:"):
         path = os.fspath(name)
         if not os.path.isfile(path):
-            raise ValueError(f"case {name!r} is neither 'table1:N[:variant]' nor an existing TOML file")
-        cfg = particles.SimulationConfig.from_toml(path)
-        fields = {}
-    else:
-        run, variant = parse_case(name)
-        row = table1_run(run)
-        fields = dict(lx=LX, ly=LY, lz=LZ, y_boundary="walls", n=row["n_particles"],
-                      diameter=LY / row["channel_over_d"], collisions=True, tau_v=row["tau_v"],
-                      profile="couette", dt=1.0, seed=run)
-        fields.update(VARIANTS[variant])
-        cfg = None
-    tau_v = overrides.get("tau_v", fields.get("tau_v", cfg.tau_v if cfg is not None else None))
-    if "warmup" not in overrides:
-        if warmup_tau is not None:
-            overrides["warmup"] = float(warmup_tau) * tau_v
-        elif cfg is None:
-            overrides["warmup"] = WARMUP_TAU * tau_v
-    if "sample" not in overrides:
-        if sample_tau is not None:
-            overrides["sample"] = float(sample_tau) * tau_v
-        elif cfg is None:
-            overrides["sample"] = SAMPLE_TAU * tau_v
-    if cfg is None:
-        return particles.SimulationConfig(**{**fields, **overrides})
+            raise ValueError(f"case {name!r} is neither 'table1:N[:variant]', 'default' nor an existing TOML file")
+        return apply_overrides(particles.SimulationConfig.from_toml(path), **overrides)
+    run, variant = parse_case(name)
+    row = table1_run(run)
+    tau = overrides.get("tau_v", row["tau_v"])   # the section-4 times follow an overridden tau_v
+    tau = tau if isinstance(tau, (int, float)) and not isinstance(tau, bool) else row["tau_v"]
+    fields = dict(lx=LX, ly=LY, lz=LZ, y_boundary="walls", n=row["n_particles"],
+                  diameter=LY / row["channel_over_d"], collisions=True, tau_v=row["tau_v"],
+                  profile="couette", dt=1.0, seed=run, warmup=WARMUP_TAU * tau, sample=SAMPLE_TAU * tau)
+    fields.update(VARIANTS[variant])
+    if "tau_v" in overrides:
+        fields["tau_v"] = overrides.pop("tau_v")
+    return apply_overrides(particles.SimulationConfig(**fields), **overrides)
+
+
+def apply_overrides(cfg, **overrides):
+    """``cfg`` with fields changed: any SimulationConfig field (``n=500``, ``warmup=100.0``), and
+    ``warmup_tau`` / ``sample_tau``, warm-up and sampling in units of the (new) tau_v. Bad
+    values raise ValueError naming the key.
+
+    Examples
+    --------
+    >>> cfg = apply_overrides(case_config("table1:13"), warmup_tau=2, n=500)
+    >>> cfg.warmup, cfg.n_particles
+    (2037.0, 500)
+    """
+    overrides = dict(overrides)
+    scaled = {key: overrides.pop(f"{key}_tau", None) for key in ("warmup", "sample")}
+    for key, val in scaled.items():
+        if val is not None and (isinstance(val, bool) or not isinstance(val, (int, float)) or not val >= 0):
+            raise ValueError(f"{key}_tau must be a number >= 0, got {val!r}")
+    tau_v = overrides.get("tau_v", cfg.tau_v)
+    if not isinstance(tau_v, (int, float)) or isinstance(tau_v, bool):
+        raise ValueError(f"tau_v must be a number, got {tau_v!r}")
+    for key, val in scaled.items():
+        if val is not None and key not in overrides:
+            overrides[key] = float(val) * tau_v
     return cfg.replace(**overrides) if overrides else cfg
+
+
+#: Fields whose change makes a case a different physical problem from its Table-1 run.
+_PHYSICS = ("lx", "ly", "lz", "y_boundary", "n_particles", "diameter", "collisions", "tau_v", "profile",
+            "turbulence", "D_scale", "shear_rate", "D", "restitution")
+
+
+def modified_fields(name, cfg):
+    """[(field, value, Table-1 value, physical)] where ``cfg`` differs from the case's own
+    configuration (``table1:N[:variant]``); [] for other names. ``physical`` is True for
+    the fields that make the numbers not comparable with the paper's (box, N, d, tau_v,
+    flow); False for seed, time step, warm-up, sampling and output settings."""
+    try:
+        parse_case(name)
+    except ValueError:
+        return []
+    ref = case_config(name)
+    out = []
+    for key in ("n_particles", "diameter", "tau_v", "lx", "ly", "lz", "y_boundary", "collisions", "turbulence",
+                "D_scale", "profile", "dt", "warmup", "sample", "seed"):
+        a, b = getattr(cfg, key, None), getattr(ref, key, None)
+        if key == "seed" or a == b or (isinstance(a, float) and isinstance(b, float) and math.isclose(a, b)):
+            continue
+        out.append((key, a, b, key in _PHYSICS))
+    return out
 
 
 def expand_cases(names):
@@ -160,7 +210,7 @@ def expand_cases(names):
         names = [names]
     out = []
     for name in names:
-        s = os.fspath(name) if isinstance(name, os.PathLike) else str(name).strip()
+        s = os.fspath(name) if isinstance(name, os.PathLike) else str(canonical_case(str(name).strip()))
         m = _NAME.match(s)
         if not s.startswith("table1:"):
             items = [s]
@@ -194,6 +244,7 @@ def expand_cases(names):
 
 def case_stem(name):
     """A file-name stem for a case: ``table1:13:laminar`` -> ``table1_13_laminar``."""
+    name = canonical_case(name)
     s = os.path.splitext(os.path.basename(os.fspath(name)))[0] if not str(name).startswith("table1:") else str(name)
     if s.endswith(":turbulent"):
         s = s[: -len(":turbulent")]

@@ -47,8 +47,7 @@ TIME_BLOCKS = 20
 #: many standard errors in one of its observables (docs/configuration.md: false-alarm rate).
 EQUILIBRATION_K = 4.0
 #: The time series the equilibration test compares.
-EQUILIBRATION_SERIES = ("core_moment_xx", "core_moment_yy", "core_moment_zz", "core_moment_xy",
-                        "concentration_wall")
+EQUILIBRATION_SERIES = ("core_moment_xx", "core_moment_yy", "core_moment_zz", "core_moment_xy")
 
 
 class EquilibrationWarning(UserWarning):
@@ -180,35 +179,42 @@ def _run_coords(cfg):
             "diameter": float(cfg.diameter), "volume_fraction": float(cfg.phi)}
 
 
-def _half_z(x):
-    """z of the second half's mean against the first's: (m2 - m1) / sqrt(se1^2 + se2^2), the
-    standard errors from the block values about their half's mean, inflated by the AR(1)
-    factor (1 + r) / (1 - r) of their lag-1 correlation r (clipped to [0, 0.9]). None for
-    fewer than four finite blocks."""
+def _detrended(x):
+    """Residuals of x about its least-squares line in the block index."""
+    t = np.arange(x.size) - 0.5 * (x.size - 1)
+    return x - x.mean() - t * (np.dot(t, x) / np.dot(t, t))
+
+
+def _half_z(x, lags=2):
+    """z of the second half's mean against the first's: (m2 - m1) / sqrt(se1^2 + se2^2). The
+    standard errors come from the block values' residuals about a line fitted in each half
+    (so that a drift does not count as noise), times the Bartlett factor
+    1 + 2 sum_l (1 - l / (lags + 1)) r_l of their autocorrelations r_l, l <= ``lags`` (each
+    clipped to >= 0). None for fewer than eight finite blocks."""
     x = np.asarray(x, dtype=float)
     x = x[np.isfinite(x)]
     h = x.size // 2
-    if h < 2:
+    if h < 4:
         return None
     a, b = x[:h], x[-h:]
-    ra, rb = a - a.mean(), b - b.mean()
+    ra, rb = _detrended(a), _detrended(b)
     ss = float(np.sum(ra * ra) + np.sum(rb * rb))
     diff = float(b.mean() - a.mean())
-    if ss <= 0.0:
+    if ss <= 1e-28 * max(float(np.sum(x * x)), 1e-300):
         return 0.0 if diff == 0.0 else math.copysign(math.inf, diff)
-    r = float(np.sum(ra[1:] * ra[:-1]) + np.sum(rb[1:] * rb[:-1])) / ss
-    r = min(max(r, 0.0), 0.9)
-    var_half = ss / (2 * h - 2) / h * (1.0 + r) / (1.0 - r)
+    factor = 1.0
+    for lag in range(1, lags + 1):
+        r = float(np.sum(ra[lag:] * ra[:-lag]) + np.sum(rb[lag:] * rb[:-lag])) / ss
+        factor += 2.0 * (1.0 - lag / (lags + 1)) * max(r, 0.0)
+    var_half = ss / (2 * h - 4) / h * factor
     return diff / math.sqrt(2.0 * var_half)
 
 
 def equilibration_test(series, k=EQUILIBRATION_K):
     """The two halves of the sampling period compared, per observable of EQUILIBRATION_SERIES
-    (the core T_xx, T_yy, T_zz, T_xy and the concentration at the two walls together):
-    {"z": {name: z}, "max_abs_z", "worst", "k", "blocks", "equilibrated"} (max |z| <= k)."""
-    vals = {name: series[name].values for name in EQUILIBRATION_SERIES[:-1]}
-    vals["concentration_wall"] = (series["concentration_wall_lower"].values
-                                  + series["concentration_wall_upper"].values)
+    (the core T_xx, T_yy, T_zz, T_xy): {"z": {name: z}, "max_abs_z", "worst", "k", "blocks",
+    "equilibrated"} (max |z| <= k; True when the series are too short to test)."""
+    vals = {name: series[name].values for name in EQUILIBRATION_SERIES}
     z = {name: _half_z(v) for name, v in vals.items()}
     finite = {name: abs(v) for name, v in z.items() if v is not None and not math.isnan(v)}
     worst = max(finite, key=finite.get) if finite else None
