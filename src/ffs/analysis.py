@@ -30,13 +30,13 @@ import numpy as np
 from ffs import particles, theory
 from ffs.particles.couette import DEFAULT_MODEL
 
-from .cases import REGIMES, parse_case
+from .cases import REGIMES, modified_fields, parse_case
 
 __all__ = ["MOMENTS", "CaseData", "load_cases", "by_variant", "in_regime", "tau_f", "printed_core",
            "collisionless_core", "f_factors",
            "fig21_law", "fig21_points", "fig22_points", "section5_rows", "gaussian_1d", "radial_curves",
            "runs_rows", "collision_rows", "table2_rows", "table3_rows", "table4_rows", "check_rows",
-           "difference_ranges"]
+           "difference_ranges", "modified_cases", "not_equilibrated", "ENSEMBLE_FORMAT"]
 
 MOMENTS = ("xx", "yy", "zz", "xy")
 
@@ -138,8 +138,28 @@ def _case_data(case, results):
     return CaseData(case, results, run, variant, mean, sem)
 
 
+#: The format of an ensemble's mean file (``ffs run --ensembles K``): its members are read instead.
+ENSEMBLE_FORMAT = "ffs.EnsembleResult/1"
+
+
+def _read_result(path):
+    """The SimulationResult in ``path``; None for an ensemble's mean file; ValueError with one
+    line for anything else (not netCDF, truncated, another format)."""
+    try:
+        return particles.SimulationResult.from_netcdf(path)
+    except ValueError as err:
+        if ENSEMBLE_FORMAT in str(err):
+            return None
+        raise ValueError(f"{os.fspath(path)}: {err}") from None
+    except (OSError, KeyError) as err:
+        first = (str(err).strip().splitlines() or [type(err).__name__])[0]
+        raise ValueError(f"{os.fspath(path)} is not a readable ffs result file (truncated, or not netCDF: "
+                         f"{first})") from None
+
+
 def load_cases(paths):
-    """Read result files (a folder, a glob, or a list of paths) into {case: CaseData}."""
+    """Read result files (a folder, a glob, or a list of paths) into {case: CaseData}; the
+    ensemble mean files of ``ffs run --ensembles`` are skipped (their members are averaged)."""
     if isinstance(paths, (str, os.PathLike)):
         p = os.fspath(paths)
         paths = sorted(glob.glob(os.path.join(p, "*.nc"))) if os.path.isdir(p) else sorted(glob.glob(p))
@@ -148,10 +168,36 @@ def load_cases(paths):
         raise ValueError("no result files (*.nc) to report on")
     groups = {}
     for path in paths:
-        res = particles.SimulationResult.from_netcdf(path)
+        res = _read_result(path)
+        if res is None:
+            continue
         case = res.metadata.get("case") or os.path.splitext(os.path.basename(path))[0]
         groups.setdefault(case, []).append(res)
+    if not groups:
+        raise ValueError("no simulation result files to report on (only ensemble means)")
     return {case: _case_data(case, results) for case, results in groups.items()}
+
+
+def modified_cases(cases):
+    """{case: [(field, value, Table-1 value, physical)]} of the Table-1 cases run with changed
+    fields (:func:`ffs.cases.modified_fields`); cases run as in section 4 are left out."""
+    out = {}
+    for name, c in cases.items():
+        diff = modified_fields(name, c.config)
+        if diff:
+            out[name] = diff
+    return out
+
+
+def not_equilibrated(cases):
+    """{case: [(seed, max |z|, observable)]} of the members whose equilibration test failed."""
+    out = {}
+    for name, c in cases.items():
+        bad = [(r.config.seed, r.summary()["equilibration"]["max_abs_z"], r.summary()["equilibration"]["worst"])
+               for r in c.results if r.summary().get("equilibrated") is False]
+        if bad:
+            out[name] = bad
+    return out
 
 
 def by_variant(cases, variant, runs=None):

@@ -3,17 +3,26 @@
 Each handler turns the parsed arguments into one call (:func:`ffs.runs.run_config`,
 :func:`ffs.sweep.run_sweep`, :func:`ffs.report.write_report`, :func:`ffs.reproduce.reproduce`,
 :func:`ffs.theory_report.write_theory_report`); the modules behind them are imported by the
-handler, so that ``ffs --help`` stays fast. Exit codes: 0 done, 1 a run failed, 2 bad input.
+handler, so that ``ffs --help`` stays fast.
+
+Exit codes (docs/configuration.md): 0 done; 1 a run failed (or output could not be written);
+2 a usage error (argparse); 3 bad input: a configuration, a flow profile or a result file.
+Each failure prints one line on stderr, ``ffs COMMAND: error: ...``; ``--debug`` adds the
+traceback. ``--json`` prints the summary as JSON on stdout (and the progress lines on stderr).
 """
 import argparse
+import json
 import os
 import sys
 import time
 import tomllib
+import traceback
 
 from . import __version__
 
-__all__ = ["build_parser", "main", "parse_overrides"]
+__all__ = ["build_parser", "main", "parse_overrides", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE", "EXIT_INPUT"]
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INPUT = 0, 1, 2, 3
 
 
 def parse_overrides(items):
@@ -34,17 +43,50 @@ def _progress(args):
     return False if args.no_progress else None
 
 
+def _echo(args):
+    """Where the progress lines go: stdout, or stderr when stdout carries the --json summary."""
+    stream = sys.stderr if getattr(args, "json", False) else sys.stdout
+    return lambda line: print(line, file=stream)
+
+
+def _emit(args, summary):
+    if getattr(args, "json", False):
+        print(json.dumps(summary, indent=1, allow_nan=False))
+
+
+def _summaries(paths):
+    """{path: summary} of the result files (their .summary.json beside them)."""
+    out = {}
+    for p in paths:
+        side = os.path.splitext(p)[0] + ".summary.json"
+        if os.path.isfile(side):
+            with open(side) as fh:
+                out[p] = json.load(fh)
+    return out
+
+
 def _theory(args):
     from .theory_report import write_theory_report
 
-    print(f"wrote {write_theory_report(args.out)}")
+    out = write_theory_report(args.out)
+    _echo(args)(f"wrote {out}")
+    _emit(args, {"report": out})
+
+
+def _warn_processes(args, effective):
+    if args.processes != 1 and not effective:
+        print(f"ffs {args.command}: warning: --processes {args.processes} has no effect on a single run",
+              file=sys.stderr)
 
 
 def _run(args):
     from .runs import run_config
 
-    run_config(args.config, args.out, ensembles=args.ensembles, processes=args.processes, seed=args.seed,
-               force=args.force, progress=_progress(args))
+    _warn_processes(args, args.ensembles > 1)
+    paths = run_config(args.config, args.out, ensembles=args.ensembles, processes=args.processes, seed=args.seed,
+                       force=args.force, progress=_progress(args), echo=_echo(args),
+                       overrides=parse_overrides(args.set))
+    _emit(args, {"files": paths, "summaries": _summaries([p for p in paths if p.endswith(".nc")])})
 
 
 def _sweep(args):
@@ -53,27 +95,42 @@ def _sweep(args):
     t0 = time.perf_counter()
     paths = run_sweep(args.cases, args.out, processes=args.processes, ensembles=args.ensembles,
                       progress=_progress(args), force=args.force, **parse_overrides(args.set))
-    print(f"{len(paths)} result file(s) in {args.out} ({time.perf_counter() - t0:.1f} s)")
+    _echo(args)(f"{len(paths)} result file(s) in {args.out} ({time.perf_counter() - t0:.1f} s)")
+    _emit(args, {"files": paths, "summaries": _summaries(paths)})
 
 
 def _report(args):
     from .report import write_report
 
     out = write_report(args.results, os.path.join(args.out, args.name), figures=args.figures, title=args.title)
-    print(f"wrote {out}")
+    _echo(args)(f"wrote {out}")
+    _emit(args, {"report": out})
 
 
 def _reproduce(args):
     from .reproduce import reproduce
 
     out = reproduce(args.out, quick=args.quick, processes=args.processes, ensembles=args.ensembles,
-                    report=args.report, figures=args.figures, progress=_progress(args), force=args.force)
-    print(f"wrote {out}")
+                    report=args.report, figures=args.figures, progress=_progress(args), force=args.force,
+                    **parse_overrides(args.set))
+    _echo(args)(f"wrote {out}")
+    _emit(args, {"report": out})
+
+
+def _add_common(p, sets=False):
+    """--json and --debug on every command; --set on those that run simulations."""
+    p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
+    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show the traceback of an error")
+    if sets:
+        p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                       help="override a configuration field (e.g. warmup_tau=2, n=2000, sample=500); repeatable")
 
 
 def _add_theory(sub):
     p = sub.add_parser("theory", help="Tables 2-3 recomputed beside the printed values, and the section-5 figure")
     p.add_argument("--out", default="results/theory", help="output folder (default: %(default)s)")
+    _add_common(p)
     p.set_defaults(func=_theory)
 
 
@@ -90,6 +147,7 @@ def _add_run(sub):
     p.add_argument("--force", action="store_true",
                    help="rerun members whose result file exists (by default a file with the same configuration "
                         "and ffs version is kept)")
+    _add_common(p, sets=True)
     p.set_defaults(func=_run)
 
 
@@ -101,10 +159,9 @@ def _add_sweep(sub):
     p.add_argument("--out", default="results/sweep", help="output folder (default: %(default)s)")
     p.add_argument("--processes", type=int, default=1, help="worker processes (default: 1)")
     p.add_argument("--ensembles", type=int, default=1, help="independent seeds per case (default: 1)")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="override a configuration field for every case (e.g. warmup_tau=2, n=2000); repeatable")
     p.add_argument("--force", action="store_true", help="redo finished cases too")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_common(p, sets=True)
     p.set_defaults(func=_sweep)
 
 
@@ -115,6 +172,7 @@ def _add_report(sub):
     p.add_argument("--name", default="report.md", help="markdown file name (default: %(default)s)")
     p.add_argument("--figures", default=None, help="figure folder (default: OUT/figures)")
     p.add_argument("--title", default="ffs report", help="report heading")
+    _add_common(p)
     p.set_defaults(func=_report)
 
 
@@ -128,6 +186,7 @@ def _add_reproduce(sub):
     p.add_argument("--figures", default=None, help="figure folder (default: figures beside the report)")
     p.add_argument("--force", action="store_true", help="redo finished runs too")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_common(p, sets=True)
     p.set_defaults(func=_reproduce)
 
 
@@ -136,24 +195,36 @@ def build_parser():
     parser = argparse.ArgumentParser(
         prog="ffs", description="Fluctuating-force model of turbulent gas-solid suspensions (Goswami & Kumaran 2010).")
     parser.add_argument("--version", action="version", version=f"ffs {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     sub = parser.add_subparsers(dest="command", required=True)
     for add in (_add_theory, _add_run, _add_sweep, _add_report, _add_reproduce):
         add(sub)
     return parser
 
 
+def _one_line(err):
+    text = str(err).strip() or type(err).__name__
+    return text if isinstance(err, (ValueError, RuntimeError)) else f"{type(err).__name__}: {text}"
+
+
 def main(argv=None):
-    """Run the command line; returns the exit code."""
+    """Run the command line; returns the exit code (0, 1, 3; argparse exits with 2)."""
     args = build_parser().parse_args(argv)
     try:
         args.func(args)
-    except ValueError as err:  # bad input: a clear message, no traceback
-        print(f"ffs {args.command}: error: {err}", file=sys.stderr)
-        return 2
-    except RuntimeError as err:  # e.g. particles.runner.RunError: the tasks that failed, listed
-        print(f"ffs {args.command}: failed: {err}", file=sys.stderr)
-        return 1
-    return 0
+    except (ValueError, tomllib.TOMLDecodeError) as err:
+        code, kind, failure = EXIT_INPUT, "error", err   # a configuration, profile or result file
+        trace = traceback.format_exc()
+    except Exception as err:  # noqa: BLE001 - a failed run (RunError lists its tasks), or output not written
+        code, kind, failure = EXIT_FAILED, "failed", err
+        trace = traceback.format_exc()
+    else:
+        return EXIT_OK
+    if args.debug:
+        print(trace, file=sys.stderr, end="")
+    text = "; ".join(ln.strip() for ln in _one_line(failure).splitlines() if ln.strip())  # RunError: its tasks
+    print(f"ffs {args.command}: {kind}: {text.replace(':;', ':')}", file=sys.stderr)
+    return code
 
 
 if __name__ == "__main__":  # pragma: no cover

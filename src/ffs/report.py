@@ -26,6 +26,7 @@ writes the markdown. Wall units throughout.
 from __future__ import annotations
 
 import os
+import tempfile
 import time
 
 import numpy as np
@@ -46,8 +47,13 @@ def _g(x, fmt=".3g"):
     return "—" if x is None or not np.isfinite(x) else format(float(x), fmt)
 
 
-def _pair(printed, ours, fmt=".3g"):
-    return f"{_g(printed, fmt)} / {_g(ours, fmt)} ({_rel(ours, printed)})"
+#: Marks a relative difference of a case whose parameters differ from its Table-1 run.
+NOT_COMPARABLE = "not comparable"
+
+
+def _pair(printed, ours, fmt=".3g", comparable=True):
+    rel = _rel(ours, printed) if comparable else NOT_COMPARABLE
+    return f"{_g(printed, fmt)} / {_g(ours, fmt)} ({rel})"
 
 
 def _md_table(head, rows):
@@ -57,35 +63,61 @@ def _md_table(head, rows):
 
 
 # ---------------------------------------------------------------------------- tables
-def _runs_table(cases):
+def _equilibrated_cell(case, bad):
+    if case not in bad:
+        return "yes"
+    return "**no**: " + ", ".join(f"seed {seed} (|z| = {_g(z, '.2g')}, {name})" for seed, z, name in bad[case])
+
+
+def _runs_table(cases, bad):
     rows = [[case, cfg.n_particles, f"{cfg.diameter:.4g}", f"{cfg.tau_v:g}", f"{cfg.warmup:g}", f"{cfg.sample:g}",
-             cfg.dt, members, f"{wall:.0f}", _g(rate, ".3g")]
+             cfg.dt, members, f"{wall:.0f}", _g(rate, ".3g"), _equilibrated_cell(case, bad)]
             for case, cfg, members, wall, rate in analysis.runs_rows(cases)]
     return _md_table(["case", "N", "d", "tau_v", "warm-up", "sampling", "dt", "members", "wall s",
-                      "particle-steps/s"], rows)
+                      "particle-steps/s", "equilibrated"], rows)
 
 
-def _collision_table(turb):
-    rows = [[r, _pair(*pp, ".4g"), _pair(*pw, ".4g"), f"{tau_v:g}"]
+_SET_NAME = {"n_particles": "n"}   # the --set key of a configuration attribute
+
+
+def _flag_lines(modified, bad):
+    """One line per modified case and per run that failed the equilibration test."""
+    out = []
+    for case, diff in modified.items():
+        changes = ", ".join(f"{_SET_NAME.get(k, k)} = {v:g}" if isinstance(v, (int, float)) and not isinstance(v, bool)
+                            else f"{_SET_NAME.get(k, k)} = {v}" for k, v, _, _ in diff)
+        physical = any(p for *_, p in diff)
+        out.append(f"{case}: {changes}: " + ("not comparable with Table 1" if physical else
+                                             "run times differ from section 4 (comparable, other statistics)"))
+    for case, members in bad.items():
+        out.append(f"{case}: not equilibrated ({_equilibrated_cell(case, bad)[8:]}): the two halves of sampling "
+                   "disagree; lengthen the warm-up")
+    return "".join(f"- {ln}\n" for ln in out)
+
+
+def _collision_table(turb, nc=frozenset()):
+    rows = [[r, _pair(*pp, ".4g", r not in nc), _pair(*pw, ".4g", r not in nc), f"{tau_v:g}"]
             for r, pp, pw, tau_v in analysis.collision_rows(turb)]
     return _md_table(["run", "tau_c,pp Table 1 / ffs (rel.)", "tau_c,pw Table 1 / ffs (rel.)", "tau_v"], rows)
 
 
-def _table2(turb):
-    rows = [[r] + [_pair(*p) for p in pairs] + [_g(T_xx)] for r, pairs, T_xx in analysis.table2_rows(turb)]
+def _table2(turb, nc=frozenset()):
+    rows = [[r] + [_pair(*p, comparable=r not in nc) for p in pairs] + [_g(T_xx)]
+            for r, pairs, T_xx in analysis.table2_rows(turb)]
     return _md_table(["run", "St_gamma", "tau_v D_xx", "tau_v D_yy", "tau_v D_yy St_gamma^2", "(gamma d)^2",
                       "phi (gamma d)^2 St_gamma^3", "T_xx ffs"], rows)
 
 
-def _table3(turb):
-    rows = [[r] + [_pair(*p) for p in pairs] + [_g(T_yy), _g(eps)]
+def _table3(turb, nc=frozenset()):
+    rows = [[r] + [_pair(*p, comparable=r not in nc) for p in pairs] + [_g(T_yy), _g(eps)]
             for r, pairs, T_yy, eps in analysis.table3_rows(turb)]
     return _md_table(["run", "tau_v D_yy", "(gamma d)^2", "phi (gamma d)^2 St_gamma", "T_xx",
                       "phi (T_xx^1/2 tau_v / d) T_xx", "T_yy ffs", "eps (5.15)"], rows)
 
 
-def _table4(turb):
-    rows = [[r, f"{tau_v:g}"] + [_pair(*p) for p in pairs] for r, tau_v, pairs in analysis.table4_rows(turb)]
+def _table4(turb, nc=frozenset()):
+    rows = [[r, f"{tau_v:g}"] + [_pair(*p, comparable=r not in nc) for p in pairs]
+            for r, tau_v, pairs in analysis.table4_rows(turb)]
     return _md_table(["run", "tau_v", "T trace / 3", "tau_v D trace / 3", "T_xy", "tau_v D_xy"], rows)
 
 
@@ -166,6 +198,23 @@ def _span(x):
     return f"{x.min():+.0%} to {x.max():+.0%}" if x.size > 1 else f"{x[0]:+.0%}"
 
 
+#: The homogeneous periodic box of docs/examples/section5_vs_simulation.py agrees with eq. (5.16)
+#: to within +5 % to +12 % for eps = 0.05-0.2: only an excess beyond it is explained.
+_BOX_AGREEMENT = 0.12
+
+
+def _excess_note(diffs):
+    """The explanation of an excess of <v_r^2>, only where every run shows one larger than the
+    homogeneous box's agreement (sign and size); nothing otherwise."""
+    x = np.asarray([v for v in diffs if np.isfinite(v)], dtype=float)
+    if x.size == 0 or x.min() <= _BOX_AGREEMENT:
+        return ""
+    return ("; in a homogeneous periodic box (docs/examples/section5_vs_simulation.py) the simulator agrees with "
+            "eq. (5.16) to within +5 % to +12 % for eps = 0.05-0.2, so the excess in the channel comes from what "
+            "the analysis leaves out (walls and cross-channel transport, cross-stream forcing feeding the "
+            "collisions, eps not small)")
+
+
 def _summary_lines(turb, F, dxx0, s5):
     """Ranges of the relative differences (:func:`ffs.analysis.difference_ranges`)."""
     d = analysis.difference_ranges(turb, F, dxx0, s5)
@@ -189,13 +238,9 @@ def _summary_lines(turb, F, dxx0, s5):
     if dxx0:
         out.append("D_xx = 0 runs: T_xx / (tau_v D_yy) is " + _span(d["dxx0"])
                    + " from the high-St_gamma law 14 + 0.12 St_gamma^2 of figs. 21-22")
-    if s5:
+    if s5 and _span(d["radial_mean_square"]):
         out.append("<v_r^2> (core, v_y^2 + v_z^2): " + _span(d["radial_mean_square"])
-                   + " from eq. (5.16) + tau_v (D_yy + D_zz); in a homogeneous periodic box "
-                     "(docs/examples/section5_vs_simulation.py) the simulator agrees with eq. (5.16) to within "
-                     "+5 % to +12 % for eps = 0.05-0.2, so the excess in the channel comes from what the analysis "
-                     "leaves out (walls and cross-channel transport, cross-stream forcing feeding the collisions, "
-                     "eps not small)")
+                   + " from eq. (5.16) + tau_v (D_yy + D_zz)" + _excess_note(d["radial_mean_square"]))
     return "".join(f"- {ln}\n" for ln in out)
 
 
@@ -222,7 +267,7 @@ def _draw(turb, lam, dxx0, figures):
     return paths, F, s5
 
 
-def _intro(title, note, cases):
+def _intro(title, note, cases, modified, bad):
     md = [f"# {title}\n"]
     if note:
         md.append(note + "\n")
@@ -232,7 +277,11 @@ def _intro(title, note, cases):
     md.append("## Runs\n")
     md.append("`wall s`: the whole of each run, numba compilation included; `particle-steps/s`: the step "
               "loop alone, of the first member (summary key `step_seconds`).\n")
-    md.append(_runs_table(cases))
+    md.append(_runs_table(cases, bad))
+    flags = _flag_lines(modified, bad)
+    if flags:
+        md.append("\n**Runs that differ from the paper's, or did not reach their steady state** (their relative "
+                  "differences read *not comparable*, and the summary leaves them out):\n\n" + flags)
     return md
 
 
@@ -265,21 +314,23 @@ def _figure_sections(p, link, turb, F, dxx0, s5):
     return md
 
 
-def _table_sections(cases, turb, F, dxx0, s5):
+def _table_sections(cases, turb, F, dxx0, s5, nc=frozenset(), nc_names=frozenset()):
     md = ["\n## Collision times beside Table 1\n"]
-    md.append(_collision_table(turb) if turb else "No turbulent Table-1 run.\n")
+    md.append(_collision_table(turb, nc) if turb else "No turbulent Table-1 run.\n")
     md.append("\n## Table 2 (streamwise sources), printed / ours\n")
-    md.append(_table2(turb))
+    md.append(_table2(turb, nc))
     md.append("\n## Table 3 (cross-stream sources), printed / ours\n")
-    md.append(_table3(turb))
+    md.append(_table3(turb, nc))
     md.append("\n## Table 4 (centre temperature, runs 10-16), printed / ours\n")
-    md.append(_table4(turb))
+    md.append(_table4(turb, nc))
     md.append("\n## Checks on every run\n")
     md.append("The concentration integrates to the particle count; the particle shear stress vanishes at the "
               "walls (first and last bins, within d/2 of the contact plane, against its maximum).\n\n")
     md.append(_checks(cases))
     md.append("\n## Summary of the differences (computed from the tables above)\n")
-    md.append(_summary_lines(turb, F, dxx0, s5) or "Nothing to compare.\n")
+    keep = lambda d: {r: v for r, v in d.items() if r not in nc}  # noqa: E731 - comparable runs only
+    md.append(_summary_lines(keep(turb), keep(F), {r: c for r, c in dxx0.items() if c.case not in nc_names},
+                             keep(s5)) or "Nothing to compare.\n")
     md.append("\n" + _DIFFER)
     return md
 
@@ -315,12 +366,31 @@ def write_report(paths, report, figures=None, title="ffs report", note=None):
     def link(path, caption):
         return f"![{caption}]({os.path.relpath(path, base)})\n" if path else ""
 
-    md = _intro(title, note, cases) + _figure_sections(drawn, link, turb, F, dxx0, s5)
-    md += _table_sections(cases, turb, F, dxx0, s5)
+    modified, bad = analysis.modified_cases(cases), analysis.not_equilibrated(cases)
+    # runs of turbulent cases not comparable with the paper: a physical field changed, or not equilibrated
+    nc_names = {name for name in cases if name in bad or any(p for *_, p in modified.get(name, ()))}
+    nc = frozenset(cases[n].run for n in nc_names if cases[n].variant == "turbulent" and cases[n].run is not None)
+    md = _intro(title, note, cases, modified, bad) + _figure_sections(drawn, link, turb, F, dxx0, s5)
+    md += _table_sections(cases, turb, F, dxx0, s5, nc, nc_names)
     n_files = sum(len(c.results) for c in cases.values())
     md.append(f"\n_Report written in {time.perf_counter() - t0:.1f} s from {n_files} result file(s)._\n")
-    tmp = report + ".tmp"
-    with open(tmp, "w") as fh:
-        fh.write("\n".join(md))
-    os.replace(tmp, report)
-    return report
+    return _write_text(report, "\n".join(md))
+
+
+def _write_text(path, text):
+    """Write ``text`` to a new temporary file in the target folder (mkstemp: O_EXCL, never a
+    fixed name that could be a symlink), then rename it onto ``path``."""
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+    return path

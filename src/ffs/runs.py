@@ -15,18 +15,18 @@ from ffs import particles
 from ffs.particles import runner
 from ffs.particles.results import write_json
 
-from .cases import case_config, case_stem
+from .cases import apply_overrides, canonical_case, case_config, case_stem
 
 __all__ = ["resolve_config", "run_config"]
 
 
-def resolve_config(name):
-    """(SimulationConfig, file stem) of a TOML path, ``default`` or a ``table1:N[:variant]`` case."""
-    if name.startswith("table1:"):
-        return case_config(name), case_stem(name)
-    if name == "default":
-        return particles.SimulationConfig.from_toml(particles.default_config_path()), "default"
-    return particles.SimulationConfig.from_toml(name), os.path.splitext(os.path.basename(name))[0]
+def resolve_config(name, **overrides):
+    """(SimulationConfig, file stem) of a TOML path, ``default`` (= ``table1:13``) or a
+    ``table1:N[:variant]`` case, with ``--set`` overrides (:func:`ffs.cases.apply_overrides`)."""
+    if name.startswith("table1:") or name == "default":
+        return case_config(name, **overrides), case_stem(name)
+    cfg = apply_overrides(particles.SimulationConfig.from_toml(name), **overrides)
+    return cfg, os.path.splitext(os.path.basename(name))[0]
 
 
 def _report(outcome, echo):
@@ -38,7 +38,8 @@ def _report(outcome, echo):
         echo(f"wrote {t.summary_path}")
 
 
-def run_config(config, out_dir, ensembles=1, processes=1, seed=None, force=False, progress=None, echo=print):
+def run_config(config, out_dir, ensembles=1, processes=1, seed=None, force=False, progress=None, echo=print,
+               overrides=None):
     """Run a configuration (or an ensemble of it) into ``out_dir``; returns the files written or kept.
 
     Parameters
@@ -64,7 +65,8 @@ def run_config(config, out_dir, ensembles=1, processes=1, seed=None, force=False
     -------
     list of str
     """
-    cfg, stem = resolve_config(config)  # a bad file stops here, before any output
+    cfg, stem = resolve_config(config, **(overrides or {}))  # a bad file stops here, before any output
+    case = canonical_case(config)
     if seed is not None:
         cfg = cfg.replace(seed=seed)
     if ensembles < 1:
@@ -73,10 +75,10 @@ def run_config(config, out_dir, ensembles=1, processes=1, seed=None, force=False
         raise ValueError(f"--processes must be >= 1, got {processes}")
     out_dir = os.fspath(out_dir)
     if ensembles == 1:
-        tasks = [runner.Task(cfg, os.path.join(out_dir, stem + ".nc"))]
+        tasks = [runner.Task(cfg, os.path.join(out_dir, stem + ".nc"), case=case, member=0)]
     else:
-        tasks = [runner.Task(m, os.path.join(out_dir, f"{stem}_seed{m.seed}.nc"))
-                 for m in runner.ensemble_configs(cfg, ensembles)]
+        tasks = [runner.Task(m, os.path.join(out_dir, f"{stem}_seed{m.seed}.nc"), case=case, member=k)
+                 for k, m in enumerate(runner.ensemble_configs(cfg, ensembles))]
     os.makedirs(out_dir, exist_ok=True)
     outcomes = runner.run_tasks(tasks, processes=processes, progress=progress, force=force,
                                 on_done=lambda o: _report(o, echo), desc="ffs run")
