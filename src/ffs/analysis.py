@@ -74,6 +74,13 @@ class CaseData:
         return particles.EnsembleResult(self.results).profiles_mean
 
     @property
+    def profiles_sem(self):
+        """Standard errors of the profiles over the members (None for one member)."""
+        if len(self.results) == 1:
+            return None
+        return particles.EnsembleResult(self.results).profiles_sem
+
+    @property
     def histograms(self):
         return self.results[0].histograms
 

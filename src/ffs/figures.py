@@ -14,27 +14,52 @@ import numpy as np
 from . import analysis
 from .cases import REGIMES
 
-__all__ = ["LABEL", "REGIME_TEXT", "fig_profiles", "fig_core", "fig_distributions", "fig_f", "fig21", "fig22",
+__all__ = ["LABEL", "REGIME_TEXT", "COLUMN", "PAGE", "STYLE", "use_style", "fig_profiles", "fig_core", "fig_distributions", "fig_f", "fig21", "fig22",
            "fig23", "fig24"]
 
-LABEL = {"xx": "<v'_x v'_x>", "yy": "<v'_y v'_y>", "zz": "<v'_z v'_z>", "xy": "<v'_x v'_y>"}
-REGIME_TEXT = {"a": "tau_v < tau_c,pp, phi = 9.44e-5", "b": "tau_v < tau_c,pw, phi = 1.9e-5",
-               "c": "tau_c,pp < tau_v, phi = 7e-4"}
+#: Figure widths (inches): one journal column, one page.
+COLUMN, PAGE = 3.4, 7.0
+#: The package's matplotlib style (math text, sizes for COLUMN, 300 dpi).
+STYLE = os.path.join(os.path.dirname(__file__), "data", "ffs.mplstyle")
+#: Axis labels in math text with their wall units.
+LABEL = {"xx": r"$\langle v'_x v'_x\rangle$ ($u_*^2$)", "yy": r"$\langle v'_y v'_y\rangle$ ($u_*^2$)",
+         "zz": r"$\langle v'_z v'_z\rangle$ ($u_*^2$)", "xy": r"$\langle v'_x v'_y\rangle$ ($u_*^2$)"}
+TAU_RATIO = r"$\tau_v / \tau_f$"
+Y_DELTA = r"$y / \delta$"
+REGIME_TEXT = {"a": r"$\tau_v < \tau_{c,pp}$, $\phi = 9.44\times10^{-5}$",
+               "b": r"$\tau_v < \tau_{c,pw}$, $\phi = 1.9\times10^{-5}$",
+               "c": r"$\tau_{c,pp} < \tau_v$, $\phi = 7\times10^{-4}$"}
 _MARKERS = {"a": "o", "b": "s", "c": "^"}
+#: The ranges of F that section 4 quotes (regime a: fig. 19, regime c: fig. 20).
+F_BANDS = {"a": (0.3, 0.8), "c": (0.1, 0.25)}
 
 
-def _fig(plt, nrows, ncols, w=4.0, h=3.2):
-    fig, axes = plt.subplots(nrows, ncols, figsize=(w * ncols, h * nrows), squeeze=False)
+def use_style(plt):
+    """Apply the package style (STYLE) to pyplot."""
+    plt.style.use(STYLE)
+
+
+def _fig(plt, nrows, ncols, width=None, aspect=0.75):
+    """A figure of ``ncols`` x ``nrows`` panels, COLUMN wide for one panel and PAGE for more."""
+    w = width or (COLUMN if ncols == 1 else PAGE)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(w, w / ncols * aspect * nrows), squeeze=False)
     return fig, axes
 
 
 def _save(fig, figures, name, made):
+    """Save as PNG; the figure stays open (for inspection) until the caller closes it."""
     path = os.path.join(figures, name)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    fig.clf()
+    fig.savefig(path)
     made.append(path)
     return path
+
+
+def _band(ax, x, y, sem, color):
+    """A shaded band of +- one standard error about y where the error is known."""
+    sem = np.asarray(sem, dtype=float)
+    if np.any(np.isfinite(sem)):
+        ax.fill_between(x, y - sem, y + sem, color=color, alpha=0.25, lw=0)
 
 
 def _data_ylim(ax):
@@ -48,13 +73,14 @@ def _data_ylim(ax):
 
 def _profiles_axes(ax, sel):
     for r, c in sel.items():
-        p = c.profiles
+        p, sem = c.profiles, c.profiles_sem
         yd = p["y"].values / (0.5 * c.config.ly)
-        ax[0, 0].plot(yd, p["density"].values, label=f"run {r}")
-        line, = ax[0, 1].plot(yd, p["mean_vx"].values, label=f"run {r}")
-        for k, key in enumerate(analysis.MOMENTS):
-            ax[(k + 2) // 3, (k + 2) % 3].plot(yd, p[f"moment_{key}"].values, color=line.get_color())
-    ax[0, 1].plot(yd, next(iter(sel.values())).profiles["fluid_U"].values, "k--", lw=0.8, label="fluid U")
+        for a, name in [(ax[0, 0], "density"), (ax[0, 1], "mean_vx")] + [
+                (ax[(k + 2) // 3, (k + 2) % 3], f"moment_{key}") for k, key in enumerate(analysis.MOMENTS)]:
+            line, = a.plot(yd, p[name].values, label=f"run {r}")
+            if sem is not None:
+                _band(a, yd, p[name].values, sem[name].values, line.get_color())
+    ax[0, 1].plot(yd, next(iter(sel.values())).profiles["fluid_U"].values, "k--", lw=0.8, label="fluid $U$")
 
 
 def fig_profiles(plt, turb, figures, made):
@@ -66,15 +92,15 @@ def fig_profiles(plt, turb, figures, made):
             continue
         fig, ax = _fig(plt, 2, 3)
         _profiles_axes(ax, sel)
-        ax[0, 0].set_ylabel("n / n_mean")
-        ax[0, 1].set_ylabel("<v_x>")
+        ax[0, 0].set_ylabel(r"$n / \bar n$")
+        ax[0, 1].set_ylabel(r"$\langle v_x\rangle$ ($u_*$)")
         for k, key in enumerate(analysis.MOMENTS):
             ax[(k + 2) // 3, (k + 2) % 3].set_ylabel(LABEL[key])
         for a in ax.flat:
-            a.set_xlabel("y / delta")
-        ax[0, 0].legend(fontsize=7)
-        ax[0, 1].legend(fontsize=7)
-        fig.suptitle(f"Profiles, regime {reg} ({REGIME_TEXT[reg]})", fontsize=9)
+            a.set_xlabel(Y_DELTA)
+        ax[0, 0].legend()
+        ax[0, 1].legend()
+        fig.suptitle(f"Profiles, regime {reg} ({REGIME_TEXT[reg]}); bands: $\\pm$1 s.e. over members")
         out[reg] = _save(fig, figures, f"profiles_{reg}.png", made)
     return out
 
@@ -86,10 +112,12 @@ def _core_points(ax, sel, reg, tau_f):
         a = ax.flat[k]
         y = np.array([c.core(key) for c in sel])
         e = np.array([c.core_sem(key) for c in sel])
-        a.errorbar(x, y, yerr=np.where(np.isfinite(e), e, 0.0), fmt=_MARKERS[reg], ms=4, label=f"ffs, regime {reg}")
+        a.errorbar(x, y, yerr=np.where(np.isfinite(e), e, 0.0), fmt=_MARKERS[reg], label=f"ffs, regime {reg}")
+        for c, xv, yv in zip(sel, x, y):
+            a.annotate(str(c.run), (xv, yv), fontsize=5, xytext=(2, 2), textcoords="offset points")
         i, j = "xyz".index(key[0]), "xyz".index(key[1])
-        a.plot(x, [m[i, j] for m in est], _MARKERS[reg], mfc="none", color="gray", ms=6,
-               label="collisionless tau_v D + shear" if reg == "a" else None)
+        a.plot(x, [m[i, j] for m in est], _MARKERS[reg], mfc="none", color="gray", ms=5,
+               label=r"collisionless $\tau_v D$ + shear" if reg == "a" else None)
 
 
 def fig_core(plt, turb, figures, made):
@@ -106,11 +134,11 @@ def fig_core(plt, turb, figures, made):
     ax.flat[0].plot(*table3, "kx", label="paper (Table 3)")
     ax.flat[3].plot(*table4, "kx", label="paper (Table 4)")
     for k, key in enumerate(analysis.MOMENTS):
-        ax.flat[k].set_xlabel("tau_v / tau_f")
-        ax.flat[k].set_ylabel(LABEL[key] + " (core)")
-    ax.flat[0].legend(fontsize=6)
-    ax.flat[3].legend(fontsize=6)
-    fig.suptitle("Core (y/delta in [0.8, 1.2]) second moments", fontsize=9)
+        ax.flat[k].set_xlabel(TAU_RATIO)
+        ax.flat[k].set_ylabel(LABEL[key])
+    ax.flat[0].legend()
+    ax.flat[3].legend()
+    fig.suptitle(r"Core ($y/\delta \in [0.8, 1.2]$) second moments; bars: $\pm$1 s.e.")
     return _save(fig, figures, "core_moments.png", made)
 
 
@@ -135,31 +163,38 @@ def fig_distributions(plt, turb, figures, made):
             continue
         fig, ax = _fig(plt, 1, 3)
         _distribution_axes(ax, sel)
-        for k, name in enumerate(("v'_x", "v'_y", "v'_z")):
+        for k, name in enumerate("xyz"):
             _data_ylim(ax[0, k])
-            ax[0, k].set_xlabel(name)
-            ax[0, k].set_ylabel("pdf (core)")
-        ax[0, 0].legend(fontsize=7, title="dotted: Gaussian", title_fontsize=6)
-        fig.suptitle(f"Core velocity distributions, regime {reg} ({REGIME_TEXT[reg]})", fontsize=9)
+            ax[0, k].set_xlabel(f"$v'_{name}$ ($u_*$)")
+            ax[0, k].set_ylabel(f"$f(v'_{name})$ ($1/u_*$), core")
+        ax[0, 0].legend(title="dotted: Gaussian")
+        fig.suptitle(f"Core velocity distributions, regime {reg} ({REGIME_TEXT[reg]})")
         out[reg] = _save(fig, figures, f"distributions_{reg}.png", made)
     return out
 
 
 def fig_f(plt, F, turb, figures, made):
-    """F of eq. (4.1) against tau_v / tau_f, regimes a and c (figs. 19-20)."""
+    """F of eq. (4.1) against tau_v / tau_f, regimes a and c (figs. 19-20): points labelled by
+    run (not joined), on [0, 1], beside the bands of F that section 4 quotes."""
     if not F:
         return None
     tau_f = analysis.tau_f()
     fig, ax = _fig(plt, 1, 2)
     for k, reg in enumerate(("a", "c")):
+        a = ax[0, k]
+        lo, hi = F_BANDS[reg]
+        a.axhspan(lo, hi, color="0.85", lw=0, label=f"paper: {lo:g}-{hi:g}")
         runs = [r for r in F if r in REGIMES[reg]]
         x = [turb[r].config.tau_v / tau_f for r in runs]
-        for i, (comp, m) in enumerate(zip(("x", "y", "z"), ("o", "D", "s"))):
-            ax[0, k].plot(x, [F[r][i] for r in runs], "--" + m, label=f"F, {comp}")
-        ax[0, k].set_xlabel("tau_v / tau_f")
-        ax[0, k].set_ylabel("F (eq. 4.1)")
-        ax[0, k].set_title(f"regime {reg} (fig. {19 if reg == 'a' else 20})", fontsize=8)
-        ax[0, k].legend(fontsize=7)
+        for i, (comp, m) in enumerate(zip("xyz", ("o", "D", "s"))):
+            a.plot(x, [F[r][i] for r in runs], m, ls="none", label=f"$F_{comp}$")
+        for r, xv in zip(runs, x):
+            a.annotate(f"run {r}", (xv, max(F[r])), fontsize=5, xytext=(2, 3), textcoords="offset points")
+        a.set_ylim(0.0, 1.0)
+        a.set_xlabel(TAU_RATIO)
+        a.set_ylabel("$F$ (eq. 4.1)")
+        a.set_title(f"regime {reg} (fig. {19 if reg == 'a' else 20})")
+        a.legend()
     return _save(fig, figures, "f_factor.png", made)
 
 
@@ -169,32 +204,42 @@ def fig21(plt, dxx0, figures, made):
         return None
     St, y = analysis.fig21_points(dxx0)
     St2 = St ** 2
-    fig, ax = _fig(plt, 1, 1, 4.5, 3.5)
-    ax[0, 0].plot(St2, y, "o", label="ffs, D_xx = 0")
+    fig, ax = _fig(plt, 1, 1)
+    ax[0, 0].plot(St2, y, "o", label="ffs, $D_{xx} = 0$")
     s = np.linspace(0.0, max(1.0, float(np.nanmax(St2)) * 1.1), 50)
-    ax[0, 0].plot(s, analysis.fig21_law(np.sqrt(s)), "k--", lw=0.8, label="14 + 0.12 St^2 (fig. 22 law, D_xx = 0)")
-    ax[0, 0].plot(s, 0.5 * s, "k:", lw=0.8, label="St^2 / 2 (collisionless, homogeneous)")
+    ax[0, 0].plot(s, analysis.fig21_law(np.sqrt(s)), "k--", lw=0.8,
+                  label=r"$14 + 0.12\,St_\gamma^2$ (fig. 22 law, $D_{xx} = 0$)")
+    ax[0, 0].plot(s, 0.5 * s, "k:", lw=0.8, label=r"$St_\gamma^2 / 2$ (collisionless, homogeneous)")
     for r, xv, yv in zip(dxx0, St2, y):
-        ax[0, 0].annotate(str(r), (xv, yv), fontsize=6)
-    ax[0, 0].set_xlabel("St_gamma^2")
-    ax[0, 0].set_ylabel("T_xx / (tau_v D_yy)")
-    ax[0, 0].legend(fontsize=6)
+        ax[0, 0].annotate(f"run {r}", (xv, yv), fontsize=5, xytext=(2, 2), textcoords="offset points")
+    ax[0, 0].set_xlabel(r"$St_\gamma^2$")
+    ax[0, 0].set_ylabel(r"$T_{xx} / (\tau_v D_{yy})$")
+    ax[0, 0].legend()
     return _save(fig, figures, "fig21_dxx0.png", made)
 
 
 def fig22(plt, turb, figures, made):
-    """Measured core T_xx of regimes a and b against the fig. 22 law."""
+    """Measured core T_xx of regimes a and b (bars: one standard error; points labelled by run)
+    against the fig. 22 law, with the printed T_xx of Table 3 at the same law."""
     sel = {r: c for r, c in turb.items() if r in REGIMES["a"] + REGIMES["b"]}
     if not sel:
         return None
     law, meas = analysis.fig22_points(sel)
-    fig, ax = _fig(plt, 1, 1, 4.5, 3.5)
-    ax[0, 0].plot(law, meas, "o", label="ffs, runs " + ", ".join(map(str, sel)))
-    lim = [0.0, 1.1 * float(np.nanmax(np.array(law + meas + [1.0], dtype=float)))]
-    ax[0, 0].plot(lim, lim, "k--", lw=0.8, label="T_xx = tau_v D_xx + tau_v D_yy (14 + 0.12 St^2)")
-    ax[0, 0].set_xlabel("fig. 22 law")
-    ax[0, 0].set_ylabel("T_xx measured (core)")
-    ax[0, 0].legend(fontsize=6)
+    sem = [c.core_sem("xx") for c in sel.values()]
+    fig, ax = _fig(plt, 1, 1)
+    a = ax[0, 0]
+    a.errorbar(law, meas, yerr=np.where(np.isfinite(sem), sem, 0.0), fmt="o", label="ffs (core)")
+    printed = analysis.printed_core()[0][1]
+    rows = [r for r in sel if r <= len(printed)]
+    a.plot([law[list(sel).index(r)] for r in rows], [printed[r - 1] for r in rows], "kx", label="paper (Table 3)")
+    for r, xv, yv in zip(sel, law, meas):
+        a.annotate(f"run {r}", (xv, yv), fontsize=5, xytext=(2, 2), textcoords="offset points")
+    lim = [0.0, 1.1 * float(np.nanmax(np.array(list(law) + list(meas) + [1.0], dtype=float)))]
+    a.plot(lim, lim, "k--", lw=0.8, label="measured = law")
+    a.set_xlabel(r"$\tau_v D_{xx} + \tau_v D_{yy}(14 + 0.12\,St_\gamma^2)$ ($u_*^2$)")
+    a.set_ylabel(r"$T_{xx}$, core ($u_*^2$)")
+    a.set_title("fig. 22 law")
+    a.legend()
     return _save(fig, figures, "fig22_law.png", made)
 
 
@@ -203,33 +248,42 @@ def fig23(plt, turb, s5, figures, made):
     if not s5:
         return None
     tau_f = analysis.tau_f()
-    fig, ax = _fig(plt, 1, 1, 4.5, 3.5)
+    fig, ax = _fig(plt, 1, 1)
     x = [turb[r].config.tau_v / tau_f for r in s5]
     ax[0, 0].errorbar(x, [v["measured"] for v in s5.values()],
                       yerr=[v["measured_sem"] if np.isfinite(v["measured_sem"]) else 0 for v in s5.values()],
-                      fmt="o", label="ffs <v_y^2 + v_z^2> (core)")
+                      fmt="o", label=r"ffs $\langle v_y^2 + v_z^2\rangle$ (core)")
     ax[0, 0].plot(x, [v["predicted"] for v in s5.values()], "s", mfc="none",
-                  label="eq. (5.16) <v_r^2> + tau_v (D_yy + D_zz)")
+                  label=r"eq. (5.16) + $\tau_v (D_{yy} + D_{zz})$")
     ax[0, 0].plot(x, [v["collisional"] for v in s5.values()], "^", mfc="none", label="eq. (5.16) alone")
-    ax[0, 0].set_xlabel("tau_v / tau_f")
-    ax[0, 0].set_ylabel("<v_r^2>")
-    ax[0, 0].legend(fontsize=6)
+    for r, xv, v in zip(s5, x, s5.values()):
+        ax[0, 0].annotate(f"run {r}", (xv, v["measured"]), fontsize=5, xytext=(2, 2), textcoords="offset points")
+    ax[0, 0].set_xlabel(TAU_RATIO)
+    ax[0, 0].set_ylabel(r"$\langle v_r^2\rangle$ ($u_*^2$)")
+    ax[0, 0].legend()
     return _save(fig, figures, "fig23_radial_mean_square.png", made)
 
 
 def fig24(plt, turb, s5, figures, made):
-    """f(v_r) of runs 1 and 7 (or the first two) against eq. (5.16) and a 2-D Gaussian (fig. 24)."""
+    """f(v_r) of runs 1 and 7 (or the first two) against eq. (5.16) and a 2-D Gaussian (fig. 24),
+    in v_r / sqrt(T_xx) as ``ffs theory`` draws it (f scaled by T_xx, so that
+    2 pi int u f du = 1 still holds); the legend sits away from small v_r."""
     if not s5:
         return None
-    fig, ax = _fig(plt, 1, 1, 4.5, 3.5)
+    fig, ax = _fig(plt, 1, 1, width=PAGE / 2, aspect=0.8)
+    a = ax[0, 0]
     for r in [r for r in (1, 7) if r in s5] or list(s5)[:2]:
         e = s5[r]
         v, f, model, gauss = analysis.radial_curves(turb[r], e)
-        line, = ax[0, 0].semilogy(v, f, label=f"ffs run {r}")
-        ax[0, 0].semilogy(v, model, "-.", color=line.get_color(), lw=0.8, label=f"eq. (5.16), eps = {e['eps']:.3f}")
-        ax[0, 0].semilogy(v, gauss, ":", color=line.get_color(), lw=0.8, label="2-D Gaussian, same <v_r^2>")
-    _data_ylim(ax[0, 0])
-    ax[0, 0].set_xlabel("v_r")
-    ax[0, 0].set_ylabel("f(v_r) (2 pi int v f dv = 1)")
-    ax[0, 0].legend(fontsize=6)
+        T = e["T_xx"]
+        u = np.asarray(v) / np.sqrt(T)
+        line, = a.semilogy(u, np.asarray(f) * T, label=f"ffs run {r}")
+        a.semilogy(u, np.asarray(model) * T, "-.", color=line.get_color(), lw=0.8,
+                   label=rf"eq. (5.16), $\epsilon = {e['eps']:.3f}$")
+        a.semilogy(u, np.asarray(gauss) * T, ":", color=line.get_color(), lw=0.8,
+                   label=r"2-D Gaussian, same $\langle v_r^2\rangle$")
+    _data_ylim(a)
+    a.set_xlabel(r"$v_r / \sqrt{T_{xx}}$")
+    a.set_ylabel(r"$T_{xx} f(v_r)$  ($2\pi\int v_r f\,dv_r = 1$)")
+    a.legend(loc="upper right")
     return _save(fig, figures, "fig24_radial_pdf.png", made)

@@ -253,6 +253,7 @@ def _draw(turb, lam, dxx0, figures):
 
     made = []
     F, s5 = analysis.f_factors(turb, lam), analysis.section5_rows(turb)
+    figs.use_style(plt)
     try:
         paths = {"profiles": figs.fig_profiles(plt, turb, figures, made),
                  "core": figs.fig_core(plt, turb, figures, made),
