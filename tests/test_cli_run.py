@@ -1,5 +1,6 @@
 """`ffs run`: writes netCDF + summary JSON; a bad configuration writes nothing."""
 import json
+import os
 
 from ffs.cli import main
 
@@ -35,7 +36,8 @@ def test_run_writes_result_and_summary(tmp_path):
     assert main(["run", str(tmp_path / "case.toml"), "--out", str(out), "--no-progress"]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["case.nc", "case.summary.json"]
     res = particles.SimulationResult.from_netcdf(out / "case.nc")
-    assert json.loads((out / "case.summary.json").read_text()) == res.summary()
+    assert json.loads((out / "case.summary.json").read_text()) == {**res.summary(), "case": str(tmp_path / "case.toml")}
+    assert res.metadata["case"] == str(tmp_path / "case.toml")           # every path writes its case
     assert res.config == particles.SimulationConfig.from_toml(CONFIG)
 
 
@@ -53,7 +55,7 @@ def test_run_ensembles(tmp_path):
 def test_bad_config_names_the_key_and_writes_nothing(tmp_path, capsys):
     (tmp_path / "bad.toml").write_text(CONFIG.replace("tau_v = 2.0", "tau_v = -2.0"))
     out = tmp_path / "out"
-    assert main(["run", str(tmp_path / "bad.toml"), "--out", str(out)]) == 2
+    assert main(["run", str(tmp_path / "bad.toml"), "--out", str(out)]) == 3   # bad input
     assert "[fluid] tau_v: must be > 0" in capsys.readouterr().err
     assert not out.exists()
 
@@ -98,3 +100,51 @@ def test_run_and_sweep_share_one_finished_rule(tmp_path, capsys, monkeypatch):
     for p in paths:                                          # stamped with the hash of this version
         cfg = particles.SimulationResult.from_netcdf(p).config
         assert runner.stored_hash(p) == runner.config_hash(cfg)
+
+
+def test_exit_codes_and_one_line_errors(tmp_path, capsys):
+    """0 ok, 2 usage (argparse), 3 bad input (configuration, result file), 1 output not written;
+    one line on stderr each, the traceback only with --debug."""
+    import pytest
+
+    (tmp_path / "README.md").write_text("# not a result file\n")
+    assert main(["report", str(tmp_path / "README.md"), "--out", str(tmp_path / "rep")]) == 3
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not a readable ffs result file" in err
+    assert main(["run", str(tmp_path / "missing.toml")]) == 3
+    assert capsys.readouterr().err.count("\n") == 1
+    assert main(["theory", "--out", "/proc/nope"]) == 1
+    assert capsys.readouterr().err.count("\n") == 1
+    assert main(["--debug", "report", str(tmp_path / "README.md"), "--out", str(tmp_path / "rep")]) == 3
+    assert "Traceback" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as stop:
+        main(["run"])
+    assert stop.value.code == 2
+
+
+def test_run_output_is_reportable_with_json_and_set(tmp_path, capsys):
+    """ffs run table1:13 --set ... writes a file with its case; ffs report finds run 13 and flags
+    n = 30 as not comparable; --json prints the summary on stdout; a truncated file is refused in
+    one line; the folder of ``--ensembles 3`` (members and their mean file) is reported."""
+    out = tmp_path / "r13"
+    sets = ["--set", "n=30", "--set", "warmup=20", "--set", "sample=30", "--no-progress"]
+    assert main(["run", "default", "--out", str(out), "--json", "--processes", "2"] + sets) == 0
+    io = capsys.readouterr()
+    assert "--processes 2 has no effect" in io.err
+    data = json.loads(io.out)
+    (path,) = [p for p in data["files"] if p.endswith(".nc")]
+    assert data["summaries"][path]["case"] == "table1:13" and data["summaries"][path]["particle_steps"] == 30 * 50
+    assert main(["report", str(out), "--out", str(tmp_path / "rep")]) == 0
+    text = (tmp_path / "rep" / "report.md").read_text()
+    assert "No turbulent Table-1 run" not in text
+    assert "table1:13: n = 30, warmup = 20, sample = 30: not comparable with Table 1" in text
+    assert "| 13 | 419 / " in text and "(not comparable)" in text
+    with open(path, "rb") as fh:
+        (tmp_path / "cut.nc").write_bytes(fh.read(400))
+    assert main(["report", str(tmp_path / "cut.nc"), "--out", str(tmp_path / "rep2")]) == 3
+    assert "truncated" in capsys.readouterr().err
+    ens = tmp_path / "e3"
+    assert main(["run", "table1:13", "--out", str(ens), "--ensembles", "3"] + sets) == 0
+    assert main(["report", str(ens), "--out", str(tmp_path / "rep3")]) == 0
+    assert "| table1:13 | 30 | 2.682 | 1018.5 | 20 | 30 | 1.0 | 3 |" in (tmp_path / "rep3" / "report.md").read_text()
+    assert not [p for p in os.listdir(tmp_path / "rep3") if p.endswith(".tmp")]

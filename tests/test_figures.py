@@ -24,7 +24,7 @@ def drawn(tmp_path_factory):
     dxx0 = analysis.by_variant(cases, "dxx0")
     F, s5 = analysis.f_factors(turb, lam), analysis.section5_rows(turb)
     figs.use_style(plt)
-    matplotlib.rcParams["savefig.dpi"] = 300
+    matplotlib.rcParams["savefig.dpi"] = 50    # the objects are checked, not the pixels
     made, result = [], {}
     calls = {"profiles": lambda: figs.fig_profiles(plt, turb, out, made),
              "core": lambda: figs.fig_core(plt, turb, out, made),
@@ -60,12 +60,12 @@ def test_every_label_is_math_text_with_units(drawn):
 
 def test_style_sizes_a_column_and_a_page(drawn):
     figures = drawn[0]
-    assert matplotlib.rcParams["savefig.dpi"] == 300
+    assert matplotlib.rc_params_from_file(figs.STYLE, use_default_template=False)["savefig.dpi"] == 300
     w, _ = figures["fig21"][0].get_size_inches()
     assert w == pytest.approx(figs.COLUMN)
     assert figures["core"][0].get_size_inches()[0] == pytest.approx(figs.PAGE)
     w24 = figures["fig24"][0].get_size_inches()[0]
-    assert w24 * 300 > 1000                                  # 1050 px wide at 300 dpi
+    assert w24 * 300 > 1000                                  # 1050 px wide at the style's 300 dpi
 
 
 def test_profiles_have_ensemble_bands(drawn):
