@@ -196,10 +196,10 @@ def test_report_tables_hold_the_results(tiny_results):
         pw = _summary(out / "runs" / f"table1_{run}_seed{run}.nc")["collision_times"]["particle_wall"]
         row = next(ln for ln in text.splitlines() if ln.startswith(f"| {run} | {t1['tau_c_pp'][run - 1]:.4g} /"))
         if pw is None:
-            assert f"{t1['tau_c_pw'][run - 1]:.4g} / — (—)" in row
+            assert f"{t1['tau_c_pw'][run - 1]:.4g} / — (not comparable)" in row   # n = 60: not Table 1's run
         else:
             seen += 1
-            assert f"{t1['tau_c_pw'][run - 1]:.4g} / {pw:.4g} ({pw / t1['tau_c_pw'][run - 1] - 1:+.0%})" in row
+            assert f"{t1['tau_c_pw'][run - 1]:.4g} / {pw:.4g} (not comparable)" in row
     assert seen >= 1
     # Table 4: printed values beside ours
     t4 = theory.load_table("table4")

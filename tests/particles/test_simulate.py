@@ -262,3 +262,32 @@ def test_default_progress_bar_waits_before_showing(monkeypatch):
         bar.close()
     monkeypatch.setattr(sim.sys.stderr, "isatty", lambda: False, raising=False)
     assert sim.progress_bar(10, None, "x") is None      # not a terminal: none
+
+
+def test_equilibration_test_flags_a_relaxing_run_and_not_a_stationary_one():
+    """Collisionless OU particles without shear started from their exact stationary Gaussian
+    N(0, tau_v D) are stationary: the halves agree (|z| <= k). Started instead with no
+    fluctuation (D = 0 during an initial state drawn by another config) they relax as
+    T(t) = tau_v D (1 - exp(-2 t / tau_v)) (eq. 2.8 with a cold start), and sampled over the
+    relaxation the run is flagged, with an EquilibrationWarning."""
+    import warnings
+
+    from ffs.particles import SimulationConfig, simulate
+    from ffs.particles.simulate import EquilibrationWarning
+
+    base = dict(lx=20.0, ly=20.0, lz=20.0, y_boundary="periodic", n=200, diameter=1.0, collisions=False,
+                tau_v=1.0, D={"xx": 1.0, "yy": 0.5, "zz": 0.5}, dt=0.05, warmup=0.0, seed=4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", EquilibrationWarning)
+        s = simulate(SimulationConfig(**base, sample=20.0), progress=False).summary()
+    assert s["equilibrated"] and s["equilibration"]["max_abs_z"] <= s["equilibration"]["k"] == 4.0
+    cold = simulate(SimulationConfig(**{**base, "D": {"xx": 1e-12, "yy": 1e-12, "zz": 1e-12}}, sample=1.0),
+                    progress=False).final_state
+    with pytest.warns(EquilibrationWarning, match="not in the steady state"):   # 2 tau_v, 20 snapshots
+        r = simulate(SimulationConfig(**{**base, "dt": 0.01}, sample=2.0, sample_every=10), progress=False,
+                     initial_state=cold)
+    eq = r.summary()["equilibration"]
+    assert not r.summary()["equilibrated"] and eq["max_abs_z"] > 4.0
+    # the time series shows the relaxation: T_xx of the last block above the first by many sigma
+    T = r.profiles["core_moment_xx"].values
+    assert T[-1] > 3 * T[0]
