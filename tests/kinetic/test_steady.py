@@ -117,3 +117,12 @@ def test_bad_input_names_the_argument(kwargs, name):
     args.update(kwargs)
     with pytest.raises(ValueError, match=name):
         solve_steady(**args)
+
+
+def test_solution_repr_is_one_short_line():
+    from ffs import kinetic
+
+    sol = kinetic.solve_steady(2.0, [[0.5]])
+    text = repr(sol)
+    assert "\n" not in text and len(text) < 120 and text.startswith("KineticSolution(dim=1, steady")
+    assert f"mass={sol.mass():.6g}" in text

@@ -31,7 +31,7 @@ def probe_matrix(basis, vmesh, v):
     return coo_matrix((vals, (rows, cols)), shape=(v.shape[1], basis.N)).tocsr()
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class KineticSolution:
     """The density f_h(v) at one time, on its :class:`ffs.kinetic.mesh.VelocityMesh`.
 
@@ -61,6 +61,11 @@ class KineticSolution:
     @property
     def dim(self):
         return self.vmesh.dim
+
+    def __repr__(self):
+        """One line: dimension, time, unknowns, mass (not the arrays)."""
+        t = "steady" if not np.isfinite(self.time) else f"t={self.time:.4g}"
+        return f"KineticSolution(dim={self.dim}, {t}, dofs={self.dofs.size}, mass={self.mass():.6g})"
 
     def _integrate(self, functional, **extra):
         return float(functional.assemble(self.basis, f=self.basis.interpolate(self.dofs), **extra))
