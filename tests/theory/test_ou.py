@@ -47,3 +47,15 @@ def test_long_time_limits_and_small_step():
 def test_shear_needs_two_components():
     with pytest.raises(ValueError, match="shear_rate"):
         theory.ou_covariance(1.0, 1.0, [[1.0]], None, 0.1)
+
+
+def test_the_solver_order_given_to_a_closed_form_is_refused():
+    """ou_covariance(t, tau_v, D, S0) called as solve_transient(tau_v, D, S0, times): D lands on
+    tau_v and is refused by name; keyword calls give the same numbers in any order."""
+    D, S0 = np.array([[0.5]]), np.array([[0.2]])
+    with pytest.raises(ValueError, match="tau_v must be one number"):
+        theory.ou_covariance(2.0, D, S0, [1.0])
+    a = theory.ou_covariance(1.0, 2.0, D, S0)
+    b = theory.ou_covariance(initial_covariance=S0, D=D, tau_v=2.0, t=1.0)
+    # exact: S0 e^{-2t/tau} + tau D (1 - e^{-2t/tau})
+    assert float(a[0, 0]) == float(b[0, 0]) == pytest.approx(0.2 * np.exp(-1) + 1.0 * (1 - np.exp(-1)), rel=1e-14)

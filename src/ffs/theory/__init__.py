@@ -2,6 +2,16 @@
 
 Plain NumPy/SciPy; imports nothing else of the project. Wall units throughout
 (length nu/u*, time nu/u*^2, velocity u*) unless a function says otherwise.
+
+Argument order, the same in ffs.theory and ffs.kinetic: the physical parameters always come in
+the order tau_v, D (or T, T_xx), the initial state (initial_mean, initial_covariance),
+shear_rate, and a density is always ``number_density`` (particles per unit volume). A closed
+form evaluated at points takes the points first (``gaussian_pdf(v, T)``,
+``radial_pdf(v_r, T_xx, eps)``, ``ou_covariance(t, tau_v, D, initial_covariance, shear_rate)``);
+a solver takes its output grid after the initial state
+(``kinetic.solve_transient(tau_v, D, initial_covariance, times, shear_rate)``). Every argument
+has the same name in both, so keyword calls never depend on the order; a matrix where tau_v
+belongs (the solver order given to a closed form) is refused with a message.
 """
 from .gaussian import gaussian_pdf, temperature
 from .ou import ou_covariance, ou_mean, ou_step_covariance, propagator, shear_temperature

@@ -56,11 +56,23 @@ def ou_mean(t, tau_v, initial_mean, shear_rate=0.0):
     >>> ou_mean(1.0, 1.0, [1.0])
     array([0.36787944])
     """
+    _scalar_tau(tau_v, "ou_mean")
     m0 = finite(initial_mean, "initial_mean")
     if m0.ndim != 1 or m0.size not in (1, 2, 3):
         raise ValueError(f"initial_mean must have shape (n,), n = 1, 2, 3, got {m0.shape}")
     P = propagator(t, tau_v, m0.size, shear_rate)
     return P @ m0
+
+
+def _scalar_tau(tau_v, name):
+    """tau_v of the OU closed forms: one positive number. A matrix here is D passed in the
+    solver order of kinetic.solve_transient(tau_v, D, initial_covariance, times)."""
+    a = np.asarray(tau_v, dtype=float)
+    if a.ndim != 0:
+        raise ValueError(f"{name}(t, tau_v, D, ...): tau_v must be one number, got an array of shape {a.shape}; "
+                         "the closed forms take the time first (kinetic.solve_transient takes it after the "
+                         "initial covariance, see ffs.theory notes)")
+    return float(positive(a, "tau_v"))
 
 
 def ou_covariance(t, tau_v, D, initial_covariance=None, shear_rate=0.0):
@@ -96,7 +108,7 @@ def ou_covariance(t, tau_v, D, initial_covariance=None, shear_rate=0.0):
     >>> float(ou_covariance(1e9, 2.0, [[0.5]])[0, 0])  # tau_v D
     1.0
     """
-    tau = float(positive(tau_v, "tau_v"))
+    tau = _scalar_tau(tau_v, "ou_covariance")
     D = symmetric_matrix(D, "D", semidefinite=True)
     n = D.shape[0]
     S0 = np.zeros((n, n)) if initial_covariance is None else symmetric_matrix(
