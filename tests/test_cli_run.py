@@ -125,7 +125,7 @@ def test_exit_codes_and_one_line_errors(tmp_path, capsys):
 def test_run_output_is_reportable_with_json_and_set(tmp_path, capsys):
     """ffs run table1:13 --set ... writes a file with its case; ffs report finds run 13 and flags
     n = 30 as not comparable; --json prints the summary on stdout; a truncated file is refused in
-    one line; the folder of ``--ensembles 3`` (members and their mean file) is reported."""
+    one line; the folder of ``--ensembles 2`` (members and their mean file) is reported."""
     out = tmp_path / "r13"
     sets = ["--set", "n=30", "--set", "warmup=20", "--set", "sample=30", "--no-progress"]
     assert main(["run", "default", "--out", str(out), "--json", "--processes", "2"] + sets) == 0
@@ -143,8 +143,9 @@ def test_run_output_is_reportable_with_json_and_set(tmp_path, capsys):
         (tmp_path / "cut.nc").write_bytes(fh.read(400))
     assert main(["report", str(tmp_path / "cut.nc"), "--out", str(tmp_path / "rep2")]) == 3
     assert "truncated" in capsys.readouterr().err
-    ens = tmp_path / "e3"
-    assert main(["run", "table1:13", "--out", str(ens), "--ensembles", "3"] + sets) == 0
+    ens = tmp_path / "e2"
+    assert main(["run", "table1:13", "--out", str(ens), "--ensembles", "2"] + sets) == 0
+    assert any(p.endswith("_ensemble.nc") for p in os.listdir(ens))
     assert main(["report", str(ens), "--out", str(tmp_path / "rep3")]) == 0
-    assert "| table1:13 | 30 | 2.682 | 1018.5 | 20 | 30 | 1.0 | 3 |" in (tmp_path / "rep3" / "report.md").read_text()
+    assert "| table1:13 | 30 | 2.682 | 1018.5 | 20 | 30 | 1.0 | 2 |" in (tmp_path / "rep3" / "report.md").read_text()
     assert not [p for p in os.listdir(tmp_path / "rep3") if p.endswith(".tmp")]

@@ -17,8 +17,9 @@ from ffs import analysis, figures as figs, sweep, theory  # noqa: E402
 @pytest.fixture(scope="module")
 def drawn(tmp_path_factory):
     out = tmp_path_factory.mktemp("figs")
-    cases = ["table1:1", "table1:1:laminar", "table1:1:dxx0", "table1:7"]
-    paths = sweep.run_sweep(cases, out / "runs", ensembles=2, progress=False, n=40, warmup=20.0, sample=30.0)
+    tiny = dict(progress=False, n=40, warmup=20.0, sample=30.0)
+    paths = sweep.run_sweep(["table1:1"], out / "runs", ensembles=2, **tiny)      # two members: bands
+    paths += sweep.run_sweep(["table1:1:laminar", "table1:1:dxx0", "table1:7"], out / "runs", **tiny)
     cases = analysis.load_cases(paths)
     turb, lam = analysis.by_variant(cases, "turbulent"), analysis.by_variant(cases, "laminar")
     dxx0 = analysis.by_variant(cases, "dxx0")

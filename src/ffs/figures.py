@@ -49,8 +49,7 @@ def _fig(plt, nrows, ncols, width=None, aspect=0.75):
 def _save(fig, figures, name, made):
     """Save as PNG; the figure stays open (for inspection) until the caller closes it."""
     path = os.path.join(figures, name)
-    fig.tight_layout()
-    fig.savefig(path)
+    fig.savefig(path)   # laid out by the style's constrained layout
     made.append(path)
     return path
 

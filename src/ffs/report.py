@@ -187,8 +187,21 @@ _DIFFER = """\
 - **The collision rate needs molecular chaos.** eqs. (5.13)-(5.15) assume uncorrelated
   positions; with no cross-stream forcing at all they fail (docs/examples/section5_vs_simulation.py,
   notes), but the channel's D_yy, D_zz mix the particles sideways many diameters per collision
-  time, and the measured collision times agree with Table 1's in regimes a and c.
+  time{agreement}.
 """
+#: A particle-particle collision time within this fraction of Table 1's counts as agreeing.
+_AGREE = 0.25
+
+
+def _collision_agreement(turb):
+    """The clause on the collision times of regimes a and c, only where the numbers support it:
+    every comparable run of both regimes within _AGREE of Table 1."""
+    ranges = analysis.difference_ranges(turb, {}, {}, {})["collision_times"]
+    diffs = [v for reg in ("a", "c") for v in ranges.get(reg, ((), (), ()))[1] if np.isfinite(v)]
+    if not diffs or not all(ranges.get(reg, ((),))[0] for reg in ("a", "c")) or max(map(abs, diffs)) > _AGREE:
+        return ""
+    return (f", and the measured particle-particle collision times of regimes a and c agree with Table 1's "
+            f"({_span(diffs)})")
 
 
 def _span(x):
@@ -332,7 +345,7 @@ def _table_sections(cases, turb, F, dxx0, s5, nc=frozenset(), nc_names=frozenset
     keep = lambda d: {r: v for r, v in d.items() if r not in nc}  # noqa: E731 - comparable runs only
     md.append(_summary_lines(keep(turb), keep(F), {r: c for r, c in dxx0.items() if c.case not in nc_names},
                              keep(s5)) or "Nothing to compare.\n")
-    md.append("\n" + _DIFFER)
+    md.append("\n" + _DIFFER.format(agreement=_collision_agreement(keep(turb))))
     return md
 
 
