@@ -188,7 +188,7 @@ def fig_f(plt, F, turb, figures, made):
         for i, (comp, m) in enumerate(zip("xyz", ("o", "D", "s"))):
             a.plot(x, [F[r][i] for r in runs], m, ls="none", label=f"$F_{comp}$")
         for r, xv in zip(runs, x):
-            a.annotate(f"run {r}", (xv, max(F[r])), fontsize=5, xytext=(2, 3), textcoords="offset points")
+            a.annotate(f"run {r}", (xv, min(max(F[r]), 1.0)), fontsize=5, xytext=(3, -7), textcoords="offset points")
         a.set_ylim(0.0, 1.0)
         a.set_xlabel(TAU_RATIO)
         a.set_ylabel("$F$ (eq. 4.1)")
