@@ -144,7 +144,8 @@ def test_files_follow_cf_and_carry_numeric_run_attributes(result, tmp_path):
             if group is None:
                 assert g["y"].getncattr("bounds") == "y_bounds" and g["time"].getncattr("bounds") == "time_bounds"
                 np.testing.assert_array_equal(g["y_bounds"][:, 1], g["y_edge"][1:])
-                assert g.getncattr("seed") == cfg.seed and g.getncattr("n_particles") == cfg.n_particles
+                seeds = [9] if path == files[0] else [9, 10]                 # the ensemble: one per member
+                assert list(np.atleast_1d(g.getncattr("seed"))) == seeds and g.getncattr("n_particles") == cfg.n_particles
                 for key, val in (("tau_v", cfg.tau_v), ("diameter", cfg.diameter), ("volume_fraction", cfg.phi)):
                     assert isinstance(g.getncattr(key), (float, np.floating)) and g.getncattr(key) == val
     with netCDF4.Dataset(ens) as root:

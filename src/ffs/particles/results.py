@@ -216,7 +216,9 @@ class EnsembleResult:
         metadata = {"ffs_version": package_version("ffs"), "seeds": [r.config.seed for r in self.results],
                     "member_ffs_versions": [r.metadata.get("ffs_version") for r in self.results],
                     "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
-        mean.attrs = {**_cf.run_attrs(cfg, self.results[0].metadata.get("case")), "n_members": np.int64(self.n_ensembles),
+        run = _cf.run_attrs(cfg, self.results[0].metadata.get("case"))
+        run["seed"] = np.array([r.config.seed for r in self.results], dtype=np.int64)   # one per member
+        mean.attrs = {**run, "n_members": np.int64(self.n_ensembles),
                       "format": "ffs.EnsembleResult/1", "summary_json": json.dumps(self.summary(), allow_nan=False),
                       "config_toml": self.results[0].config.to_toml(), "metadata_json": json.dumps(metadata)}
 
