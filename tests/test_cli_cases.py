@@ -43,3 +43,10 @@ def test_explanations_only_where_sign_and_size_fit():
     assert report._excess_note([-0.13]) == ""
     assert report._excess_note([0.05, 0.30]) == ""
     assert "excess in the channel" in report._excess_note([0.20, 0.35])
+
+
+def test_unequilibrated_runs_are_marked():
+    bad = {"table1:13": [(13, 22.8, "core_moment_xx")]}
+    line = report._flag_lines({}, bad)
+    assert line.startswith("- table1:13: not equilibrated (seed 13 (|z| = 23, core_moment_xx))")
+    assert report._equilibrated_cell("table1:13", bad).startswith("**no**") and report._equilibrated_cell("x", bad) == "yes"
