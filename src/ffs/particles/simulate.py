@@ -158,7 +158,7 @@ def simulate(cfg: SimulationConfig, progress=None, initial_state=None) -> Simula
     summary = _summary(cfg, out.core, out.hist, out.counts, n_samp, min_gap, wall, steps.seconds,
                        n * (n_warm + n_samp), out.snapshots)
     series = out.series.to_dataset(out.block_edges)
-    summary["equilibration"] = equilibration_test(series)
+    summary["equilibration"] = equilibration_test(series, tau_v=cfg.tau_v)
     summary["equilibrated"] = summary["equilibration"]["equilibrated"]
     if not summary["equilibrated"]:
         eq = summary["equilibration"]
@@ -185,12 +185,20 @@ def _detrended(x):
     return x - x.mean() - t * (np.dot(t, x) / np.dot(t, t))
 
 
-def _half_z(x, lags=2):
+def _model_factor(h, a):
+    """Variance factor 1 + 2 sum_{l<h} (1 - l/h) a^l of the mean of h block means whose lag-l
+    correlation is a^l (a = exp(-block / tau_c))."""
+    lag = np.arange(1, h)
+    return 1.0 + 2.0 * float(np.sum((1.0 - lag / h) * a ** lag))
+
+
+def _half_z(x, lags=2, corr=0.0):
     """z of the second half's mean against the first's: (m2 - m1) / sqrt(se1^2 + se2^2). The
     standard errors come from the block values' residuals about a line fitted in each half
-    (so that a drift does not count as noise), times the Bartlett factor
+    (so that a drift does not count as noise), times the larger of the Bartlett factor
     1 + 2 sum_l (1 - l / (lags + 1)) r_l of their autocorrelations r_l, l <= ``lags`` (each
-    clipped to >= 0). None for fewer than eight finite blocks."""
+    clipped to >= 0), and the factor of the model correlation corr^l (:func:`_model_factor`).
+    None for fewer than eight finite blocks."""
     x = np.asarray(x, dtype=float)
     x = x[np.isfinite(x)]
     h = x.size // 2
@@ -206,16 +214,22 @@ def _half_z(x, lags=2):
     for lag in range(1, lags + 1):
         r = float(np.sum(ra[lag:] * ra[:-lag]) + np.sum(rb[lag:] * rb[:-lag])) / ss
         factor += 2.0 * (1.0 - lag / (lags + 1)) * max(r, 0.0)
-    var_half = ss / (2 * h - 4) / h * factor
+    var_half = ss / (2 * h - 4) / h * max(factor, _model_factor(h, corr))
     return diff / math.sqrt(2.0 * var_half)
 
 
-def equilibration_test(series, k=EQUILIBRATION_K):
+def equilibration_test(series, k=EQUILIBRATION_K, tau_v=None):
     """The two halves of the sampling period compared, per observable of EQUILIBRATION_SERIES
     (the core T_xx, T_yy, T_zz, T_xy): {"z": {name: z}, "max_abs_z", "worst", "k", "blocks",
-    "equilibrated"} (max |z| <= k; True when the series are too short to test)."""
+    "equilibrated"} (max |z| <= k; True when the series are too short to test). With ``tau_v``
+    the block means are taken to be correlated at least as exp(-2 t / tau_v), the decay of the
+    second moments of eq. (2.5) without collisions."""
     vals = {name: series[name].values for name in EQUILIBRATION_SERIES}
-    z = {name: _half_z(v) for name, v in vals.items()}
+    a = 0.0
+    if tau_v:
+        block = float(np.mean(np.diff(series["time"].values))) if series.sizes["time"] > 1 else 0.0
+        a = math.exp(-2.0 * block / tau_v)
+    z = {name: _half_z(v, corr=a) for name, v in vals.items()}
     finite = {name: abs(v) for name, v in z.items() if v is not None and not math.isnan(v)}
     worst = max(finite, key=finite.get) if finite else None
     zmax = finite[worst] if worst else 0.0
