@@ -63,15 +63,16 @@ def _md_table(head, rows):
 
 
 # ---------------------------------------------------------------------------- tables
-def _equilibrated_cell(case, bad):
+def _equilibrated_cell(case, bad, results=()):
     if case not in bad:
-        return "yes"
+        tested = [r.summary().get("equilibration", {}).get("worst") is not None for r in results]
+        return "yes" if all(tested) else "not tested (fewer than 8 time blocks)"
     return "**no**: " + ", ".join(f"seed {seed} (|z| = {_g(z, '.2g')}, {name})" for seed, z, name in bad[case])
 
 
 def _runs_table(cases, bad):
     rows = [[case, cfg.n_particles, f"{cfg.diameter:.4g}", f"{cfg.tau_v:g}", f"{cfg.warmup:g}", f"{cfg.sample:g}",
-             cfg.dt, members, f"{wall:.0f}", _g(rate, ".3g"), _equilibrated_cell(case, bad)]
+             cfg.dt, members, f"{wall:.0f}", _g(rate, ".3g"), _equilibrated_cell(case, bad, cases[case].results)]
             for case, cfg, members, wall, rate in analysis.runs_rows(cases)]
     return _md_table(["case", "N", "d", "tau_v", "warm-up", "sampling", "dt", "members", "wall s",
                       "particle-steps/s", "equilibrated"], rows)
