@@ -24,8 +24,8 @@ def drawn(tmp_path_factory):
     turb, lam = analysis.by_variant(cases, "turbulent"), analysis.by_variant(cases, "laminar")
     dxx0 = analysis.by_variant(cases, "dxx0")
     F, s5 = analysis.f_factors(turb, lam), analysis.section5_rows(turb)
-    figs.use_style(plt)
-    matplotlib.rcParams["savefig.dpi"] = 50    # the objects are checked, not the pixels
+    style = plt.style.context([figs.STYLE, {"savefig.dpi": 50}])   # the objects are checked, not the pixels
+    style.__enter__()
     made, result = [], {}
     calls = {"profiles": lambda: figs.fig_profiles(plt, turb, out, made),
              "core": lambda: figs.fig_core(plt, turb, out, made),
@@ -41,6 +41,7 @@ def drawn(tmp_path_factory):
         result[name] = [plt.figure(n) for n in sorted(set(plt.get_fignums()) - before)]
     yield result, turb, F, s5
     plt.close("all")
+    style.__exit__(None, None, None)
 
 
 def _labels(fig):

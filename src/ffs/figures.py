@@ -35,7 +35,8 @@ F_BANDS = {"a": (0.3, 0.8), "c": (0.1, 0.25)}
 
 
 def use_style(plt):
-    """Apply the package style (STYLE) to pyplot."""
+    """Apply the package style (STYLE) to pyplot for the rest of the session (``ffs report``
+    uses ``plt.style.context(STYLE)`` instead, which restores the settings after)."""
     plt.style.use(STYLE)
 
 

@@ -267,9 +267,14 @@ def _draw(turb, lam, dxx0, figures):
 
     made = []
     F, s5 = analysis.f_factors(turb, lam), analysis.section5_rows(turb)
-    figs.use_style(plt)
+    with plt.style.context(figs.STYLE):   # the package style, for these figures only
+        paths = _draw_all(plt, turb, F, dxx0, s5, figures, made)
+    return paths, F, s5
+
+
+def _draw_all(plt, turb, F, dxx0, s5, figures, made):
     try:
-        paths = {"profiles": figs.fig_profiles(plt, turb, figures, made),
+        return {"profiles": figs.fig_profiles(plt, turb, figures, made),
                  "core": figs.fig_core(plt, turb, figures, made),
                  "distributions": figs.fig_distributions(plt, turb, figures, made),
                  "f": figs.fig_f(plt, F, turb, figures, made),
@@ -279,7 +284,6 @@ def _draw(turb, lam, dxx0, figures):
                  "fig24": figs.fig24(plt, turb, s5, figures, made)}
     finally:
         plt.close("all")
-    return paths, F, s5
 
 
 def _intro(title, note, cases, modified, bad):
