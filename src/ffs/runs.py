@@ -1,6 +1,6 @@
 """``ffs run``: one configuration, or an ensemble of members, through the particles runner.
 
-A configuration is a TOML file, ``default`` (the packaged example, run 13 of Table 1) or a
+A configuration is a TOML file, ``default`` (an alias of ``table1:13``) or a
 Table-1 case (``table1:13``, ``table1:13:laminar``; :mod:`ffs.cases`). Member k goes to
 ``<out>/<stem>_member<k>.nc`` (k = 0 for a single run), with the seed drawn from (the
 configuration's seed, the case name, k) (:func:`ffs.particles.runner.member_seed`); with
@@ -17,19 +17,19 @@ from ffs import particles
 from ffs.particles import runner
 from ffs.particles.results import write_json
 
-from .cases import case_config, case_stem
+from .cases import apply_overrides, canonical_case, case_config, case_stem
 from .sweep import case_name
 
 __all__ = ["resolve_config", "run_config"]
 
 
-def resolve_config(name):
-    """(SimulationConfig, file stem) of a TOML path, ``default`` or a ``table1:N[:variant]`` case."""
-    if name.startswith("table1:"):
-        return case_config(name), case_stem(name)
-    if name == "default":
-        return particles.SimulationConfig.from_toml(particles.default_config_path()), "default"
-    return particles.SimulationConfig.from_toml(name), os.path.splitext(os.path.basename(name))[0]
+def resolve_config(name, **overrides):
+    """(SimulationConfig, file stem) of a TOML path, ``default`` (= ``table1:13``) or a
+    ``table1:N[:variant]`` case, with ``--set`` overrides (:func:`ffs.cases.apply_overrides`)."""
+    if name.startswith("table1:") or name == "default":
+        return case_config(name, **overrides), case_stem(name)
+    cfg = apply_overrides(particles.SimulationConfig.from_toml(name), **overrides)
+    return cfg, os.path.splitext(os.path.basename(name))[0]
 
 
 def _report(outcome, echo):
@@ -42,7 +42,7 @@ def _report(outcome, echo):
 
 
 def run_config(config, out_dir, ensembles=1, workers=0, seed=None, force=False, progress=None, echo=print,
-               scheduler=None, processes=None):
+               scheduler=None, processes=None, overrides=None):
     """Run a configuration (or an ensemble of it) into ``out_dir``; returns the files written or kept.
 
     Parameters
@@ -68,19 +68,21 @@ def run_config(config, out_dir, ensembles=1, workers=0, seed=None, force=False, 
         Address of a running Dask scheduler to submit to.
     processes : int, optional
         The older form of ``workers`` (1: in this process).
+    overrides : dict, optional
+        Configuration fields to change (``--set``; :func:`ffs.cases.apply_overrides`).
 
     Returns
     -------
     list of str
     """
-    cfg, stem = resolve_config(config)  # a bad file stops here, before any output
+    cfg, stem = resolve_config(config, **(overrides or {}))  # a bad file stops here, before any output
     if seed is not None:
         cfg = cfg.replace(seed=seed)
     if isinstance(ensembles, bool) or not isinstance(ensembles, int) or ensembles < 1:
         raise ValueError(f"--ensembles must be an integer >= 1, got {ensembles!r}")
     workers = runner.resolve_workers(workers, processes)
     out_dir = os.fspath(out_dir)
-    case = "default" if config == "default" else case_name(config)
+    case = case_name(canonical_case(config))
     tasks = runner.member_tasks(cfg, ensembles, case, out_dir, stem)
     os.makedirs(out_dir, exist_ok=True)
     outcomes = runner.run_tasks(tasks, workers=workers, progress=progress, force=force, scheduler=scheduler,

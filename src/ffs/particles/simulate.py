@@ -22,6 +22,7 @@ import datetime
 import math
 import platform
 import time
+import warnings
 from typing import NamedTuple
 
 import numpy as np
@@ -32,13 +33,25 @@ from ._progress import progress_bar
 from .config import SimulationConfig
 from .errors import config_error
 from .results import SimulationResult
-from .sampling import MOMENT_KEYS, BinnedMoments, CoreHistograms
+from . import _cf
+from .sampling import MOMENT_KEYS, BinnedMoments, CoreHistograms, TimeSeries
 from .state import State
 
-__all__ = ["simulate"]
+__all__ = ["simulate", "EquilibrationWarning", "equilibration_test", "EQUILIBRATION_K"]
 
 #: Time blocks of the sampling period for the batch-means standard errors of the core scalars.
 BLOCKS = 10
+#: Time blocks of the stored time series (the ``time`` dimension) and of the equilibration test.
+TIME_BLOCKS = 20
+#: The equilibration test flags a run whose two halves of sampling differ by more than this
+#: many standard errors in one of its observables (docs/configuration.md: false-alarm rate).
+EQUILIBRATION_K = 4.0
+#: The time series the equilibration test compares.
+EQUILIBRATION_SERIES = ("core_moment_xx", "core_moment_yy", "core_moment_zz", "core_moment_xy")
+
+
+class EquilibrationWarning(UserWarning):
+    """The two halves of the sampling period disagree: the run was not in its steady state."""
 
 
 def _chunks(nsteps, every):
@@ -82,6 +95,8 @@ class _Sampled(NamedTuple):
     hist: CoreHistograms
     counts: np.ndarray
     snapshots: int
+    series: TimeSeries
+    block_edges: np.ndarray
 
 
 def simulate(cfg: SimulationConfig, progress=None, initial_state=None) -> SimulationResult:
@@ -142,11 +157,85 @@ def simulate(cfg: SimulationConfig, progress=None, initial_state=None) -> Simula
 
     summary = _summary(cfg, out.core, out.hist, out.counts, n_samp, min_gap, wall, steps.seconds,
                        n * (n_warm + n_samp), out.snapshots)
+    series = out.series.to_dataset(out.block_edges)
+    summary["equilibration"] = equilibration_test(series, tau_v=cfg.tau_v)
+    summary["equilibrated"] = summary["equilibration"]["equilibrated"]
+    if not summary["equilibrated"]:
+        eq = summary["equilibration"]
+        warnings.warn(f"seed {cfg.seed}: the two halves of sampling differ by {eq['max_abs_z'] or math.inf:.1f} standard "
+                      f"errors in {eq['worst']} (> {EQUILIBRATION_K:g}): not in the steady state; lengthen "
+                      f"the warm-up", EquilibrationWarning, stacklevel=2)
     metadata = _metadata(cfg, wall)
     metadata["initial_step"] = first_step   # > 0: continued from a given state
     metadata["resumed"] = initial_state is not None
-    return SimulationResult(cfg, out.prof.to_dataset(cfg.flow, n, cfg.ly), out.hist.to_dataset(), summary,
-                            metadata, final_state=state)
+    profiles = out.prof.to_dataset(cfg.flow, n, cfg.ly).merge(series)
+    profiles = _cf.decorate(profiles.assign_coords(_run_coords(cfg)))
+    return SimulationResult(cfg, profiles, out.hist.to_dataset(), summary, metadata, final_state=state)
+
+
+def _run_coords(cfg):
+    """Scalar coordinates of a run (kept by xr.concat of several files)."""
+    return {"seed": np.int64(cfg.seed), "tau_v": float(cfg.tau_v), "n_particles": np.int64(cfg.n_particles),
+            "diameter": float(cfg.diameter), "volume_fraction": float(cfg.phi)}
+
+
+def _detrended(x):
+    """Residuals of x about its least-squares line in the block index."""
+    t = np.arange(x.size) - 0.5 * (x.size - 1)
+    return x - x.mean() - t * (np.dot(t, x) / np.dot(t, t))
+
+
+def _model_factor(h, a):
+    """Variance factor 1 + 2 sum_{l<h} (1 - l/h) a^l of the mean of h block means whose lag-l
+    correlation is a^l (a = exp(-block / tau_c))."""
+    lag = np.arange(1, h)
+    return 1.0 + 2.0 * float(np.sum((1.0 - lag / h) * a ** lag))
+
+
+def _half_z(x, lags=2, corr=0.0):
+    """z of the second half's mean against the first's: (m2 - m1) / sqrt(se1^2 + se2^2). The
+    standard errors come from the block values' residuals about a line fitted in each half
+    (so that a drift does not count as noise), times the larger of the Bartlett factor
+    1 + 2 sum_l (1 - l / (lags + 1)) r_l of their autocorrelations r_l, l <= ``lags`` (each
+    clipped to >= 0), and the factor of the model correlation corr^l (:func:`_model_factor`).
+    None for fewer than eight finite blocks."""
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    h = x.size // 2
+    if h < 4:
+        return None
+    a, b = x[:h], x[-h:]
+    ra, rb = _detrended(a), _detrended(b)
+    ss = float(np.sum(ra * ra) + np.sum(rb * rb))
+    diff = float(b.mean() - a.mean())
+    if ss <= 1e-28 * max(float(np.sum(x * x)), 1e-300):
+        return 0.0 if diff == 0.0 else math.copysign(math.inf, diff)
+    factor = 1.0
+    for lag in range(1, lags + 1):
+        r = float(np.sum(ra[lag:] * ra[:-lag]) + np.sum(rb[lag:] * rb[:-lag])) / ss
+        factor += 2.0 * (1.0 - lag / (lags + 1)) * max(r, 0.0)
+    var_half = ss / (2 * h - 4) / h * max(factor, _model_factor(h, corr))
+    return diff / math.sqrt(2.0 * var_half)
+
+
+def equilibration_test(series, k=EQUILIBRATION_K, tau_v=None):
+    """The two halves of the sampling period compared, per observable of EQUILIBRATION_SERIES
+    (the core T_xx, T_yy, T_zz, T_xy): {"z": {name: z}, "max_abs_z", "worst", "k", "blocks",
+    "equilibrated"} (max |z| <= k; True when the series are too short to test). With ``tau_v``
+    the block means are taken to be correlated at least as exp(-2 t / tau_v), the decay of the
+    second moments of eq. (2.5) without collisions."""
+    vals = {name: series[name].values for name in EQUILIBRATION_SERIES}
+    a = 0.0
+    if tau_v:
+        block = float(np.mean(np.diff(series["time"].values))) if series.sizes["time"] > 1 else 0.0
+        a = math.exp(-2.0 * block / tau_v)
+    z = {name: _half_z(v, corr=a) for name, v in vals.items()}
+    finite = {name: abs(v) for name, v in z.items() if v is not None and not math.isnan(v)}
+    worst = max(finite, key=finite.get) if finite else None
+    zmax = finite[worst] if worst else 0.0
+    return {"z": {name: _finite_or_none(v) if v is not None else None for name, v in z.items()},
+            "max_abs_z": _finite_or_none(zmax), "worst": worst,
+            "k": float(k), "blocks": int(series.sizes["time"]), "equilibrated": bool(zmax <= k)}
 
 
 def _warmup(cfg, steps, state):
@@ -176,14 +265,23 @@ def _sample(cfg, steps, state, pilot):
     core = BinnedMoments(core_lo, core_hi, cfg.core_bins, blocks=blocks)
     core.shift = _shift(cfg.flow, core.centres)
     hist = CoreHistograms(core_lo, core_hi, ref_a, ref_b, y_ref, sigma, cfg.hist_width, cfg.hist_bins)
+    nt = min(TIME_BLOCKS, n_snap)
+    ts_core = BinnedMoments(core_lo, core_hi, cfg.core_bins, blocks=nt)
+    ts_core.shift = core.shift
+    series = TimeSeries(ts_core, cfg.ly, prof.width)
     counts = np.zeros(2, dtype=np.int64)
+    edges = np.zeros(nt + 1)
     for i, (k, done) in enumerate(_chunks(n_samp, every)):
         state, c = steps.advance(state, k)
-        counts += np.asarray(c, dtype=np.int64)
+        c = np.asarray(c, dtype=np.int64)
+        counts += c
         prof.add(state.pos, state.vel)
         core.add(state.pos, state.vel, block=i * blocks // n_snap)
         hist.add(state.pos, state.vel)
-    return state, _Sampled(prof, core, hist, counts, n_snap)
+        b = i * nt // n_snap
+        series.add(state.pos, state.vel, b, c)
+        edges[b + 1] = done * cfg.dt
+    return state, _Sampled(prof, core, hist, counts, n_snap, series, edges)
 
 
 def _check_initial_state(state, cfg, params):
