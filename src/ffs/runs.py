@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 
 from ffs import particles
-from ffs.particles import runner
+from ffs.particles import outputs, runner
 from ffs.particles.results import write_json
 
 from .cases import case_config, case_stem
@@ -77,14 +77,15 @@ def run_config(config, out_dir, ensembles=1, processes=1, seed=None, force=False
     else:
         tasks = [runner.Task(m, os.path.join(out_dir, f"{stem}_seed{m.seed}.nc"))
                  for m in runner.ensemble_configs(cfg, ensembles)]
-    os.makedirs(out_dir, exist_ok=True)
-    outcomes = runner.run_tasks(tasks, processes=processes, progress=progress, force=force,
-                                on_done=lambda o: _report(o, echo), desc="ffs run")
-    paths = [t.path for t in tasks]
-    if ensembles > 1:
-        ens = particles.EnsembleResult([o.result() for o in outcomes])
-        paths.append(ens.to_netcdf(os.path.join(out_dir, stem + "_ensemble.nc")))
-        echo(f"wrote {paths[-1]}")
-        paths.append(write_json(os.path.join(out_dir, stem + "_ensemble.summary.json"), ens.summary()))
-        echo(f"wrote {paths[-1]}")
+    ens_paths = [os.path.join(out_dir, stem + s) for s in ("_ensemble.nc", "_ensemble.summary.json")]
+    with outputs.output_lock([t.path for t in tasks] + (ens_paths if ensembles > 1 else [])):  # checks, locks
+        outcomes = runner.run_tasks(tasks, processes=processes, progress=progress, force=force,
+                                    on_done=lambda o: _report(o, echo), desc="ffs run")
+        paths = [t.path for t in tasks]
+        if ensembles > 1:
+            ens = particles.EnsembleResult([o.result() for o in outcomes])
+            paths.append(ens.to_netcdf(ens_paths[0]))
+            echo(f"wrote {paths[-1]}")
+            paths.append(write_json(ens_paths[1], ens.summary()))
+            echo(f"wrote {paths[-1]}")
     return paths

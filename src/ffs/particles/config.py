@@ -12,6 +12,7 @@ Wall units throughout (length nu/u*, time nu/u*^2, velocity u*).
 """
 from __future__ import annotations
 
+import contextvars
 import dataclasses
 import functools
 import json
@@ -27,14 +28,16 @@ from ._tensor import KEYS as D_KEYS
 from ._tensor import from_matrix
 from .errors import SECTIONS, ConfigError, ParameterError, config_error
 from .flow import Flow
-from .params import (SCHEMES, Y_BOUNDARIES, EngineParams, check_channel, check_choice, check_euler,
-                     check_placement, check_seed)
+from .params import (BOUNDS, MIN_PERIOD_DIAMETERS, SCHEMES, Y_BOUNDARIES, EngineParams, check_channel,
+                     check_choice, check_euler, check_placement, check_seed)
 
 __all__ = ["ConfigError", "SimulationConfig", "SECTIONS", "D_KEYS"]
 
 _SECTION_OF = {k: s for s, keys in SECTIONS.items() for k in keys}
 #: The paper's box 10 pi delta x 2 delta x 4 pi delta (section 4): the default box.
 _PAPER_LX, _PAPER_LY, _PAPER_LZ = paper_box()
+#: The flow a configuration read back from a result file takes as is (see from_toml_text).
+_STORED_FLOW = contextvars.ContextVar("stored_flow", default=None)
 
 
 def _rule(check, *args, name=None):
@@ -82,11 +85,13 @@ def _real(name, x, *, lo=None, lo_open=False, hi=None, hi_open=False):
     return x
 
 
-def _int(name, x, *, lo):
+def _int(name, x, *, lo, hi=None):
     if not _is_int(x):
         raise config_error(name, f"must be an integer, got {x!r}")
     if x < lo:
         raise config_error(name, f"must be >= {lo}, got {x!r}")
+    if hi is not None and x > hi:
+        raise config_error(name, f"must be <= {hi} (docs/configuration.md, Bounds), got {x!r}")
     return int(x)
 
 
@@ -122,6 +127,9 @@ def _components(name, x, default):
             raise config_error(name, f"unknown component {k!r} (allowed: {', '.join(D_KEYS)})")
         if not _is_real(v) or not math.isfinite(float(v)):
             raise config_error(name, f"component {k} must be a finite number, got {v!r}")
+        if abs(float(v)) > BOUNDS["magnitude"]:
+            raise config_error(name, f"component {k} must lie in [-1e100, 1e100] (docs/configuration.md, "
+                                     f"Bounds), got {v!r}")
         out[k] = float(v)
     return FrozenDict(out)
 
@@ -235,7 +243,7 @@ class SimulationConfig:
 
     def _check_box(self):
         for name in ("lx", "ly", "lz"):
-            self._set(name, _real(name, getattr(self, name), lo=0.0, lo_open=True))
+            self._set(name, _real(name, getattr(self, name), lo=0.0, lo_open=True, hi=BOUNDS["length"]))
         _rule(check_choice, "y_boundary", self.y_boundary, Y_BOUNDARIES)
 
     def _check_particles(self):
@@ -243,21 +251,28 @@ class SimulationConfig:
             raise config_error("diameter", "is required")
         d = _real("diameter", self.diameter, lo=0.0, lo_open=True)
         self._set("diameter", d)
+        longest = max(self.lx, self.ly, self.lz)
+        if d < BOUNDS["diameter_ratio"] * longest:
+            raise config_error("diameter", f"must be at least 1e-9 of the longest box length {longest:g} "
+                                           f"(docs/configuration.md, Bounds), got {d!r}")
         for name, length in (("lx", self.lx), ("lz", self.lz)) + ((("ly", self.ly),) if self.y_boundary != "walls" else ()):
-            if length < 2.0 * d:
-                raise config_error(name, f"the box must be at least two diameters long (2 d = {2 * d:g}), "
-                                         f"got {length:g}")
+            if not length > MIN_PERIOD_DIAMETERS * d:
+                raise config_error(name, f"a periodic length must exceed two diameters (the engine's cells "
+                                         f"need 2 d (1 + 1e-6) = {MIN_PERIOD_DIAMETERS * d:.9g}), got {length:g}")
         _rule(check_channel, d, self.ly, self.y_boundary)
         if (self.n is None) == (self.volume_fraction is None):
             raise config_error("n", "give exactly one of n and volume_fraction" + (
                 " (both were given)" if self.n is not None else " (neither was given)"))
         if self.n is not None:
-            _int("n", self.n, lo=1)
+            _int("n", self.n, lo=1, hi=BOUNDS["particles"])
         else:
             self._set("volume_fraction", _real("volume_fraction", self.volume_fraction, lo=0.0, lo_open=True,
                                                hi=1.0, hi_open=True))
             if self.n_particles < 1:
                 raise config_error("volume_fraction", f"{self.volume_fraction:g} gives no particle in this box")
+            if self.n_particles > BOUNDS["particles"]:
+                raise config_error("volume_fraction", f"{self.volume_fraction:g} gives {self.n_particles:.3g} "
+                                                      "particles, more than 1e8 (docs/configuration.md, Bounds)")
         _rule(check_placement, self.n_particles, d, self.lx, self.ly, self.lz, self.y_boundary,
               name="n" if self.n is not None else "volume_fraction")
         _bool("collisions", self.collisions)
@@ -267,8 +282,12 @@ class SimulationConfig:
     def _check_fluid(self):
         if self.tau_v is None:
             raise config_error("tau_v", "is required")
-        self._set("tau_v", _real("tau_v", self.tau_v, lo=0.0, lo_open=True))
+        lo, hi = BOUNDS["tau_v"]
+        self._set("tau_v", _real("tau_v", self.tau_v, lo=lo, hi=hi))
         self._set("shear_rate", _real("shear_rate", self.shear_rate))
+        if abs(self.shear_rate) * self.ly > 2.0 * BOUNDS["magnitude"]:
+            raise config_error("shear_rate", f"|shear_rate| ly / 2 must be <= 1e100 (docs/configuration.md, "
+                                             f"Bounds), got {self.shear_rate!r}")
         _bool("turbulence", self.turbulence)
         if isinstance(self.profile, os.PathLike):
             self._set("profile", os.fspath(self.profile))
@@ -302,26 +321,30 @@ class SimulationConfig:
         self._set("warmup", 4.0 * self.tau_v if self.warmup is None else _real("warmup", self.warmup, lo=0.0))
         self._set("sample", 3.0 * self.tau_v if self.sample is None
                   else _real("sample", self.sample, lo=0.0, lo_open=True))
+        for name in ("warmup", "sample"):   # as floats first: warmup / dt may overflow
+            if not getattr(self, name) / dt <= BOUNDS["steps"]:
+                raise config_error("dt", f"{name} / dt = {getattr(self, name) / dt:.3g} time steps, more than 1e12 "
+                                         f"(docs/configuration.md, Bounds)")
         if self.sample_steps < 1:
             raise config_error("sample", f"must be at least one time step dt = {dt:g}, got {self.sample:g}")
-        if self.warmup_steps + self.sample_steps > 2 ** 62:
-            raise config_error("sample", "too many time steps")
         _rule(check_seed, self.seed)
         _rule(check_choice, "scheme", self.scheme, SCHEMES)
         _rule(check_euler, self.scheme, dt, self.tau_v)
-        _int("threads", self.threads, lo=1)
-        _int("sample_every", self.sample_every, lo=1)
+        _int("threads", self.threads, lo=1, hi=BOUNDS["threads"])
+        _int("sample_every", self.sample_every, lo=1, hi=BOUNDS["steps"])
 
     def _check_output(self):
-        _int("bins", self.bins, lo=1)
-        _int("core_bins", self.core_bins, lo=2)
-        _int("hist_bins", self.hist_bins, lo=2)
-        self._set("hist_width", _real("hist_width", self.hist_width, lo=0.0, lo_open=True))
+        _int("bins", self.bins, lo=1, hi=BOUNDS["bins"])
+        _int("core_bins", self.core_bins, lo=2, hi=BOUNDS["bins"])
+        _int("hist_bins", self.hist_bins, lo=2, hi=BOUNDS["bins"])
+        self._set("hist_width", _real("hist_width", self.hist_width, lo=0.0, lo_open=True, hi=BOUNDS["hist_width"]))
 
     def _build(self):
         """The flow (validated at every y) and the engine parameters."""
+        stored = _STORED_FLOW.get()
         try:
-            self._set("_flow", Flow.from_config(self))
+            self._set("_flow", Flow.from_config(self) if stored is None or self.profile in (None, "couette")
+                      else stored)
         except ConfigError:
             raise
         except (ValueError, OSError) as err:
@@ -405,28 +428,53 @@ class SimulationConfig:
     def from_toml(cls, source) -> "SimulationConfig":
         """Read a configuration from a TOML file path or TOML text.
 
-        A relative ``profile`` path in a file is taken relative to the file's folder.
-        Unknown sections or keys raise :class:`ConfigError` naming ``[section] key``.
+        A path-like object is a file; a str is TOML text when it holds a line break or starts
+        with ``[`` (every configuration has a section header), else the path of a file
+        (so ``run=1.toml`` is a file). :meth:`from_toml_file` and :meth:`from_toml_text`
+        say which explicitly. A relative ``profile`` path in a file is taken relative to the
+        file's folder. Unknown sections or keys raise :class:`ConfigError` naming ``[section] key``.
         """
-        base = None
-        if isinstance(source, os.PathLike) or (isinstance(source, str) and "\n" not in source
-                                                 and "=" not in source and not source.lstrip().startswith("[") and source.strip()):
-            path = os.fspath(source)
-            try:
-                with open(path, "rb") as fh:
-                    text = fh.read().decode("utf-8")
-            except OSError as err:
-                raise ConfigError(f"cannot read the configuration file {path!r}: {err.strerror}") from None
-            base = os.path.dirname(os.path.abspath(path))
-        elif isinstance(source, str):
-            text = source
-        else:
-            raise ConfigError(f"from_toml needs a path or TOML text, got {type(source).__name__}")
+        if isinstance(source, str) and ("\n" in source or source.lstrip().startswith("[")):
+            return cls.from_toml_text(source)
+        if isinstance(source, (str, os.PathLike)):
+            return cls.from_toml_file(source)
+        raise ConfigError(f"from_toml needs a path or TOML text, got {type(source).__name__}")
+
+    @classmethod
+    def from_toml_file(cls, path) -> "SimulationConfig":
+        """Read a configuration from a TOML file (UTF-8); errors name the file."""
+        path = os.fspath(path)
         try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as err:
-            raise ConfigError(f"invalid TOML: {err}") from None
-        return cls.from_mapping(data, base_dir=base)
+            with open(path, "rb") as fh:
+                raw = fh.read(_MAX_TOML_BYTES + 1)
+        except OSError as err:
+            raise ConfigError(f"cannot read the configuration file {path!r}: {err.strerror or err}") from None
+        if len(raw) > _MAX_TOML_BYTES:
+            raise ConfigError(f"configuration file {path!r}: larger than {_MAX_TOML_BYTES} bytes")
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as err:
+            raise ConfigError(f"configuration file {path!r}: not UTF-8 text (byte {err.start})") from None
+        return cls.from_mapping(_parse_toml(text, f"configuration file {path!r}"),
+                                base_dir=os.path.dirname(os.path.abspath(path)))
+
+    @classmethod
+    def from_toml_text(cls, text, *, flow=None) -> "SimulationConfig":
+        """Read a configuration from TOML text (a relative ``profile`` is taken relative to the
+        working folder).
+
+        ``flow``: the :class:`~ffs.particles.flow.Flow` this configuration ran with (D_scale
+        and turbulence applied), as a result file stores it. With a profile file it is taken
+        as the configuration's flow and the file is not opened.
+        """
+        if not isinstance(text, str):
+            raise ConfigError(f"from_toml_text needs TOML text (str), got {type(text).__name__}")
+        data = _parse_toml(text, "configuration text")
+        token = _STORED_FLOW.set(flow)
+        try:
+            return cls.from_mapping(data)
+        finally:
+            _STORED_FLOW.reset(token)
 
     @classmethod
     def from_mapping(cls, data: dict, base_dir=None) -> "SimulationConfig":
@@ -463,6 +511,19 @@ def _named_unknown_fields(init):
 
 _INIT_FIELDS = frozenset(f.name for f in dataclasses.fields(SimulationConfig) if f.init)
 SimulationConfig.__init__ = _named_unknown_fields(SimulationConfig.__init__)
+
+
+#: The largest configuration file read (a configuration is a few hundred bytes).
+_MAX_TOML_BYTES = 1 << 20
+
+
+def _parse_toml(text, where):
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"invalid TOML in the {where}: {err}") from None
+    except RecursionError:
+        raise ConfigError(f"invalid TOML in the {where}: nested too deeply") from None
 
 
 def _toml_value(v):

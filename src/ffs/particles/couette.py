@@ -303,7 +303,9 @@ def couette_profile(tau_v, n_points=129, *, y=None, model=None):
     theta_zz = th["zz"] / np.sqrt(1.0 + (U / m.sweep_zz) ** 2)
     theta_xy = cal["c_xy"] * np.sqrt(theta_xx * theta_yy)
     K = {"xx": s["uu"] * theta_xx, "yy": s["vv"] * theta_yy, "zz": s["ww"] * theta_zz, "xy": s["uv"] * theta_xy}
-    inv = 1.0 / tau_v ** 2
+    inv = (1.0 / tau_v) * (1.0 / tau_v)   # not 1 / tau_v**2, which underflows or overflows first
+    if not 0.0 < inv < math.inf:
+        raise ValueError(f"tau_v = {tau_v!r} gives D = K / tau_v^2 (eq. 3.1) outside the floating-point range")
     out = {
         "y": yy, "U": U, "dU_dy": _dU_dy(yy, m, cal["B"]),
         "D_xx": K["xx"] * inv, "D_yy": K["yy"] * inv, "D_zz": K["zz"] * inv, "D_xy": K["xy"] * inv,

@@ -12,8 +12,11 @@ Every Flow is checked when built: knots strictly increasing and covering [0, ly]
 finite, and D symmetric positive semi-definite everywhere in y: at every knot, on a grid of 16
 points per interval, and where each of the seven principal minors of D (polynomials in y on
 each interval) is least, which makes the check exact (a symmetric matrix is PSD exactly when
-all its principal minors are >= 0). A zero eigenvalue is allowed; a negative one is an error
-naming the first bad y and the profile row.
+all its principal minors are >= 0). Eigenvalues down to -_PSD_RTOL max|D| count as zero: the
+engine's Cholesky factor (``_kicks._chol3_psd``) gives a zero column for a pivot that is not
+positive, so the covariance it draws differs from D by less than that there; a more negative
+eigenvalue is an error naming the first bad y and the profile row. Values are bounded by
+``params.BOUNDS["magnitude"]`` and a profile file by ``params.BOUNDS["profile_rows"]`` rows.
 
 Wall units throughout.
 """
@@ -28,6 +31,7 @@ from scipy.interpolate import CubicSpline
 from ._tensor import KEYS, from_matrix, to_matrix
 from .couette import couette_profile
 from .errors import config_error
+from .params import BOUNDS
 
 __all__ = ["Flow", "COMPONENTS", "as_flow"]
 
@@ -36,7 +40,8 @@ COMPONENTS = ("U",) + tuple(f"D_{k}" for k in KEYS)
 _REQUIRED = ("y", "U", "D_xx", "D_yy", "D_zz", "D_xy")
 _OPTIONAL = ("D_xz", "D_yz")
 _CHECK_POINTS = 16      # points per interval (after the knot) of the PSD check between knots
-_PSD_RTOL = 1e-10       # eigenvalues above -_PSD_RTOL * max|D| count as zero
+_PSD_RTOL = 1e-8        # eigenvalues above -_PSD_RTOL * max|D| count as zero
+_NETCDF_EXT = (".nc", ".nc4", ".cdf", ".h5", ".hdf5")
 
 
 def _polyval(coef, x):
@@ -89,6 +94,9 @@ class Flow:
             raise ValueError(f"{source}: coef must have shape {(knots.size - 1, len(COMPONENTS), 4)}, got {coef.shape}")
         if not np.all(np.isfinite(knots)) or not np.all(np.isfinite(coef)):
             raise ValueError(f"{source}: values must be finite")
+        if np.max(np.abs(coef[:, :, 0])) > BOUNDS["magnitude"] or np.max(np.abs(knots)) > BOUNDS["length"]:
+            raise ValueError(f"{source}: values must lie within 1e100 in size and y within 1e9 "
+                             "(docs/configuration.md, Bounds)")
         _check_increasing(knots, source)
         self._knots, self._coef = knots, coef
         self.check_covers(self.ly)
@@ -135,13 +143,17 @@ class Flow:
             col = np.asarray(col, dtype=np.float64)
             if col.shape != y.shape:
                 raise ValueError(f"{source}: column {name} has shape {col.shape}, y has {y.shape}")
-            bad = ~np.isfinite(col)
+            bad = ~(np.abs(col) <= BOUNDS["magnitude"])
             if bad.any():
                 i = int(np.argmax(bad))
-                raise ValueError(f"{source}: column {name} is not finite at y = {float(y[i])!r} (row {i + 1})")
+                raise ValueError(f"{source}: column {name} is not finite or larger than 1e100 in size at "
+                                 f"y = {float(y[i])!r} (row {i + 1})")
             vals[:, c] = col
         if y.size < 2:
             raise ValueError(f"{source}: needs at least two y values, got {y.size}")
+        if y.size > BOUNDS["profile_rows"]:
+            raise ValueError(f"{source}: {y.size} rows, more than {BOUNDS['profile_rows']} "
+                             "(docs/configuration.md, Bounds)")
         if not np.all(np.isfinite(y)):
             i = int(np.argmax(~np.isfinite(y)))
             raise ValueError(f"{source}: y is not finite in row {i + 1}")
@@ -157,7 +169,7 @@ class Flow:
         """Read a CSV (header y, U, D_xx, D_yy, D_zz, D_xy[, D_xz, D_yz]; '#' comments) or netCDF file."""
         path = os.fspath(path)
         ext = os.path.splitext(path)[1].lower()
-        cols = _read_netcdf(path) if ext in (".nc", ".nc4", ".cdf", ".h5", ".hdf5") else _read_csv(path)
+        cols = _read_netcdf(path) if ext in _NETCDF_EXT else _read_csv(path)
         return cls.from_arrays(**cols, ly=ly, source=f"profile {os.path.basename(path)!r}")
 
     @classmethod
@@ -352,14 +364,35 @@ def _check_psd_at(y, d6, rows, source, between, scale=None):
                          f"eigenvalue {w[i]:.6g} < 0")
 
 
+def _data_lines(path, name):
+    """The lines of a CSV profile that are not blank or '#' comments: header and at most
+    BOUNDS["profile_rows"] data rows (UTF-8; a regular file, not a device or a pipe)."""
+    if not os.path.isfile(path):
+        raise ValueError(f"profile {name}: not a regular file")
+    lines = []
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            for ln in fh:
+                if ln.strip() and not ln.lstrip().startswith("#"):
+                    lines.append(ln)
+                    if len(lines) > BOUNDS["profile_rows"] + 1:
+                        raise ValueError(f"profile {name}: more than {BOUNDS['profile_rows']} rows "
+                                         "(docs/configuration.md, Bounds)")
+    except UnicodeDecodeError as err:
+        raise ValueError(f"profile {name}: not UTF-8 text (byte {err.start})") from None
+    return lines
+
+
 def _read_csv(path):
-    with open(path, newline="") as fh:
-        lines = [ln for ln in fh if ln.strip() and not ln.lstrip().startswith("#")]
-    reader = csv.reader(lines, skipinitialspace=True)
+    name = repr(os.path.basename(path))
+    reader = csv.reader(_data_lines(path, name), skipinitialspace=True)
     try:
         header = [h.strip() for h in next(reader)]
     except StopIteration:
         raise ValueError(f"profile {os.path.basename(path)!r}: the file is empty") from None
+    twice = sorted({c for c in header if header.count(c) > 1})
+    if twice:
+        raise ValueError(f"profile {name}: the columns {twice} appear more than once")
     missing = [c for c in _REQUIRED if c not in header]
     if missing:
         raise ValueError(f"profile {os.path.basename(path)!r}: missing columns {missing} (header: {header})")
@@ -379,10 +412,17 @@ def _read_csv(path):
 
 
 def _read_netcdf(path):
+    """Columns of a netCDF-4 (HDF5, no links to other files) or netCDF-3 classic profile."""
     import xarray as xr
 
-    with xr.open_dataset(path, engine="h5netcdf") as ds:
+    from ._integrity import netcdf_engine
+
+    with xr.open_dataset(path, engine=netcdf_engine(path, f"profile {os.path.basename(path)!r}")) as ds:
         missing = [c for c in _REQUIRED if c not in ds.variables]
         if missing:
             raise ValueError(f"profile {os.path.basename(path)!r}: missing variables {missing}")
+        big = [c for c in _REQUIRED + _OPTIONAL if c in ds.variables and ds[c].size > BOUNDS["profile_rows"]]
+        if big:
+            raise ValueError(f"profile {os.path.basename(path)!r}: variable {big[0]} has more than "
+                             f"{BOUNDS['profile_rows']} values (docs/configuration.md, Bounds)")
         return {c: np.asarray(ds[c].values, dtype=np.float64).ravel() for c in _REQUIRED + _OPTIONAL if c in ds.variables}

@@ -14,7 +14,10 @@ Rules with one home here:
   must lie in (-1, 1));
 * the walls: the channel is wider than one diameter (contact at d/2 from each wall);
 * the random initial placement: at most :data:`PLACEMENT_LIMIT` of the volume available to
-  the centres and :data:`RANDOM_FILL_LIMIT` of the box.
+  the centres and :data:`RANDOM_FILL_LIMIT` of the box;
+* the bounds of :data:`BOUNDS` (docs/configuration.md, "Bounds"): ranges outside of which a
+  number overflows, underflows or asks for more memory or time than any run can have, and
+  the smallest periodic length the engine's cells accept (:data:`MIN_PERIOD_DIAMETERS`).
 
 Wall units throughout.
 
@@ -37,7 +40,7 @@ from ._records import LEES_EDWARDS, PERIODIC, WALLS
 from .errors import ParameterError
 
 __all__ = ["EngineParams", "Y_BOUNDARIES", "SCHEMES", "SEED_LIMIT", "PLACEMENT_LIMIT", "RANDOM_FILL_LIMIT",
-           "check_choice", "check_channel", "check_seed", "check_euler", "check_placement"]
+           "MIN_PERIOD_DIAMETERS", "BOUNDS", "check_choice", "check_channel", "check_seed", "check_euler", "check_placement"]
 
 #: Boundary conditions in y and the code the kernels know each by.
 Y_BOUNDARIES = {"walls": WALLS, "periodic": PERIODIC, "lees-edwards": LEES_EDWARDS}
@@ -50,6 +53,23 @@ SEED_LIMIT = 2 ** 63
 PLACEMENT_LIMIT = 0.38
 #: The most of the whole box the random initial placement fills.
 RANDOM_FILL_LIMIT = 0.35
+#: A periodic length must exceed this many diameters: the engine's cells are at least one
+#: inflated diameter d (1 + 1e-9) wide and a period needs two of them (``_window``).
+MIN_PERIOD_DIAMETERS = 2.0 * (1.0 + 1e-6)
+#: Bounds of the configuration fields (docs/configuration.md, "Bounds"), each with its reason.
+BOUNDS = {
+    "length": 1e9,            # box lengths <= 1e9 (lx ly lz and the particle count stay finite)
+    "diameter_ratio": 1e-9,   # d >= 1e-9 of the longest box length (d^3, gaps and positions resolve)
+    "particles": 10 ** 8,     # n <= 1e8 (6 float64 of state and the cells per particle: ~10 GB)
+    "tau_v": (1e-6, 1e9),     # D = K / tau_v^2 (eq. 3.1) and the decay exp(-dt/tau_v) stay finite
+    "magnitude": 1e100,       # |D_ij|, |U| = |shear_rate| ly/2 and D_scale factors: products of
+                              # three components (the minors of D) stay finite
+    "steps": 10 ** 12,        # warm-up plus sampling steps
+    "bins": 10 ** 5,          # bins, core_bins and hist_bins: the accumulators' arrays
+    "hist_width": 1e3,        # half-width of the histograms in standard deviations
+    "threads": 1024,
+    "profile_rows": 20_000,   # rows of a profile file: its PSD check takes ~3 s at the bound
+}
 
 
 def _is_int(x):

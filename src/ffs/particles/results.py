@@ -3,9 +3,11 @@
 A :class:`SimulationResult` round-trips through one netCDF file (engine h5netcdf): the
 profiles are the root group, the histograms the group ``histograms``, the final particle
 state (when kept) the group ``final_state`` (layout of :meth:`ffs.particles.State.save`); the
-configuration is stored as TOML text and the summary and metadata as JSON text in root attributes. Files are
-written to a temporary name in the same folder and renamed, so that a file with the final
-name is always complete. :class:`EnsembleResult` holds several results from independent
+configuration is stored as TOML text and the summary and metadata as JSON text in root attributes, the
+flow it ran with as its tables in the group ``flow`` (so that reading a result opens no other
+file), and the SHA-256 of the whole payload in the root attribute ``payload_sha256``, checked
+on reading (``_integrity``). Files are written to a temporary name in the same folder and
+renamed, so that a file with the final name is always complete. :class:`EnsembleResult` holds several results from independent
 seeds and gives means and standard errors. Variable names are listed in
 docs/configuration.md. Wall units throughout.
 """
@@ -20,8 +22,10 @@ import os
 import numpy as np
 import xarray as xr
 
+from . import _integrity
 from ._io import atomic_write, package_version, write_json
 from .config import SimulationConfig
+from .flow import COMPONENTS, as_flow
 from .state import State, load_checkpoint
 
 __all__ = ["SimulationResult", "EnsembleResult", "SUMMARY_KEYS", "write_json"]
@@ -29,6 +33,8 @@ __all__ = ["SimulationResult", "EnsembleResult", "SUMMARY_KEYS", "write_json"]
 FORMAT = "ffs.SimulationResult/1"
 #: netCDF group of a result file that holds the final particle state.
 STATE_GROUP = "final_state"
+#: netCDF group of a result file that holds the flow's tables (table_knots, table_coef).
+FLOW_GROUP = "flow"
 #: The summary keys of the public contract (API.md); summary() may hold more.
 SUMMARY_KEYS = ("core_moments", "mean_velocity_core", "shear_rate_core", "collisions", "collision_times",
                 "particle_steps", "wall_seconds", "min_gap_over_d")
@@ -98,32 +104,66 @@ class SimulationResult:
             self.histograms.to_netcdf(tmp, mode="a", engine="h5netcdf", group="histograms")
             if state is not None:
                 state.to_netcdf(tmp, mode="a", engine="h5netcdf", group=STATE_GROUP)
+            _flow_dataset(self.config.flow).to_netcdf(tmp, mode="a", engine="h5netcdf", group=FLOW_GROUP)
+            _integrity.seal(tmp)
         return atomic_write(path, write)
 
     @classmethod
     def from_netcdf(cls, path) -> "SimulationResult":
-        """Read a file written by :meth:`to_netcdf` (the configuration is validated again)."""
+        """Read a file written by :meth:`to_netcdf`; it reads this file only.
+
+        The payload checksum is checked first and the configuration is validated again with
+        the flow stored in the file. A damaged file, a foreign one, or one that refers to other
+        files raises a ValueError naming the file.
+        """
+        where = repr(os.fspath(path))
+        _integrity.verify(path, where)
+        try:
+            return cls._read(os.fspath(path), where)
+        except (OSError, KeyError, TypeError, ValueError) as err:
+            if isinstance(err, ValueError) and where in str(err):
+                raise
+            raise _integrity.IntegrityError(f"{where}: not a readable ffs simulation result "
+                                            f"({type(err).__name__}: {err})") from None
+
+    @classmethod
+    def _read(cls, path, where):
         with xr.open_dataset(path, engine="h5netcdf") as ds:
             root = ds.load()
         attrs = dict(root.attrs)
         if attrs.get("format") != FORMAT:
-            raise ValueError(f"{os.fspath(path)!r} is not an ffs simulation result (format {attrs.get('format')!r})")
+            raise ValueError(f"{where} is not an ffs simulation result (format {attrs.get('format')!r})")
+        groups = _groups(path)
         with xr.open_dataset(path, engine="h5netcdf", group="histograms") as ds:
             hist = ds.load()
+        if FLOW_GROUP not in groups:
+            raise ValueError(f"{where} holds no flow tables (group {FLOW_GROUP!r}); write it again")
+        with xr.open_dataset(path, engine="h5netcdf", group=FLOW_GROUP) as ds:
+            flow = as_flow((ds["table_knots"].values, ds["table_coef"].values))
         root.attrs = {}
-        config = SimulationConfig.from_toml(attrs["config_toml"])
+        config = SimulationConfig.from_toml_text(attrs["config_toml"], flow=flow)
         state = None
-        if _has_group(path, STATE_GROUP):  # a file written with final_state=False has none
+        if STATE_GROUP in groups:  # a file written with final_state=False has none
             state = load_checkpoint(path, group=STATE_GROUP)[0]
         return cls(config, root, hist, json.loads(attrs["summary_json"]), json.loads(attrs["metadata_json"]),
                    final_state=state)
 
 
-def _has_group(path, name):
+def _groups(path):
     import h5netcdf
 
-    with h5netcdf.File(os.fspath(path), "r") as f:
-        return name in f.groups
+    with h5netcdf.File(path, "r") as f:
+        return set(f.groups)
+
+
+def _flow_dataset(flow):
+    """The flow's tables as the Dataset of the group FLOW_GROUP (the layout of a State file's)."""
+    knots, coef = flow.tables()
+    ds = xr.Dataset({"table_knots": (("knot",), knots), "table_coef": (("interval", "table_field", "power"), coef)})
+    ds.attrs["table_fields"] = ", ".join(COMPONENTS)
+    for name in ds.variables:
+        ds[name].encoding["_FillValue"] = None
+    return ds
 
 
 def _flatten(d, prefix=""):
@@ -203,4 +243,5 @@ class EnsembleResult:
         def write(tmp):
             mean.to_netcdf(tmp, mode="w", engine="h5netcdf")
             sem.to_netcdf(tmp, mode="a", engine="h5netcdf", group="sem")
+            _integrity.seal(tmp)
         return atomic_write(path, write)

@@ -6,12 +6,15 @@ order, running the unfinished ones in this process or in worker processes; a pro
 counts particle steps. ``ffs run``, ``ffs sweep``, ``ffs reproduce`` and
 :func:`run_ensemble` all go through it.
 
-The rule for "finished": a task with a path is finished when that file exists and the
-configuration hash stored in its metadata equals :func:`config_hash` of the task's
-configuration, the SHA-256 of the configuration's TOML text and of the package version. A
-file of another configuration, of another version, or one that cannot be read is redone.
-Files are written by :meth:`SimulationResult.to_netcdf` (temporary name, then rename), so a
-file with the final name is always complete; a ``.summary.json`` goes beside it.
+The rule for "finished": a task with a path is finished when that file exists, its payload
+checksum holds, and the configuration hash stored in its metadata equals :func:`config_hash`
+of the task's configuration, the SHA-256 of the configuration's TOML text, of the flow's
+tables (so a changed profile file is a changed configuration) and of the package version. A
+file of another configuration, of another version, a damaged one or one that cannot be read
+is redone; a missing or damaged ``.summary.json`` beside a finished file is written again
+from the file. Files are written by :meth:`SimulationResult.to_netcdf` (temporary name, then
+rename), so a file with the final name is always complete. While :func:`run_tasks` runs, it
+holds the lock of each output folder (:mod:`ffs.particles.outputs`).
 
 Results do not depend on the number of processes (counter-based random numbers). Worker
 processes use the spawn context; numba's caches are shared through ``cache=True``.
@@ -24,7 +27,9 @@ import json
 import os
 from dataclasses import dataclass, field
 
+from . import _integrity
 from .config import SimulationConfig
+from .outputs import locked_outputs
 from ._io import package_version as _package_version
 from ._progress import progress_bar
 from .params import SEED_LIMIT
@@ -41,9 +46,13 @@ def package_version():
 
 
 def config_hash(cfg):
-    """SHA-256 (hex) of the configuration's TOML text and the package version: what
-    identifies a finished result file."""
-    return hashlib.sha256(f"{cfg.to_toml()}\n# ffs {package_version()}\n".encode("utf-8")).hexdigest()
+    """SHA-256 (hex) of the configuration's TOML text, its flow's tables (the content of a
+    profile file, not only its path) and the package version: what identifies a finished
+    result file."""
+    h = hashlib.sha256(f"{cfg.to_toml()}\n# ffs {package_version()}\n".encode("utf-8"))
+    for table in cfg.flow.tables():
+        h.update(repr(table.shape).encode("ascii") + table.astype("<f8").tobytes())
+    return h.hexdigest()
 
 
 def stored_identity(path):
@@ -113,8 +122,38 @@ class Task:
 
 
 def is_finished(task):
-    """The one "finished?" rule: the task's file exists and holds the task's :func:`config_hash`."""
-    return task.path is not None and os.path.exists(task.path) and stored_hash(task.path) == task.sha256
+    """The one "finished?" rule: the task's file exists, holds the task's :func:`config_hash`
+    and its payload checksum holds. A finished file's summary is written again when it is
+    missing or differs from the one stored in the file."""
+    finished = (task.path is not None and os.path.isfile(task.path) and stored_hash(task.path) == task.sha256
+                and _integrity.is_intact(task.path))
+    if finished:
+        _repair_summary(task)
+    return finished
+
+
+def _stored_summary(path):
+    """The summary a result file's ``.summary.json`` holds: the file's summary_json, with its
+    case when it has one (as :func:`run_task` writes it)."""
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        summary = json.loads(f.attrs["summary_json"])
+        meta = json.loads(f.attrs["metadata_json"])
+    if meta.get("case") is not None:
+        summary["case"] = meta["case"]
+    return summary
+
+
+def _repair_summary(task):
+    expected = _stored_summary(task.path)
+    try:
+        with open(task.summary_path) as fh:
+            if json.load(fh) == expected:
+                return
+    except (OSError, ValueError):
+        pass
+    write_json(task.summary_path, expected)
 
 
 @dataclass
@@ -192,6 +231,7 @@ def _run_pool(todo, processes, finish):
             raise
 
 
+@locked_outputs
 def run_tasks(tasks, processes=1, progress=None, force=False, keep_going=False, on_done=None, desc="ffs runs"):
     """Run every task that is not finished; one Outcome per task, in the order of ``tasks``.
 
