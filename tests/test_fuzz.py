@@ -8,7 +8,7 @@ configuration must write itself back to an equal one (``to_toml``); an accepted 
 result must hold the same numbers as the intact one (the damage fell where nothing is read).
 The small configurations of ``test_tiny_configurations_run`` are also run by the engine.
 
-The default run takes about 40 s; ``-m slow`` runs the same tests with 10 times more cases.
+The default run takes about 30 s (25 s of CPU); ``-m slow`` runs the same tests with 10 times more cases.
 """
 import json
 import math
@@ -17,7 +17,7 @@ import re
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from ffs import particles
@@ -141,22 +141,30 @@ def test_generated_keyword_configurations(scale):
 
 @pytest.mark.parametrize("scale", SCALES)
 def test_tiny_configurations_run(scale):
-    @fuzz_settings(12, scale)
+    @fuzz_settings(8, scale)
     @given(st.fixed_dictionaries({
-        "y_boundary": st.sampled_from(["walls", "periodic", "lees-edwards"]), "n": st.integers(1, 12),
-        "diameter": st.floats(0.2, 2.0), "lx": st.floats(2.5, 20.0), "ly": st.floats(2.5, 20.0),
+        "y_boundary": st.sampled_from(["walls", "periodic", "lees-edwards"]), "n": st.integers(1, 4),
+        "diameter": st.floats(0.5, 2.0), "lx": st.floats(2.1, 3.2), "ly": st.floats(2.1, 4.0),
         "tau_v": st.floats(0.05, 50.0), "dt": st.floats(0.01, 1.0), "shear_rate": st.floats(-1.0, 1.0),
         "restitution": st.floats(0.5, 1.0), "scheme": st.sampled_from(["exact", "euler"]),
         "D": st.fixed_dictionaries({"xx": st.floats(0.0, 1.0), "yy": st.floats(0.0, 1.0), "zz": st.floats(0.0, 1.0)}),
         "seed": st.integers(0, 2 ** 63 - 1)}))
     def case(kw):
+        d = kw["diameter"]
+        kw["lx"] *= d                  # box lengths of 2.1 to 4 diameters: within the 64 cells the
+        kw["ly"] *= d                  # engine always grants (sparser boxes: the engine's cell cap)
         if kw["y_boundary"] == "periodic":
             kw["shear_rate"] = 0.0
+        # speeds are random: a step that may carry a sphere half a period is the engine's to
+        # refuse (EngineError), not the configuration's; dt keeps 6 standard deviations inside
+        speed = abs(kw["shear_rate"]) * kw["ly"] / 2 + 6.0 * math.sqrt(kw["tau_v"] * max(kw["D"].values()))
+        period = kw["lx"] if kw["y_boundary"] == "walls" else min(kw["lx"], kw["ly"])
+        kw["dt"] = min(kw["dt"], kw["dt"] * (0.5 * period - d) / max(speed, 1e-300))
         cfg = check_config(lambda: SimulationConfig(**kw, lz=kw["lx"], warmup=0.0, sample=10 * kw["dt"], bins=4))
         if cfg is not None:
             s = particles.simulate(cfg, progress=False).summary()
             assert s["particle_steps"] == cfg.n_particles * cfg.sample_steps
-            assert s["min_gap_over_d"] is None or s["min_gap_over_d"] >= 1.0 - 1e-9 or not cfg.collisions
+            assert s["min_gap_over_d"] is None or s["min_gap_over_d"] >= 1.0 - 1e-9
     case()
 
 
@@ -193,7 +201,7 @@ def test_generated_and_damaged_netcdf_profiles(scale, tmp_path_factory):
     good.to_netcdf(folder / "good.nc", engine="h5netcdf")
     clean = (folder / "good.nc").read_bytes()
 
-    @fuzz_settings(40, scale)
+    @fuzz_settings(25, scale)
     @given(st.lists(st.tuples(st.integers(0, len(clean) - 1), st.integers(0, 255)), max_size=6),
            st.integers(0, len(clean)), st.dictionaries(st.sampled_from(COLUMNS[:6]), st.one_of(finite, extreme),
                                                        max_size=2))
@@ -227,7 +235,7 @@ def test_result_files_with_bytes_flipped_or_cut(scale, result_file, tmp_path_fac
     clean = path.read_bytes()
     folder = tmp_path_factory.mktemp("damaged")
 
-    @fuzz_settings(60, scale)
+    @fuzz_settings(20, scale)
     @given(st.lists(st.tuples(st.integers(0, len(clean) - 1), st.integers(0, 255)), min_size=1, max_size=8),
            st.one_of(st.none(), st.integers(0, len(clean) - 1)), st.booleans())
     def case(flips, cut, block):

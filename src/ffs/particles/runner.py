@@ -59,9 +59,9 @@ def stored_identity(path):
     """(configuration hash, ffs version) stored in a result file's metadata, read without
     loading the file; (None, None) when the file is absent, damaged or not a result."""
     try:
-        import h5netcdf
+        import h5py
 
-        with h5netcdf.File(os.fspath(path), "r") as f:
+        with h5py.File(os.fspath(path), "r") as f:
             meta = f.attrs.get("metadata_json")
         if isinstance(meta, bytes):
             meta = meta.decode("utf-8")
