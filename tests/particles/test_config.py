@@ -37,8 +37,8 @@ def _csv(path, y, rows=None):
     (dict(n=2.5), "[particles] n", "integer"),
     (dict(n=None, volume_fraction=0.37), "[particles] volume_fraction", "random placement"),
     (dict(n=None, volume_fraction=1.5), "[particles] volume_fraction", "< 1.0"),
-    # 0.36 of the box is 0.379 of the centres' volume, but more than initial_state fills
-    (dict(n=None, volume_fraction=0.36), "[particles] volume_fraction", "fills at most 0.35"),
+    # 0.30 of the box: more than the initial placement reaches (params.PLACEMENT_LIMIT)
+    (dict(n=None, volume_fraction=0.30), "[particles] volume_fraction", "random placement cannot exceed about 0.29"),
     (dict(scheme="euler", dt=20.0), "[run] dt", "< 2 tau_v"),
     (dict(D={"xx": 1.0, "yy": 1.0, "xy": 2.0}), "[fluid] D", "eigenvalue -1"),
     (dict(D={"xx": -1.0}), "[fluid] D", "eigenvalue -1"),

@@ -47,7 +47,7 @@ def test_seed_bound_is_what_toml_can_hold():
 
 def test_placement_rule_names_n_or_volume_fraction():
     p = EngineParams(lx=10.0, ly=10.0, lz=10.0, diameter=1.0, tau_v=1.0, dt=0.1, y_boundary="periodic")
-    with pytest.raises(ParameterError, match="random placement fills at most 0.35") as err:
+    with pytest.raises(ParameterError, match="random placement cannot exceed about 0.29") as err:
         initial_state(p, Flow.uniform(10.0, 0.0, np.eye(3)), 700)      # 0.367 of the box
     assert err.value.field == "n"
     with pytest.raises(ConfigError, match=r"^\[particles\] n: 700 particles"):

@@ -266,7 +266,7 @@ def test_profile_columns_twice_and_huge_values_are_refused(tmp_path):
         profile_config(write_profile(tmp_path / "p.csv", header="y,U,D_xx,D_yy,U,D_xy"))
     text = (tmp_path / "p.csv").read_text().replace("0.2,", "1e200,").replace("y,U,D_xx,D_yy,U", "y,U,D_xx,D_yy,D_zz")
     (tmp_path / "p.csv").write_text(text)
-    with pytest.raises(ConfigError, match="column D_xx .*1e100"):
+    with pytest.raises(ConfigError, match="column D_xx is larger than 1e100"):
         profile_config(tmp_path / "p.csv")
 
 

@@ -282,8 +282,9 @@ class SimulationConfig:
     def _check_fluid(self):
         if self.tau_v is None:
             raise config_error("tau_v", "is required")
+        self._set("tau_v", _real("tau_v", self.tau_v, lo=0.0, lo_open=True))
         lo, hi = BOUNDS["tau_v"]
-        self._set("tau_v", _real("tau_v", self.tau_v, lo=lo, hi=hi))
+        _real("tau_v", self.tau_v, lo=lo, hi=hi)
         self._set("shear_rate", _real("shear_rate", self.shear_rate))
         if abs(self.shear_rate) * self.ly > 2.0 * BOUNDS["magnitude"]:
             raise config_error("shear_rate", f"|shear_rate| ly / 2 must be <= 1e100 (docs/configuration.md, "

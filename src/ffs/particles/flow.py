@@ -146,8 +146,8 @@ class Flow:
             bad = ~(np.abs(col) <= BOUNDS["magnitude"])
             if bad.any():
                 i = int(np.argmax(bad))
-                raise ValueError(f"{source}: column {name} is not finite or larger than 1e100 in size at "
-                                 f"y = {float(y[i])!r} (row {i + 1})")
+                what = "is not finite" if not np.isfinite(col[i]) else "is larger than 1e100 in size"
+                raise ValueError(f"{source}: column {name} {what} at y = {float(y[i])!r} (row {i + 1})")
             vals[:, c] = col
         if y.size < 2:
             raise ValueError(f"{source}: needs at least two y values, got {y.size}")

@@ -49,10 +49,13 @@ SCHEMES = ("exact", "euler")
 #: Seeds lie in [0, SEED_LIMIT).
 SEED_LIMIT = 2 ** 63
 #: Random sequential addition of hard spheres jams at a volume fraction of about 0.38 of the
-#: volume available to their centres; the random initial placement refuses more.
-PLACEMENT_LIMIT = 0.38
-#: The most of the whole box the random initial placement fills.
-RANDOM_FILL_LIMIT = 0.35
+#: volume available to their centres, but with the 2000 trials per sphere of the initial
+#: placement it stops near 0.30 (measured: 0.301-0.306 in periodic boxes of 12 and 20 d,
+#: 0.30 of the centres' volume between walls 20 d apart); the placement refuses more than 0.29.
+PLACEMENT_LIMIT = 0.29
+#: The most of the whole box the random initial placement fills (the same bound: the
+#: volume available to the centres is never smaller than the box's).
+RANDOM_FILL_LIMIT = 0.29
 #: A periodic length must exceed this many diameters: the engine's cells are at least one
 #: inflated diameter d (1 + 1e-9) wide and a period needs two of them (``_window``).
 MIN_PERIOD_DIAMETERS = 2.0 * (1.0 + 1e-6)
