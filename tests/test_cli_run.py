@@ -33,7 +33,7 @@ def test_run_writes_result_and_summary(tmp_path):
     (tmp_path / "case.toml").write_text(CONFIG)
     out = tmp_path / "out"
     assert main(["run", str(tmp_path / "case.toml"), "--out", str(out), "--no-progress"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["case.nc", "case.summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".ffs.lock", "case.nc", "case.summary.json"]
     res = particles.SimulationResult.from_netcdf(out / "case.nc")
     assert json.loads((out / "case.summary.json").read_text()) == res.summary()
     assert res.config == particles.SimulationConfig.from_toml(CONFIG)
@@ -44,7 +44,7 @@ def test_run_ensembles(tmp_path):
     out = tmp_path / "out"
     assert main(["run", str(tmp_path / "case.toml"), "--out", str(out), "--ensembles", "2", "--no-progress"]) == 0
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["case_ensemble.nc", "case_ensemble.summary.json", "case_seed3.nc", "case_seed3.summary.json",
+    assert names == [".ffs.lock", "case_ensemble.nc", "case_ensemble.summary.json", "case_seed3.nc", "case_seed3.summary.json",
                      "case_seed4.nc", "case_seed4.summary.json"]
     s = json.loads((out / "case_ensemble.summary.json").read_text())
     assert s["n_ensembles"] == 2 and s["seeds"] == [3, 4]

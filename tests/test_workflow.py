@@ -94,14 +94,17 @@ def test_sweep_skips_finished_and_redoes_stale(tmp_path, monkeypatch):
     out = tmp_path / "runs"
     paths = fsweep.run_sweep(["table1:7"], out, ensembles=2, progress=False, **TINY)
     assert [os.path.basename(p) for p in paths] == ["table1_7_seed7.nc", "table1_7_seed8.nc"]
-    assert sorted(os.listdir(out)) == sorted(["table1_7_seed7.nc", "table1_7_seed8.nc",
+    assert sorted(os.listdir(out)) == sorted([".ffs.lock", "table1_7_seed7.nc", "table1_7_seed8.nc",
                                               "table1_7_seed7.summary.json", "table1_7_seed8.summary.json"])
-    # the stored hash is the SHA-256 of the configuration text stored in the same file and
-    # of the package version
+    # the stored hash is the SHA-256 of the configuration text stored in the same file, of
+    # the package version and of the flow tables stored in the same file
     with h5netcdf.File(paths[0], "r") as f:
         toml_text, meta = f.attrs["config_toml"], json.loads(f.attrs["metadata_json"])
-    text = f"{toml_text}\n# ffs {runner.package_version()}\n"
-    assert meta["config_sha256"] == hashlib.sha256(text.encode()).hexdigest()
+        tables = [f["flow"][name][...] for name in ("table_knots", "table_coef")]
+    h = hashlib.sha256(f"{toml_text}\n# ffs {runner.package_version()}\n".encode())
+    for t in tables:
+        h.update(repr(t.shape).encode() + t.astype("<f8").tobytes())
+    assert meta["config_sha256"] == h.hexdigest()
     assert meta["case"] == "table1:7" and meta["member"] == 0
     assert particles.SimulationConfig.from_toml(toml_text) == fcases.case_config("table1:7", **TINY)
 

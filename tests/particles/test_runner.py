@@ -8,6 +8,7 @@ Every simulation is 40 particles for 30 steps.
 import hashlib
 import json
 
+import numpy as np
 import pytest
 
 from ffs import particles
@@ -23,10 +24,16 @@ def test_outcomes_in_task_order_and_the_finished_rule(tmp_path):
     first = runner.run_tasks(tasks, progress=False)
     assert [o.status for o in first] == ["ran"] * 3
     assert [o.result().config.seed for o in first] == [5, 3, 4]
-    # the stored hash is SHA-256 of the stored configuration text and the package version
+    # the stored hash is SHA-256 of the stored configuration text, the package version and the
+    # flow's tables (the uniform flow: knots [0, ly], one interval)
     text = f"{CONFIG.replace(seed=5).to_toml()}\n# ffs {runner.package_version()}\n"
-    assert runner.stored_identity(tasks[0].path) == (hashlib.sha256(text.encode()).hexdigest(),
-                                                     runner.package_version())
+    coef = np.zeros((1, 7, 4))
+    coef[0, 0, :2] = -0.1 * CONFIG.ly / 2, 0.1
+    coef[0, 1:4, 0] = 0.2, 0.1, 0.1
+    h = hashlib.sha256(text.encode())
+    for t in (np.array([0.0, CONFIG.ly]), coef):
+        h.update(repr(t.shape).encode() + t.tobytes())
+    assert runner.stored_identity(tasks[0].path) == (h.hexdigest(), runner.package_version())
     mtimes = [(tmp_path / f"m{s}.nc").stat().st_mtime_ns for s in (5, 3, 4)]
     again = runner.run_tasks(tasks, progress=False)
     assert [o.status for o in again] == ["kept"] * 3

@@ -16,8 +16,8 @@ import os
 
 import numpy as np
 
-__all__ = ["IntegrityError", "CHECKSUM_ATTR", "check_self_contained", "seal", "verify", "is_intact",
-           "netcdf_engine"]
+__all__ = ["IntegrityError", "CHECKSUM_ATTR", "check_self_contained", "seal", "verify", "root_attribute",
+           "is_intact", "netcdf_engine"]
 
 #: Root attribute holding the hex SHA-256 of the payload.
 CHECKSUM_ATTR = "payload_sha256"
@@ -148,6 +148,23 @@ def verify(path, what=None):
     if stored != digest:
         raise IntegrityError(f"{what}: damaged: the payload checksum does not match ({CHECKSUM_ATTR})")
     return digest
+
+
+def root_attribute(path, name, what=None):
+    """A root attribute of a netCDF-4/HDF5 file (None when absent), str for text; IntegrityError
+    naming the file when it cannot be read."""
+    import h5py
+
+    path = os.fspath(path)
+    what = what or repr(path)
+    if not os.path.isfile(path):
+        raise IntegrityError(f"{what}: not a regular file")
+    try:
+        with h5py.File(path, "r") as f:
+            value = f.attrs.get(name)
+    except Exception as err:  # noqa: BLE001 - any failure of HDF5 to read is a damaged file
+        raise IntegrityError(f"{what}: damaged or not a netCDF-4 file ({type(err).__name__}: {err})") from None
+    return value.decode("utf-8", "replace") if isinstance(value, bytes) else value
 
 
 def is_intact(path):

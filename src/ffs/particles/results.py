@@ -117,6 +117,9 @@ class SimulationResult:
         files raises a ValueError naming the file.
         """
         where = repr(os.fspath(path))
+        fmt = _integrity.root_attribute(path, "format", where)
+        if fmt != FORMAT:
+            raise _integrity.IntegrityError(f"{where} is not an ffs simulation result (format {fmt!r})")
         _integrity.verify(path, where)
         try:
             return cls._read(os.fspath(path), where)
