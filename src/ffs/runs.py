@@ -26,7 +26,7 @@ def resolve_config(name):
         return case_config(name), case_stem(name)
     if name == "default":
         return particles.SimulationConfig.from_toml(particles.default_config_path()), "default"
-    return particles.SimulationConfig.from_toml(name), os.path.splitext(os.path.basename(name))[0]
+    return particles.SimulationConfig.from_toml_file(name), os.path.splitext(os.path.basename(name))[0]
 
 
 def _report(outcome, echo):

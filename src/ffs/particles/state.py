@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._integrity import check_self_contained
 from ._io import atomic_write, package_version
 from .errors import EngineError
 from .flow import COMPONENTS, as_flow
@@ -240,6 +241,7 @@ def load_checkpoint(path, group=None):
     if not os.path.isfile(path):
         raise FileNotFoundError(f"no particle state file {path!r}")
     where = repr(path) if group is None else f"{path!r} (group {group!r})"
+    check_self_contained(path, where)   # no link to another file is followed
     try:
         with xr.open_dataset(path, engine="h5netcdf", group=group) as ds:
             ds = ds.load()
