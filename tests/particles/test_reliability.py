@@ -262,10 +262,12 @@ def test_a_netcdf3_profile_is_read(tmp_path):
 
 
 def test_profile_columns_twice_and_huge_values_are_refused(tmp_path):
+    text = write_profile(tmp_path / "p.csv").read_text()
+    lines = text.splitlines()   # every column there, and U a second time with other values
+    (tmp_path / "twice.csv").write_text("\n".join([lines[0] + ",U"] + [ln + ",7.0" for ln in lines[1:]]) + "\n")
     with pytest.raises(ConfigError, match=r"\['U'\] appear more than once"):
-        profile_config(write_profile(tmp_path / "p.csv", header="y,U,D_xx,D_yy,U,D_xy"))
-    text = (tmp_path / "p.csv").read_text().replace("0.2,", "1e200,").replace("y,U,D_xx,D_yy,U", "y,U,D_xx,D_yy,D_zz")
-    (tmp_path / "p.csv").write_text(text)
+        profile_config(tmp_path / "twice.csv")
+    (tmp_path / "p.csv").write_text(text.replace("0.2,", "1e200,"))
     with pytest.raises(ConfigError, match="column D_xx is larger than 1e100"):
         profile_config(tmp_path / "p.csv")
 
