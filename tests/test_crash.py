@@ -84,7 +84,7 @@ def test_kill_9_at_random_moments_then_rerun(tmp_path):
     assert proc.wait(timeout=120) == 0, proc.stderr.read().decode()
     duration = time.perf_counter() - t0
     rng = random.Random(19)
-    moments = []
+    moments, killed = [], []
     for _ in range(KILLS):
         proc = ffs_run(cfg, out)
         moments.append(rng.uniform(0.45, 0.95) * duration)   # after the imports, while members run
@@ -92,7 +92,9 @@ def test_kill_9_at_random_moments_then_rerun(tmp_path):
             proc.wait(timeout=moments[-1])
         except subprocess.TimeoutExpired:
             os.kill(proc.pid, signal.SIGKILL)
-            proc.wait()
+            assert proc.wait() == -signal.SIGKILL
+            killed.append(sorted(os.listdir(out)) if out.exists() else [])
+    assert killed, f"no run was still going at the moments {moments} (reference: {duration:.1f} s)"
     proc = ffs_run(cfg, out)
     assert proc.wait(timeout=120) == 0, proc.stderr.read().decode()
     names = sorted(n for n in os.listdir(out) if n != ".ffs.lock")
