@@ -109,8 +109,8 @@ def test_initial_state_refuses_impossible_density():
     tab = Flow.uniform(10, 0.0, np.eye(3)).tables()
     with pytest.raises(ValueError, match="volume_fraction"):
         initial_state(p, tab, 800)           # phi = 0.42
-    with pytest.raises(ValueError, match="n ="):
-        initial_state(p, tab, 640)           # phi = 0.335: random addition jams before
+    with pytest.raises(ValueError, match="^n: 640 particles .* cannot exceed about 0.29"):
+        initial_state(p, tab, 640)           # phi = 0.335: more than the placement reaches (about 0.30)
     with pytest.raises(ValueError, match="n must"):
         initial_state(p, tab, 0)
 
