@@ -157,6 +157,8 @@ def _read_result(path):
     except ValueError as err:
         if ENSEMBLE_FORMAT in str(err):
             return None
+        if os.path.basename(os.fspath(path)) in str(err):  # the message names the file already
+            raise
         raise ValueError(f"{os.fspath(path)}: {err}") from None
     except (OSError, KeyError) as err:
         first = (str(err).strip().splitlines() or [type(err).__name__])[0]

@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 
 from ffs import particles
-from ffs.particles import runner
+from ffs.particles import outputs, runner
 from ffs.particles.results import write_json
 
 from .cases import apply_overrides, canonical_case, case_config, case_stem
@@ -28,7 +28,7 @@ def resolve_config(name, **overrides):
     ``table1:N[:variant]`` case, with ``--set`` overrides (:func:`ffs.cases.apply_overrides`)."""
     if name.startswith("table1:") or name == "default":
         return case_config(name, **overrides), case_stem(name)
-    cfg = apply_overrides(particles.SimulationConfig.from_toml(name), **overrides)
+    cfg = apply_overrides(particles.SimulationConfig.from_toml_file(name), **overrides)
     return cfg, os.path.splitext(os.path.basename(name))[0]
 
 
@@ -84,14 +84,16 @@ def run_config(config, out_dir, ensembles=1, workers=0, seed=None, force=False, 
     out_dir = os.fspath(out_dir)
     case = case_name(canonical_case(config))
     tasks = runner.member_tasks(cfg, ensembles, case, out_dir, stem)
-    os.makedirs(out_dir, exist_ok=True)
-    outcomes = runner.run_tasks(tasks, workers=workers, progress=progress, force=force, scheduler=scheduler,
-                                on_done=lambda o: _report(o, echo), desc="ffs run")
-    paths = [t.path for t in tasks]
-    if ensembles > 1:
-        ens = particles.EnsembleResult([o.result() for o in outcomes])
-        paths.append(ens.to_netcdf(runner.ensemble_path(out_dir, stem)))
-        echo(f"wrote {paths[-1]}")
-        paths.append(write_json(os.path.splitext(paths[-1])[0] + ".summary.json", ens.summary()))
-        echo(f"wrote {paths[-1]}")
+    ens_paths = [runner.ensemble_path(out_dir, stem)]
+    ens_paths.append(os.path.splitext(ens_paths[0])[0] + ".summary.json")
+    with outputs.output_lock([t.path for t in tasks] + (ens_paths if ensembles > 1 else [])):  # checks, locks
+        outcomes = runner.run_tasks(tasks, workers=workers, progress=progress, force=force, scheduler=scheduler,
+                                    on_done=lambda o: _report(o, echo), desc="ffs run")
+        paths = [t.path for t in tasks]
+        if ensembles > 1:
+            ens = particles.EnsembleResult([o.result() for o in outcomes])
+            paths.append(ens.to_netcdf(ens_paths[0]))
+            echo(f"wrote {paths[-1]}")
+            paths.append(write_json(ens_paths[1], ens.summary()))
+            echo(f"wrote {paths[-1]}")
     return paths

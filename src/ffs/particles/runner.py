@@ -16,14 +16,17 @@ never share a random stream, and member 0 is the same whatever the number of mem
 Member k of a case with file stem S is written to ``<out>/S_member<k>.nc``
 (:func:`member_path`), the ensemble aggregate to ``<out>/S_ensemble.nc``.
 
-The rule for "finished": a task with a path is finished when that file exists and the
-configuration hash stored in its metadata equals :func:`config_hash` of the task's
-configuration, the SHA-256 of the configuration's TOML text and of the package version. A
-file of another configuration, of another version, or one that cannot be read is redone.
-Files are written by :meth:`SimulationResult.to_netcdf` (temporary name, then rename), so a
-file with the final name is always complete; a ``.summary.json`` goes beside it. On Dask,
-the worker that ran a task writes its file, so the output folder must be shared by the
-machines; a task without a path returns its result to the caller.
+The rule for "finished": a task with a path is finished when that file exists, its payload
+checksum holds, and the configuration hash stored in its metadata equals :func:`config_hash`
+of the task's configuration, the SHA-256 of the configuration's TOML text, of the flow's
+tables (so a changed profile file is a changed configuration) and of the package version. A
+file of another configuration, of another version, a damaged one or one that cannot be read
+is redone; a missing or damaged ``.summary.json`` beside a finished file is written again
+from the file. Files are written by :meth:`SimulationResult.to_netcdf` (temporary name, then
+rename), so a file with the final name is always complete. While :func:`run_tasks` runs, it
+holds the lock of each output folder (:mod:`ffs.particles.outputs`).
+On Dask, the worker that ran a task writes its file, so the output folder must be shared by
+the machines; a task without a path returns its result to the caller.
 
 Results do not depend on where they run (counter-based random numbers): serially, on one
 or two local workers or on a remote cluster, files are identical apart from timing fields.
@@ -38,7 +41,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import _integrity
 from .config import SimulationConfig
+from .outputs import locked_outputs
 from ._io import package_version as _package_version
 from ._progress import progress_bar
 from .params import SEED_LIMIT
@@ -63,18 +68,22 @@ def package_version():
 
 
 def config_hash(cfg):
-    """SHA-256 (hex) of the configuration's TOML text and the package version: what
-    identifies a finished result file."""
-    return hashlib.sha256(f"{cfg.to_toml()}\n# ffs {package_version()}\n".encode("utf-8")).hexdigest()
+    """SHA-256 (hex) of the configuration's TOML text, its flow's tables (the content of a
+    profile file, not only its path) and the package version: what identifies a finished
+    result file."""
+    h = hashlib.sha256(f"{cfg.to_toml()}\n# ffs {package_version()}\n".encode("utf-8"))
+    for table in cfg.flow.tables():
+        h.update(repr(table.shape).encode("ascii") + table.astype("<f8").tobytes())
+    return h.hexdigest()
 
 
 def stored_identity(path):
     """(configuration hash, ffs version) stored in a result file's metadata, read without
     loading the file; (None, None) when the file is absent, damaged or not a result."""
     try:
-        import h5netcdf
+        import h5py
 
-        with h5netcdf.File(os.fspath(path), "r") as f:
+        with h5py.File(os.fspath(path), "r") as f:
             meta = f.attrs.get("metadata_json")
         if isinstance(meta, bytes):
             meta = meta.decode("utf-8")
@@ -139,8 +148,44 @@ class Task:
 
 
 def is_finished(task):
-    """The one "finished?" rule: the task's file exists and holds the task's :func:`config_hash`."""
-    return task.path is not None and os.path.exists(task.path) and stored_hash(task.path) == task.sha256
+    """The one "finished?" rule: the task's file exists, holds the task's :func:`config_hash`
+    and its payload checksum holds. A finished file's summary is written again when it is
+    missing or differs from the one stored in the file."""
+    finished = (task.path is not None and os.path.isfile(task.path) and stored_hash(task.path) == task.sha256
+                and _integrity.is_intact(task.path))
+    if finished:
+        _repair_summary(task)
+    return finished
+
+
+def _stored_summary(path):
+    """The summary a result file's ``.summary.json`` holds: the file's summary_json, with its
+    case when it has one (as :func:`run_task` writes it)."""
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        summary = json.loads(f.attrs["summary_json"])
+        meta = json.loads(f.attrs["metadata_json"])
+    return _with_identity(summary, meta)
+
+
+def _with_identity(summary, meta):
+    """The summary of a result file: the result's summary with the case and member of its
+    metadata (the file's .summary.json)."""
+    if meta.get("case") is not None:
+        summary.update(case=meta["case"], member=meta.get("member"))
+    return summary
+
+
+def _repair_summary(task):
+    expected = _stored_summary(task.path)
+    try:
+        with open(task.summary_path) as fh:
+            if json.load(fh) == expected:
+                return
+    except (OSError, ValueError):
+        pass
+    write_json(task.summary_path, expected)
 
 
 @dataclass
@@ -246,10 +291,7 @@ def run_task(task):
     if task.path is None:
         return res
     res.metadata["config_sha256"] = task.sha256
-    summary = res.summary()
-    if task.case is not None:
-        summary["case"] = task.case
-        summary["member"] = task.member
+    summary = _with_identity(res.summary(), res.metadata)
     res.to_netcdf(task.path)
     write_json(task.summary_path, summary)
     return res
@@ -326,6 +368,7 @@ def _split(tasks, force, on_done):
     return outcomes, todo
 
 
+@locked_outputs
 def run_tasks(tasks, workers=0, progress=None, force=False, keep_going=False, on_done=None, desc="ffs runs",
               scheduler=None, client=None, processes=None, echo=None):
     """Run every task that is not finished; one Outcome per task, in the order of ``tasks``.
