@@ -96,17 +96,16 @@ def test_member_seeds_are_distinct_across_cases_and_members():
 # ---------------------------------------------------------------------------- LocalCluster
 def test_local_cluster_sweep_equals_serial_and_reports_a_failing_task(tmp_path, serial):
     out = tmp_path / "local"
-    out.mkdir()
-    (out / "table1_13_member1.nc").mkdir()   # the worker cannot write this member's file
+    # a case that passes the configuration checks and fails in the engine (speeds ~ 1e6 box/dt)
+    hot = tmp_path / "hot.toml"
+    hot.write_text(fcases.case_config("table1:13", **OVERRIDES, D_scale={"xx": 1e12}).to_toml())
     with pytest.raises(fsweep.SweepError) as err:
-        fsweep.run_sweep(CASES, out, workers=2, ensembles=2, progress=False, **OVERRIDES)
-    bad = str(out / "table1_13_member1.nc")
-    assert list(err.value.failures) == [bad] and "Error" in err.value.failures[bad]
-    good = {k: v for k, v in serial.items() if k != "table1_13_member1.nc"}
-    _assert_same_files(out, good)                  # the others completed, identical to the serial run
-    (out / "table1_13_member1.nc").rmdir()
+        fsweep.run_sweep(CASES + [str(hot)], out, workers=2, ensembles=2, progress=False, **OVERRIDES)
+    bad = sorted(str(out / f"hot_member{k}.nc") for k in (0, 1))
+    assert sorted(err.value.failures) == bad and all("EngineError" in err.value.failures[b] for b in bad)
+    _assert_same_files(out, serial)                # the others completed, identical to the serial run
     assert main(["sweep", *CASES, "--out", str(out), "--ensembles", "2", "--workers", "2", "--no-progress",
-                 *SET]) == 0                       # one left: it runs in this process, the others are kept
+                 *SET]) == 0                       # all finished: every file is kept
     _assert_same_files(out, serial)
 
 
