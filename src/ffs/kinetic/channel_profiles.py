@@ -1,0 +1,220 @@
+"""The solution f(y, v) of the channel solver: moments per cell, at any y, in bins, and the pdf.
+
+Cell values are the finite-volume averages F_i (the nodal values of f on the velocity grid, averaged
+over cell i); velocity integrals use the nodal (Simpson) quadrature w of the grid. Binned moments
+follow ``ffs.particles.sampling``: per bin, the second moments about the within-bin least-squares
+line of v against y, C_ij - C_iy C_jy / C_yy, with C the covariance of (v, y) over the bin.
+Wall units; index 0 = x, 1 = y, 2 = z.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import xarray as xr
+
+from . import channel_ops as ops
+
+__all__ = ["ChannelSolution", "MOMENT_KEYS", "raw_from_pdf"]
+
+MOMENT_KEYS = ("xx", "yy", "zz", "xy", "xz", "yz")   #: the component order of ffs.particles
+_PAIRS = tuple(("xyz".index(k[0]), "xyz".index(k[1])) for k in MOMENT_KEYS)
+
+
+@dataclass(frozen=True)
+class ChannelSolution:
+    """f(y, v) of one marginal: ``F[i]`` the nodal values over ``grid`` averaged over cell i.
+
+    ``F`` is normalised to probability: sum_i h w.F[i] = 1; :meth:`profiles` scales it to the
+    particle units of ``ffs.particles``. ``raw`` = (n, int v f, int v v f) per cell (see
+    :meth:`raw_moments`). With the moment method ``grid`` is the v_y axis and F the (y, v_y) marginal.
+    """
+    grid: ops.VelocityGrid
+    edges: np.ndarray
+    F: np.ndarray
+    raw: tuple
+    tau_v: float
+    ly: float
+    flow: object = field(repr=False)
+    info: dict = field(default_factory=dict)
+
+    @property
+    def y(self):
+        """(ny,) cell centres."""
+        return 0.5 * (self.edges[1:] + self.edges[:-1])
+
+    @property
+    def h(self):
+        return float(self.edges[1] - self.edges[0])
+
+    def mass(self):
+        """Total probability, sum_i h int F_i dv (1 by construction of the bordered system)."""
+        return float(self.h * np.sum(self.F @ self.grid.weights))
+
+    def wall_normal_flux(self):
+        """(ny + 1,) discrete particle flux int v_y f dv at every cell face (0 for the steady state)."""
+        b = self.info.get("boundary", "walls")
+        return ops.wall_fluxes(self.grid, self.F, self.h, self.info.get("kappa", 1.0 / 3.0), b,
+                               self.info.get("shift_steps", 0))
+
+    def raw_moments(self):
+        """Per cell: n (ny,), int v_i f (ny, 3), int v_i v_j f (ny, 6) (xx yy zz xy xz yz); NaN where absent."""
+        return self.raw
+
+    def cell_moments(self):
+        """Per cell: probability density n (ny,), mean velocity (ny, 3), <v'_i v'_j> (ny, 6)."""
+        n, first, second = self.raw_moments()
+        mean = first / n[:, None]
+        cov = np.stack([second[:, k] / n - mean[:, i] * mean[:, j] for k, (i, j) in enumerate(_PAIRS)], -1)
+        return n, mean, cov
+
+    def moments(self, y):
+        """n, mean (..., 3) and <v'_i v'_j> (..., 6) at any y inside the cell centres' range
+        (linear interpolation between cell centres; constant in the half cells at the walls)."""
+        y = np.asarray(y, dtype=float)
+        if np.any((y < self.edges[0]) | (y > self.edges[-1])):
+            raise ValueError(f"y must lie in [{self.edges[0]:g}, {self.edges[-1]:g}]")
+        n, mean, cov = self.cell_moments()
+        interp = lambda a: np.interp(y, self.y, a)   # noqa: E731
+        return (interp(n), np.stack([interp(mean[:, c]) for c in range(3)], -1),
+                np.stack([interp(cov[:, k]) for k in range(6)], -1))
+
+    def pdf(self, y, v):
+        """f at wall-normal positions y (...) and velocities v (..., len(grid.axes)); 0 outside the
+        velocity domain. Piecewise quadratic in v, linear in y between cell centres."""
+        y = np.asarray(y, dtype=float)
+        v = np.asarray(v, dtype=float)
+        if v.shape[-1:] != (len(self.grid.axes),) or v.shape[:-1] != np.broadcast_shapes(v.shape[:-1], y.shape):
+            raise ValueError(f"v must have shape y.shape + ({len(self.grid.axes)},), got {v.shape}")
+        yb = np.broadcast_to(y, v.shape[:-1]).ravel()
+        t = np.clip(np.interp(yb, self.y, np.arange(self.y.size, dtype=float)), 0, self.y.size - 1)
+        i0 = np.minimum(np.floor(t).astype(int), self.y.size - 2)
+        frac = t - i0
+        shape = self.grid.shape
+        vals = np.ones((yb.size, 1))
+        index = np.zeros((yb.size, 1), dtype=np.int64)
+        for p, line in enumerate(self.grid.lines):
+            idx, phi = _p2_local(line.nodes, v.reshape(-1, len(shape))[:, p])
+            vals = (vals[:, :, None] * phi[:, None, :]).reshape(yb.size, -1)
+            index = (index[:, :, None] * shape[p] + idx[:, None, :]).reshape(yb.size, -1)
+        f = (1 - frac)[:, None] * self.F[i0[:, None], index] + frac[:, None] * self.F[i0[:, None] + 1, index]
+        return np.sum(vals * f, axis=1).reshape(v.shape[:-1])
+
+    def binned(self, edges):
+        """Per bin of ``edges``: probability P_b, mean (nb, 3), moments about the within-bin line
+        (nb, 6). Each cell's content is spread uniformly over the cell."""
+        edges = np.asarray(edges, dtype=float)
+        n, first, second = self.raw_moments()
+        h = self.h
+        nb = edges.size - 1
+        acc = np.zeros((nb, 1 + 3 + 6 + 3 + 2))
+        for b in range(nb):
+            lo = np.clip(self.edges[:-1], edges[b], edges[b + 1])
+            hi = np.clip(self.edges[1:], edges[b], edges[b + 1])
+            frac = (hi - lo) / h
+            yb, length = 0.5 * (lo + hi), hi - lo
+            wgt = frac * h
+            acc[b, 0] = wgt @ n
+            acc[b, 1:4] = wgt @ np.nan_to_num(first, nan=0.0)
+            acc[b, 4:10] = wgt @ np.nan_to_num(second, nan=0.0)
+            acc[b, 10:13] = (wgt * yb) @ np.nan_to_num(first, nan=0.0)
+            acc[b, 13] = (wgt * yb) @ n
+            acc[b, 14] = (wgt * (yb * yb + length * length / 12.0)) @ n
+        return _bin_statistics(acc, np.isnan(first[0]), np.isnan(second[0]))
+
+    def profiles(self, bins=40, n_particles=1.0):
+        """xarray.Dataset with the variables of ``ffs.particles.simulate(cfg).profiles`` over ``bins``
+        uniform bins of [0, ly] (the bins of the simulator, wall layers of width d/2 included), plus
+        the cell values over ``y_point`` (``point_density``, ``point_mean_v*``, ``point_moment_*``)."""
+        if int(bins) != bins or bins < 1:
+            raise ValueError(f"bins must be an integer >= 1, got {bins!r}")
+        if not (np.isfinite(n_particles) and n_particles > 0):
+            raise ValueError(f"n_particles must be > 0, got {n_particles!r}")
+        edges = np.linspace(0.0, self.ly, int(bins) + 1)
+        centres = 0.5 * (edges[1:] + edges[:-1])
+        width = np.diff(edges)
+        prob, mean, mom = self.binned(edges)
+        U, D = _flow_values(self.flow, centres, self.edges)
+        data = {
+            "counts": (("y",), n_particles * prob, {"long_name": "expected particles per bin in one snapshot"}),
+            "concentration": (("y",), n_particles * prob / width,
+                              {"long_name": "particles per unit y (integrates to N over [0, ly])"}),
+            "density": (("y",), prob * self.ly / width,
+                        {"long_name": "number density normalised by its mean N/(lx ly lz)"}),
+            "fluid_U": (("y",), U, {"long_name": "mean fluid velocity U(y)"}),
+        }
+        for c, name in enumerate("xyz"):
+            data[f"mean_v{name}"] = (("y",), mean[:, c], {"long_name": f"mean particle velocity, {name}"})
+        for k, key in enumerate(MOMENT_KEYS):
+            data[f"moment_{key}"] = (("y",), mom[:, k], {"long_name": f"<v'_{key[0]} v'_{key[1]}> about the bin mean"})
+        for key, (i, j) in zip(MOMENT_KEYS[:4], _PAIRS[:4]):
+            data[f"fluid_D_{key}"] = (("y",), D[:, i, j], {"long_name": f"diffusion tensor D_{key}(y) of the flow"})
+        n, cmean, cov = self.cell_moments()
+        data["point_density"] = (("y_point",), n * self.ly, {"long_name": "number density at y_point"})
+        for c, name in enumerate("xyz"):
+            data[f"point_mean_v{name}"] = (("y_point",), cmean[:, c], {"long_name": f"mean velocity {name} at y_point"})
+        for k, key in enumerate(MOMENT_KEYS):
+            data[f"point_moment_{key}"] = (("y_point",), cov[:, k], {"long_name": f"<v'_{key[0]} v'_{key[1]}> at y_point"})
+        coords = {"y": ("y", centres, {"long_name": "bin centre (wall units)"}),
+                  "y_edge": ("y_edge", edges, {"long_name": "bin edges"}),
+                  "y_point": ("y_point", self.y, {"long_name": "finite-volume cell centre"})}
+        ds = xr.Dataset({k: xr.Variable(*v) for k, v in data.items()}, coords=coords)
+        ds.attrs = {"source": "ffs.kinetic.solve_channel", "tau_v": self.tau_v,
+                    "marginal": self.info.get("marginal", ""), "method": self.info.get("method", ""),
+                    "y_cells": self.F.shape[0], "n_dofs": int(self.F.size)}
+        return ds
+
+
+def raw_from_pdf(grid, F):
+    """Per cell raw moments (n, int v f, int v v f) of nodal values F (ny, Nv) by the nodal quadrature."""
+    w = grid.weights
+    n = F @ w
+    v = {c: grid.nodes(c) for c in grid.axes}
+    first = np.full((n.size, 3), np.nan)
+    second = np.full((n.size, 6), np.nan)
+    for c in v:
+        first[:, c] = F @ (w * v[c])
+    for k, (i, j) in enumerate(_PAIRS):
+        if i in v and j in v:
+            second[:, k] = F @ (w * v[i] * v[j])
+    return n, first, second
+
+
+def _bin_statistics(acc, no_first, no_second):
+    with np.errstate(invalid="ignore", divide="ignore"):
+        P = acc[:, 0]
+        m = acc[:, 1:4] / P[:, None]
+        raw = acc[:, 4:10] / P[:, None]
+        ybar = acc[:, 13] / P
+        cyy = acc[:, 14] / P - ybar * ybar
+        cvy = acc[:, 10:13] / P[:, None] - m * ybar[:, None]
+        mom = np.stack([raw[:, k] - m[:, i] * m[:, j] - cvy[:, i] * cvy[:, j] / cyy
+                        for k, (i, j) in enumerate(_PAIRS)], -1)
+    m[:, no_first] = np.nan
+    mom[:, no_second] = np.nan
+    empty = P <= 0
+    m[empty], mom[empty] = np.nan, np.nan
+    return P, m, mom
+
+
+def _flow_values(flow, y, span):
+    """U and D at the bin centres, clipped into the solved range [span[0], span[-1]]."""
+    yc = np.clip(y, min(span[0], y.min()), max(span[-1], y.max()))
+    try:
+        return np.asarray(flow.mean_velocity(yc)), np.asarray(flow.diffusion(yc))
+    except ValueError:
+        yc = np.clip(y, span[0], span[-1])
+        return np.asarray(flow.mean_velocity(yc)), np.asarray(flow.diffusion(yc))
+
+
+def _p2_local(nodes, x):
+    """For points x: the 3 node indices of the P2 element holding each x and the basis values
+    there (0 outside [nodes[0], nodes[-1]])."""
+    cells = (nodes.size - 1) // 2
+    lo, hi = nodes[0], nodes[-1]
+    s = (x - lo) / (hi - lo) * cells
+    e = np.clip(np.floor(s).astype(int), 0, cells - 1)
+    t = s - e                                   # in [0, 1] on the element
+    phi = np.stack([2 * (t - 0.5) * (t - 1), -4 * t * (t - 1), 2 * t * (t - 0.5)], -1)
+    phi[(x < lo) | (x > hi)] = 0.0
+    return 2 * e[:, None] + np.arange(3)[None, :], phi
