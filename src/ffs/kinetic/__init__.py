@@ -7,6 +7,7 @@ Built on scikit-fem; ffs.theory is its oracle. Wall units throughout.
 >>> round(sol.mass(), 12)
 1.0
 """
+from .channel import ChannelSolution, channel_solution, solve_channel
 from .mesh import VelocityMesh, build_mesh
 from .radial import RadialSolution, solve_radial
 from .solution import KineticSolution
@@ -14,4 +15,4 @@ from .steady import solve_steady
 from .transient import solve_transient
 
 __all__ = ["VelocityMesh", "build_mesh", "KineticSolution", "solve_steady", "solve_transient",
-           "RadialSolution", "solve_radial"]
+           "RadialSolution", "solve_radial", "ChannelSolution", "channel_solution", "solve_channel"]

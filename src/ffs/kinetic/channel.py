@@ -19,14 +19,16 @@ import time
 import numpy as np
 from . import channel_moments as hierarchy
 from . import channel_ops as ops
-from .channel_profiles import ChannelSolution, raw_from_pdf
+from .channel_profiles import ChannelSolution
 
 __all__ = ["channel_solution", "solve_channel", "ChannelSolution", "DEFAULT_Y_CELLS", "DEFAULT_V_CELLS"]
 
-DEFAULT_Y_CELLS = 120          #: finite-volume cells across the channel
-DEFAULT_V_CELLS = {0: 40, 1: 16, 2: 16}   #: P2 intervals per velocity axis (x, y, z)
-DEFAULT_EXTENT = 6.0           #: half-width of the velocity domain in standard deviations
+DEFAULT_Y_CELLS = 160          #: finite-volume cells across the channel
+DEFAULT_V_CELLS = 64           #: finite-volume cells in v_y
+DEFAULT_EXTENT = 6.0           #: half-width of the v_y range in standard deviations sqrt(tau_v max D_yy)
 DEFAULT_KAPPA = 1.0 / 3.0      #: upwind-biased reconstruction (third-order fluxes)
+DEFAULT_Y_GRADING = 0.9        #: y cells 19 times finer at the walls than at the centre
+DEFAULT_V_GRADING = 3.0        #: v_y cells about 10 times finer at v_y = 0 than at the ends
 _BOUNDARIES = ("walls", "periodic")
 
 
@@ -65,53 +67,10 @@ def _check(flow, tau_v, marginal, boundary, ly, gap, y_cells, kappa):
     return float(ly)
 
 
-def _velocity_bounds(axes, tau_v, U, D, extent, jump, cells):
-    """Per axis (lo, hi): v_y, v_z symmetric, extent sqrt(max tau D_ii); v_x over U's range."""
-    bounds = []
-    for c in axes:
-        s = np.sqrt(tau_v * np.max(D[:, c, c]))
-        if not s > 0:
-            raise ValueError(f"flow: D_{'xyz'[c] * 2} is zero across the channel; the velocity distribution has no width")
-        if c == 0:
-            lo, hi = np.min(U) - extent * s, np.max(U) + extent * s
-            if jump != 0.0:      # node spacing dividing the Lees-Edwards jump exactly
-                nodes = 2 * cells[axes.index(0)]
-                dv = abs(jump) / max(1, round(abs(jump) / ((hi - lo) / nodes)))
-                mid = 0.5 * (lo + hi)
-                lo, hi = mid - 0.5 * nodes * dv, mid + 0.5 * nodes * dv
-            bounds.append((lo, hi))
-        else:
-            bounds.append((-extent * s, extent * s))
-    return bounds
-
-
-def _setup(flow, tau_v, axes, boundary, ly, gap, y_cells, v_cells, extent, v_bounds):
-    """Cells, U and D at their centres, the jump of U over a period and the velocity grid."""
-    cells = [DEFAULT_V_CELLS[c] for c in axes] if v_cells is None else \
-        [int(x) for x in np.broadcast_to(v_cells, len(axes))]
-    lo, hi = 0.5 * gap, ly - 0.5 * gap
-    edges = np.linspace(lo, hi, y_cells + 1)
-    U, D = _flow_at(flow, 0.5 * (edges[1:] + edges[:-1]))
-    jump = 0.0
-    if boundary == "periodic":
-        Ue, _ = _flow_at(flow, np.array([lo, hi]))
-        jump = float(Ue[1] - Ue[0])
-    grid_jump = jump if 0 in axes else 0.0
-    bounds = _velocity_bounds(axes, tau_v, U, D, extent, grid_jump, cells) if v_bounds is None else list(v_bounds)
-    grid = ops.velocity_grid(axes, bounds, cells)
-    steps = 0
-    if grid_jump != 0.0:
-        dv = grid.lines[axes.index(0)].nodes[1] - grid.lines[axes.index(0)].nodes[0]
-        steps = int(round(jump / dv))
-        if abs(steps * dv - jump) > 1e-9 * abs(jump):
-            raise ValueError(f"v_bounds: the v_x node spacing {dv:g} must divide the jump of U over the period {jump:g}")
-    return edges, U, D, jump, grid, steps
-
-
-def channel_solution(flow, tau_v, *, marginal="xy", method="moments", boundary="walls", ly=None, gap=0.0,
-                     y_cells=DEFAULT_Y_CELLS, v_cells=None, extent=DEFAULT_EXTENT, v_bounds=None,
-                     kappa=DEFAULT_KAPPA):
-    """Solve the steady collisionless channel equation for one marginal of f(y, v).
+def channel_solution(flow, tau_v, *, marginal="xy", boundary="walls", ly=None, gap=0.0,
+                     y_cells=DEFAULT_Y_CELLS, v_cells=DEFAULT_V_CELLS, extent=DEFAULT_EXTENT, v_max=None,
+                     y_grading=None, v_grading=DEFAULT_V_GRADING, kappa=DEFAULT_KAPPA):
+    """Solve the steady collisionless channel equation for the moments of one marginal of f(y, v).
 
     Parameters
     ----------
@@ -120,57 +79,61 @@ def channel_solution(flow, tau_v, *, marginal="xy", method="moments", boundary="
     tau_v : float
         Viscous relaxation time (> 0).
     marginal : {"xy", "yz", "y", "xyz"}
-        Velocity components kept (module doc); "xyz" (all moments) needs method="moments".
-    method : {"moments", "tensor"}
-        "moments": the exact v_x, v_z moment hierarchy of :mod:`ffs.kinetic.channel_moments`, a few
-        (y, v_y) solves; the pdf is the (y, v_y) marginal. "tensor": finite elements over all the
-        velocity axes of the marginal (the pdf in (y, v_x, v_y) or (y, v_y, v_z); costly in 3-D).
+        Moments wanted: "xy" the (y, v_x, v_y) marginal (n, U_p, T_xx, T_yy, T_xy), "yz" the
+        (y, v_y, v_z) marginal (n, T_yy, T_zz, T_yz), "y" (n, T_yy), "xyz" all of them.
     boundary : {"walls", "periodic"}
         Specular walls at y = gap/2 and ly - gap/2, or periodic over [0, ly] (Lees-Edwards shifted
-        when U(ly) != U(0)).
+        by U(ly) - U(0) in v_x).
     ly : float, optional
         Channel width (default ``flow.ly``).
     gap : float
         Particle diameter d: the centres stay in [d/2, ly - d/2].
-    y_cells : int
-        Finite-volume cells in y.
-    v_cells : int or sequence, optional
-        P2 intervals per velocity axis (DEFAULT_V_CELLS by default).
+    y_cells, v_cells : int
+        Finite-volume cells in y and in v_y (v_cells even).
     extent : float
-        Half-width of the velocity domain in standard deviations sqrt(tau_v max D_ii).
-    v_bounds : sequence of (lo, hi), optional
-        Velocity domain per axis, instead of the one ``extent`` gives.
+        Half-width of the v_y range in standard deviations sqrt(tau_v max_y D_yy).
+    v_max : float, optional
+        Half-width of the v_y range, instead of the one ``extent`` gives.
+    y_grading : float in [0, 1), optional
+        Clustering of the y cells at the walls (:func:`ffs.kinetic.channel_ops.channel_map`);
+        DEFAULT_Y_GRADING with walls, 0 when periodic.
+    v_grading : float >= 0
+        Clustering of the v_y cells at v_y = 0 (:func:`ffs.kinetic.channel_ops.velocity_grid`).
     kappa : float
-        Reconstruction of the kappa-scheme (-1 linear upwind, 0 Fromm, 1/3 third-order fluxes).
+        Reconstruction in y of the kappa-scheme (-1 linear upwind, 0 Fromm, 1/3 third-order fluxes).
 
     Returns
     -------
     ChannelSolution
-        With ``info`` keys n_dofs, assemble_s, solve_s, multiplier.
+        With ``info`` keys seconds, multiplier (the border's, 0 up to round-off), y_cells, v_cells.
     """
     ly = _check(flow, tau_v, marginal, boundary, ly, gap, y_cells, kappa)
-    if method not in ("moments", "tensor"):
-        raise ValueError(f"method must be 'moments' or 'tensor', got {method!r}")
-    if method == "tensor" and marginal == "xyz":
-        raise ValueError("marginal 'xyz' needs method='moments' (the tensor method solves 'xy' or 'yz')")
     t0 = time.perf_counter()
     y_cells = int(y_cells)
-    axes = (1,) if method == "moments" else ops.AXES[marginal]
-    edges, U, D, jump, grid, steps = _setup(flow, tau_v, axes, boundary, ly, gap, y_cells, v_cells, extent, v_bounds)
-    h = float(edges[1] - edges[0])
-    if method == "moments":
-        g, lam = hierarchy.solve_hierarchy(grid, hierarchy.ORDERS[marginal], tau_v, U, D, h, kappa, boundary, jump)
-        F, raw = g[(0, 0)], hierarchy.raw_moments(grid, g)
-    else:
-        A = ops.transport_matrix(grid, y_cells, h, kappa, boundary, steps) + ops.source_matrix(grid, tau_v, U, D)
-        F, lam = hierarchy.pinned_null_vector(A.tocsc(), (y_cells // 2) * grid.size + grid.size // 2)
-        F = F.reshape(y_cells, grid.size) / (h * np.sum(F.reshape(y_cells, grid.size) @ grid.weights))
-        raw = raw_from_pdf(grid, F)
-    t1 = time.perf_counter()
-    info = {"n_dofs": int(F.size) * (len(raw) if method == "moments" else 1), "seconds": t1 - t0,
-            "multiplier": lam, "y_cells": y_cells, "v_cells": grid.cells, "kappa": kappa, "boundary": boundary,
-            "shift_steps": steps, "method": method, "marginal": marginal}
-    return ChannelSolution(grid=grid, edges=edges, F=F, raw=raw, tau_v=float(tau_v), ly=ly, flow=flow, info=info)
+    lo, hi = 0.5 * gap, ly - 0.5 * gap
+    if y_grading is None:
+        y_grading = DEFAULT_Y_GRADING if boundary == "walls" else 0.0
+    edges = ops.channel_map(lo, hi, y_cells, y_grading, boundary)
+    U, D = _flow_at(flow, 0.5 * (edges[1:] + edges[:-1]))
+    if np.any(D[:, 1, 1] < 0):
+        raise ValueError("flow: D_yy must be >= 0 across the channel")
+    jump = 0.0
+    if boundary == "periodic":
+        Ue, _ = _flow_at(flow, np.array([lo, hi]))
+        jump = float(Ue[1] - Ue[0])
+    if v_max is None:
+        v_max = extent * np.sqrt(tau_v * np.max(D[:, 1, 1]))
+        if not v_max > 0:
+            raise ValueError("flow: D_yy is zero across the channel; the v_y distribution has no width")
+    elif not (np.isfinite(v_max) and v_max > 0):
+        raise ValueError(f"v_max must be a finite number > 0, got {v_max!r}")
+    grid = ops.velocity_grid(v_max, v_cells, v_grading)
+    g, lam = hierarchy.solve_hierarchy(grid, hierarchy.ORDERS[marginal], float(tau_v), U, D, np.diff(edges), kappa,
+                                       boundary, jump)
+    info = {"seconds": time.perf_counter() - t0, "multiplier": lam, "y_cells": y_cells, "v_cells": grid.size,
+            "kappa": kappa, "boundary": boundary, "y_grading": y_grading, "v_grading": v_grading, "marginal": marginal, "n_dofs": int(g[(0, 0)].size * len(g))}
+    return ChannelSolution(grid=grid, edges=edges, F=g[(0, 0)], raw=hierarchy.raw_moments(grid, g),
+                           tau_v=float(tau_v), ly=ly, flow=flow, info=info)
 
 
 def solve_channel(flow, tau_v, *, bins=40, n_particles=1.0, marginal="xy", **options):

@@ -68,27 +68,29 @@ def _ghost_terms(order, g, ny, jump):
     return out
 
 
-def solve_hierarchy(grid, orders, tau_v, U, D, h, kappa, boundary, jump=0.0):
-    """g_ab (dict (a, b) -> (ny, nv)) on the (y, v_y) grid ``grid`` (axes (1,)), g_00 of mass 1.
-
-    U (ny,), D (ny, 3, 3) at the cell centres; ``jump`` = U(top) - U(bottom) for the periodic case.
-    """
+def solve_hierarchy(grid, orders, tau_v, U, D, widths, kappa, boundary, jump=0.0):
+    """g_ab (dict (a, b) -> (ny, nv)) on the (y, v_y) grid, g_00 of mass 1, and the multiplier of
+    the bordered system. U (ny,), D (ny, 3, 3) at the cell centres, ``widths`` (ny,) the cells of
+    :func:`ffs.kinetic.channel_ops.channel_map`: the transport is written in its uniform xi, the rest
+    of each cell's equation multiplied by dy/dxi. ``jump`` = U(top) - U(bottom) when periodic."""
     ny, nv = U.size, grid.size
-    line = grid.lines[0]
-    T = ops.transport_matrix(grid, ny, h, kappa, boundary)
-    K = ops.source_matrix(grid, tau_v, U, D)
+    J = widths * ny                                                  # dy/dxi of each cell, h_xi = 1/ny
+    scale = sp.diags(np.repeat(J, nv))
+    M = sp.diags(grid.weights)
+    A = ops.transport_matrix(grid, ny, 1.0 / ny, kappa, boundary) + scale @ ops.drift_diffusion_matrix(
+        grid, tau_v, D[:, 1, 1])
     pin = (ny // 2) * nv + nv // 2
-    g0, lam = pinned_null_vector((T + K).tocsc(), pin)
-    g = {(0, 0): (g0 / (h * np.sum(g0.reshape(ny, nv) @ grid.weights))).reshape(ny, nv)}
-    Text = ops.extended_transport(grid, ny, h, kappa) if jump != 0.0 else None
+    g0, lam = pinned_null_vector(A.tocsc(), pin)
+    g = {(0, 0): (g0 / np.sum(widths * (g0.reshape(ny, nv) @ grid.weights))).reshape(ny, nv)}
+    Text = ops.extended_transport(grid, ny, 1.0 / ny, kappa) if jump != 0.0 else None
     factors = {}
     for order in orders:
         if order == (0, 0):
             continue
         k = sum(order)
         if k not in factors:
-            factors[k] = splu((T + K + sp.kron(sp.identity(ny), line.M * (k / tau_v))).tocsc(), permc_spec="COLAMD")
-        rhs = _sources(order, g, line.M, line.G.T.tocsr(), U, D, tau_v)
+            factors[k] = splu((A + scale @ sp.kron(sp.identity(ny), M * (k / tau_v))).tocsc(), permc_spec="COLAMD")
+        rhs = J[:, None] * _sources(order, g, M, ops.derivative_matrix(grid), U, D, tau_v)
         if Text is not None and order[0] > 0:
             rhs -= (Text @ _ghost_terms(order, g, ny, jump).ravel()).reshape(ny, nv)
         g[order] = factors[k].solve(rhs.ravel()).reshape(ny, nv)
@@ -99,7 +101,7 @@ def raw_moments(grid, g):
     """Per cell: n (ny,), int v_i f (ny, 3), int v_i v_j f (ny, 6) (order xx yy zz xy xz yz), NaN where
     the orders in ``g`` do not give them."""
     w = grid.weights
-    v = grid.nodes(1)
+    v = grid.nodes
     ny = g[(0, 0)].shape[0]
     q = lambda order, p=0: g[order] @ (w * v ** p) if order in g else np.full(ny, np.nan)   # noqa: E731
     n = q((0, 0))

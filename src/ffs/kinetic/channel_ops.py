@@ -1,21 +1,26 @@
-"""Discrete operators of the steady collisionless channel equation in (y, v) (docs/kinetic.md).
+"""Discrete operators of the steady collisionless channel problems in (y, v_y) (docs/kinetic.md).
 
-The equation (eq. 2.1 without collisions, steady, homogeneous in x and z)
+Each problem of the moment hierarchy (:mod:`ffs.kinetic.channel_moments`) has the form
 
-    v_y df/dy = d/dv_i [ (v_i - U_i(y)) f / tau_v ] + D_ij(y) d2f/dv_i dv_j
+    v_y dg/dy = d/dv_y [ v_y g / tau_v + D_yy(y) dg/dv_y ] - k g / tau_v + s(y, v_y),
 
-is discretised by finite volumes in y (cell averages F_i, upwind-biased kappa-scheme fluxes,
-one velocity node at a time) times continuous P2/Q2 finite elements in v on a uniform tensor
-grid (scikit-fem assembles the one-dimensional matrices; the velocity operators are Kronecker
-products of them). Per y cell
+a transport in y without diffusion in y. It is discretised by finite volumes in both directions
+on a uniform grid of cells (y_i, v_j), the v_y grid symmetric about 0:
 
-    (Phi_{i+1/2} - Phi_{i-1/2}) / h + K(y_i) F_i = 0,   K_ab = (grad phi_a, (v - U) phi_b) / tau_v
-                                                              + (grad phi_a, D grad phi_b),
+- in y, the upwind-biased kappa-scheme: the flux v_y g at a face is reconstructed from the two
+  cells upwind of it and the one downwind, the upwind side chosen by the sign of v_y of each
+  velocity cell (third-order fluxes for kappa = 1/3, second order overall);
+- in v_y, the Scharfetter-Gummel (exponential-fitting) flux of the drift-diffusion operator,
+  J = (D / dv) [B(-z) g_j - B(z) g_(j+1)], z = b dv / D, b = -v_(j+1/2) / tau_v, B(z) = z / (e^z - 1):
+  second order where D dominates, the upwind flux where D vanishes (at the walls of the embedded
+  flow), never oscillating, and exact for the local Gaussian (zero flux at f_(j+1) / f_j =
+  exp(-(v_(j+1)^2 - v_j^2) / (2 tau_v D))), with zero flux through the ends of the velocity range;
+- the specular walls f(v_y) = f(-v_y) at y = lo, hi through two ghost cells at each wall, the mirror
+  images, cell by cell in v_y, of the cells inside; or periodic ghosts.
 
-with the transport matrix V = diag(w v_y) lumped by the nodal (Simpson) quadrature w, so that the
-flux splits exactly into V+ (v_y > 0) and V- (v_y < 0) and each node is upwinded by the sign of its
-v_y. The specular wall f(v_y) = f(-v_y) enters through ghost cells: the mirror images, node by
-node, of the cells inside. Wall units.
+The net particle flux through every y face is then sum_j dv v_j g_j = 0 exactly: the operator in
+v_y conserves mass, so the flux is the same through every face, and it vanishes at a wall.
+Wall units.
 """
 from __future__ import annotations
 
@@ -23,146 +28,100 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from skfem import BilinearForm, ElementLineP2, MeshLine, Basis
 
-__all__ = ["VelocityGrid", "velocity_grid", "transport_matrix", "extended_transport", "source_matrix",
-           "wall_fluxes", "AXES"]
-
-#: Velocity axes of each marginal (the index of an axis is the component: 0 = x, 1 = y, 2 = z).
-AXES = {"xy": (0, 1), "yz": (1, 2), "y": (1,)}
-
-
-@BilinearForm
-def _mass(u, v, w):
-    return u * v
-
-
-@BilinearForm
-def _stiffness(u, v, w):
-    return u.grad[0] * v.grad[0]
-
-
-@BilinearForm
-def _derivative(u, v, w):
-    """G_ab = (phi_a', phi_b): the test function differentiated."""
-    return v.grad[0] * u
-
-
-@BilinearForm
-def _moment_derivative(u, v, w):
-    """(phi_a', v phi_b)."""
-    return v.grad[0] * w.x[0] * u
-
-
-@dataclass(frozen=True)
-class Axis1D:
-    """One velocity direction: sorted P2 nodes and the one-dimensional matrices on them."""
-    nodes: np.ndarray
-    weights: np.ndarray        # nodal quadrature (row sums of the mass matrix)
-    M: sp.csr_matrix
-    S: sp.csr_matrix
-    G: sp.csr_matrix
-    Gv: sp.csr_matrix
-
-
-def axis_1d(lo, hi, cells):
-    """P2 elements on ``cells`` uniform intervals of [lo, hi], nodes in increasing order."""
-    mesh = MeshLine(np.linspace(lo, hi, cells + 1))
-    basis = Basis(mesh, ElementLineP2(), intorder=6)
-    order = np.argsort(basis.doflocs[0])
-    mats = [form.assemble(basis).tocsr()[order][:, order] for form in (_mass, _stiffness, _derivative,
-                                                                       _moment_derivative)]
-    M, S, G, Gv = mats
-    return Axis1D(basis.doflocs[0][order], np.asarray(M.sum(axis=1)).ravel(), M, S, G, Gv)
+__all__ = ["VelocityGrid", "velocity_grid", "channel_map", "stretched", "transport_matrix", "extended_transport", "drift_diffusion_matrix",
+           "derivative_matrix", "wall_fluxes", "face_weights"]
 
 
 @dataclass(frozen=True)
 class VelocityGrid:
-    """Tensor P2 grid over the velocity axes of a marginal; node index = C order over ``axes``."""
-    axes: tuple
-    lines: tuple               # Axis1D per axis
-    cells: tuple
+    """Cells of v_y on [-v_max, v_max], symmetric about v_y = 0 (an even number of cells)."""
+    faces: np.ndarray          # (nv + 1,) cell boundaries
 
     @property
-    def shape(self):
-        return tuple(a.nodes.size for a in self.lines)
+    def nodes(self):
+        """(nv,) cell centres v_j."""
+        return 0.5 * (self.faces[1:] + self.faces[:-1])
 
     @property
     def size(self):
-        return int(np.prod(self.shape))
-
-    def kron(self, per_axis):
-        """Kronecker product over the axes of ``per_axis[p]`` (the mass matrix where None)."""
-        out = None
-        for p, line in enumerate(self.lines):
-            m = per_axis.get(p, line.M)
-            out = m if out is None else sp.kron(out, m, format="csr")
-        return out
-
-    def nodes(self, component):
-        """(size,) velocity component ``component`` (0, 1, 2) at every node."""
-        p = self.axes.index(component)
-        grids = np.meshgrid(*[a.nodes for a in self.lines], indexing="ij")
-        return grids[p].ravel()
+        return self.faces.size - 1
 
     @property
     def weights(self):
-        w = self.lines[0].weights
-        for a in self.lines[1:]:
-            w = np.kron(w, a.weights)
-        return w
-
-    def y_mirror(self):
-        """Permutation taking each node to the one with v_y reversed (the grid is symmetric in v_y)."""
-        idx = np.arange(self.size).reshape(self.shape)
-        return np.flip(idx, axis=self.axes.index(1)).ravel()
-
-    def x_shift(self, steps):
-        """(source index, valid) for f(v_x) <- f(v_x - steps * node spacing); off-grid sources drop."""
-        idx = np.arange(self.size).reshape(self.shape)
-        p = self.axes.index(0)
-        n = self.shape[p]
-        j = np.arange(n) - steps
-        valid = (j >= 0) & (j < n)
-        src = np.take(idx, np.clip(j, 0, n - 1), axis=p)
-        ok = np.broadcast_to(valid.reshape([-1 if q == p else 1 for q in range(len(self.shape))]), self.shape)
-        return src.ravel(), ok.ravel()
+        """Cell widths: int g dv_y = weights . g (midpoint rule)."""
+        return np.diff(self.faces)
 
 
-def velocity_grid(axes, bounds, cells):
-    """A :class:`VelocityGrid`: ``bounds[p] = (lo, hi)`` and ``cells[p]`` intervals per axis."""
-    lines = tuple(axis_1d(lo, hi, int(c)) for (lo, hi), c in zip(bounds, cells))
-    return VelocityGrid(tuple(axes), lines, tuple(int(c) for c in cells))
+def stretched(t, grading):
+    """Map of t in [-1, 1] onto itself, sinh(grading t) / sinh(grading): cells finer near 0."""
+    return t if grading == 0 else np.sinh(grading * t) / np.sinh(grading)
 
 
-def source_matrix(grid, tau_v, U, D):
-    """Block-diagonal K over the y cells: U (Ny,) and D (Ny, 3, 3) at the cell centres."""
-    ny = U.size
-    pos = {c: p for p, c in enumerate(grid.axes)}
-    blocks = [(np.full(ny, 1.0 / tau_v), grid.kron({p: grid.lines[p].Gv}))
-              for p in range(len(grid.axes))]
-    if 0 in pos:
-        blocks.append((-U / tau_v, grid.kron({pos[0]: grid.lines[pos[0]].G})))
-    for a in grid.axes:
-        for b in grid.axes:
-            p, q = pos[a], pos[b]
-            if p == q:
-                term = grid.kron({p: grid.lines[p].S})
-            elif p < q:
-                term = grid.kron({p: grid.lines[p].G, q: grid.lines[q].G.T.tocsr()})
-            else:
-                continue
-            coef = D[:, a, b]
-            blocks.append((coef, term))
-            if p != q:
-                blocks.append((coef, grid.kron({p: grid.lines[p].G.T.tocsr(), q: grid.lines[q].G})))
-    K = None
-    for coef, term in blocks:
-        if np.all(coef == 0.0):
-            continue
-        part = sp.kron(sp.diags(coef), term, format="csr")
-        K = part if K is None else K + part
-    return K.tocsr()
+def velocity_grid(v_max, cells, grading=0.0):
+    """``cells`` (even, >= 4) cells on [-v_max, v_max], uniform in t of v = v_max stretched(t, grading)."""
+    cells = int(cells)
+    if cells < 4 or cells % 2:
+        raise ValueError(f"v_cells must be an even integer >= 4, got {cells!r}")
+    if not (np.isfinite(grading) and grading >= 0):
+        raise ValueError(f"v_grading must be a finite number >= 0, got {grading!r}")
+    faces = v_max * stretched(np.linspace(-1.0, 1.0, cells + 1), grading)
+    faces[cells // 2] = 0.0
+    return VelocityGrid(faces)
+
+
+def channel_map(lo, hi, cells, grading, boundary):
+    """Cell edges in y, uniform in xi in [0, 1] of y = lo + L (xi - a sin(2 pi xi) / (2 pi)), a = grading:
+    cells (1 - a) / (1 + a) times finer at the walls than at the centre, the mirror image at each wall."""
+    if not (np.isfinite(grading) and 0.0 <= grading < 1.0):
+        raise ValueError(f"y_grading must lie in [0, 1), got {grading!r}")
+    if boundary != "walls" and grading != 0.0:
+        raise ValueError("y_grading must be 0 with boundary='periodic'")
+    xi = np.linspace(0.0, 1.0, cells + 1)
+    return lo + (hi - lo) * (xi - grading * np.sin(2.0 * np.pi * xi) / (2.0 * np.pi))
+
+
+def _bernoulli(z):
+    """B(z) = z / (e^z - 1), B(0) = 1; B(+inf) = 0 (z is finite here)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        b = z / np.expm1(z)
+    return np.where(np.abs(z) < 1e-12, 1.0, b)
+
+
+def drift_diffusion_matrix(grid, tau_v, D_yy):
+    """Block diagonal over the y cells of -int_cell d/dv_y (v_y g / tau_v + D_yy dg/dv_y):
+    the Scharfetter-Gummel fluxes, D_yy (ny,) >= 0 at the cell centres."""
+    ny, nv = D_yy.size, grid.size
+    v = grid.nodes
+    dv = np.diff(v)                                                              # centre to centre
+    b = np.broadcast_to(-0.5 * (v[1:] + v[:-1]) / tau_v, (ny, nv - 1))          # exact for the Gaussian
+    D = np.broadcast_to(D_yy[:, None], b.shape)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = b * dv / D
+        small = ~np.isfinite(z) | (np.abs(z) > 600.0)                           # upwind limit
+        alpha = np.where(small, np.maximum(b, 0.0), D / dv * _bernoulli(-np.where(small, 0.0, z)))
+        beta = np.where(small, -np.minimum(b, 0.0), D / dv * _bernoulli(np.where(small, 0.0, z)))
+    # J_(j+1/2) = alpha g_j - beta g_(j+1); row j gets +J_(j+1/2) - J_(j-1/2)
+    base = (np.arange(ny) * nv)[:, None] + np.arange(nv - 1)[None, :]
+    j, k = base.ravel(), base.ravel() + 1
+    a, c = alpha.ravel(), beta.ravel()
+    rows = np.concatenate([j, j, k, k])
+    cols = np.concatenate([j, k, j, k])
+    vals = np.concatenate([a, -c, -a, c])
+    return sp.csr_matrix((vals, (rows, cols)), shape=(ny * nv, ny * nv))
+
+
+def derivative_matrix(grid):
+    """int_cell dg/dv_y = g(upper face) - g(lower face), face values interpolated linearly between
+    the centres, g = 0 at the ends of the range."""
+    v, f = grid.nodes, grid.faces[1:-1]
+    t = (f - v[:-1]) / (v[1:] - v[:-1])            # face j + 1/2: (1 - t) g_j + t g_(j+1)
+    n = grid.size
+    P = sp.csr_matrix((np.concatenate([1 - t, t]), (np.r_[np.arange(n - 1), np.arange(n - 1)],
+                                                     np.r_[np.arange(n - 1), np.arange(1, n)])), shape=(n - 1, n))
+    up = sp.csr_matrix((np.ones(n - 1), (np.arange(n - 1), np.arange(n - 1))), shape=(n, n - 1))
+    down = sp.csr_matrix((np.ones(n - 1), (np.arange(1, n), np.arange(n - 1))), shape=(n, n - 1))
+    return ((up - down) @ P).tocsr()
 
 
 def face_weights(kappa):
@@ -172,7 +131,7 @@ def face_weights(kappa):
 
 def _divergence(ny, h, kappa):
     """(Dp, Dm): ny x (ny + 4) maps of the extended cells (two ghosts each side) to the flux
-    divergence (Phi_{i+1/2} - Phi_{i-1/2}) / h, for the v_y > 0 and the v_y < 0 nodes."""
+    divergence (Phi_{i+1/2} - Phi_{i-1/2}) / h, for the v_y > 0 and the v_y < 0 cells."""
     a = face_weights(kappa)
     Dp, Dm = np.zeros((ny, ny + 4)), np.zeros((ny, ny + 4))
     for j in range(ny + 1):                     # face j between cells j - 1 and j (ext j + 1, j + 2)
@@ -187,48 +146,39 @@ def _divergence(ny, h, kappa):
     return sp.csr_matrix(Dp), sp.csr_matrix(Dm)
 
 
-def _extension(grid, ny, boundary, shift_steps):
+def _extension(grid, ny, boundary):
     """(ny + 4) Nv x ny Nv map from the cells to the extended cells (ghosts included)."""
     nv = grid.size
     eye = sp.identity(nv, format="csr")
     if boundary == "walls":
-        mirror = sp.csr_matrix(eye[grid.y_mirror()])
-        lo, hi = mirror, mirror
+        edge = sp.csr_matrix(eye[np.arange(nv)[::-1]])             # v_y -> -v_y
         src = {0: 1, 1: 0, ny + 2: ny - 1, ny + 3: ny - 2}
-    elif shift_steps == 0:
-        lo, hi = eye, eye
-        src = {0: ny - 2, 1: ny - 1, ny + 2: 0, ny + 3: 1}
     else:
-        s, ok = grid.x_shift(shift_steps)
-        hi = sp.csr_matrix((ok.astype(float), (np.arange(nv), s)), shape=(nv, nv))   # f(y + L) = f(y, v_x - SL)
-        s, ok = grid.x_shift(-shift_steps)
-        lo = sp.csr_matrix((ok.astype(float), (np.arange(nv), s)), shape=(nv, nv))
+        edge = eye
         src = {0: ny - 2, 1: ny - 1, ny + 2: 0, ny + 3: 1}
+    ghosts = sp.csr_matrix((np.ones(4), (list(src), list(src.values()))), shape=(ny + 4, ny))
     inner = sp.csr_matrix((np.ones(ny), (np.arange(2, ny + 2), np.arange(ny))), shape=(ny + 4, ny))
-    below = sp.csr_matrix(([1.0, 1.0], ([0, 1], [src[0], src[1]])), shape=(ny + 4, ny))
-    above = sp.csr_matrix(([1.0, 1.0], ([ny + 2, ny + 3], [src[ny + 2], src[ny + 3]])), shape=(ny + 4, ny))
-    return (sp.kron(inner, eye) + sp.kron(below, lo) + sp.kron(above, hi)).tocsr()
+    return (sp.kron(inner, eye) + sp.kron(ghosts, edge)).tocsr()
 
 
 def extended_transport(grid, ny, h, kappa):
     """The y-flux divergence acting on the extended cells: (ny Nv, (ny + 4) Nv)."""
-    vy = grid.nodes(1) * grid.weights
+    vy = grid.nodes * grid.weights
     Vp, Vm = sp.diags(np.maximum(vy, 0.0)), sp.diags(np.minimum(vy, 0.0))
     Dp, Dm = _divergence(ny, h, kappa)
     return (sp.kron(Dp, Vp, format="csr") + sp.kron(Dm, Vm, format="csr")).tocsr()
 
 
-def transport_matrix(grid, ny, h, kappa, boundary, shift_steps=0):
+def transport_matrix(grid, ny, h, kappa, boundary):
     """The y-flux divergence of all cells, ghost cells eliminated: (ny Nv, ny Nv)."""
-    ext = _extension(grid, ny, boundary, shift_steps)
-    return (extended_transport(grid, ny, h, kappa) @ ext).tocsr()
+    return (extended_transport(grid, ny, h, kappa) @ _extension(grid, ny, boundary)).tocsr()
 
 
-def wall_fluxes(grid, F, h, kappa, boundary, shift_steps=0):
-    """Net wall-normal flux sum_a w_a v_ya (reconstructed f)_a at every face (ny + 1,) of F (ny, Nv)."""
+def wall_fluxes(grid, F, kappa, boundary):
+    """Net wall-normal flux sum_j dv v_j (reconstructed g)_j at every face (ny + 1,) of F (ny, Nv)."""
     ny = F.shape[0]
-    ext = (_extension(grid, ny, boundary, shift_steps) @ F.ravel()).reshape(ny + 4, -1)
-    vy = grid.nodes(1) * grid.weights
+    ext = (_extension(grid, ny, boundary) @ F.ravel()).reshape(ny + 4, -1)
+    vy = grid.nodes * grid.weights
     a = face_weights(kappa)
     out = np.empty(ny + 1)
     for j in range(ny + 1):

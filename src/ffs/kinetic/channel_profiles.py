@@ -1,7 +1,8 @@
 """The solution f(y, v) of the channel solver: moments per cell, at any y, in bins, and the pdf.
 
-Cell values are the finite-volume averages F_i (the nodal values of f on the velocity grid, averaged
-over cell i); velocity integrals use the nodal (Simpson) quadrature w of the grid. Binned moments
+Cell values are the finite-volume averages over the cells (y_i, v_j) of the (y, v_y) marginal and of
+its v_x, v_z moments g_ab (:mod:`ffs.kinetic.channel_moments`); velocity integrals use the midpoint
+rule of the v_y cells. Binned moments
 follow ``ffs.particles.sampling``: per bin, the second moments about the within-bin least-squares
 line of v against y, C_ij - C_iy C_jy / C_yy, with C the covariance of (v, y) over the bin.
 Wall units; index 0 = x, 1 = y, 2 = z.
@@ -15,7 +16,7 @@ import xarray as xr
 
 from . import channel_ops as ops
 
-__all__ = ["ChannelSolution", "MOMENT_KEYS", "raw_from_pdf"]
+__all__ = ["ChannelSolution", "MOMENT_KEYS"]
 
 MOMENT_KEYS = ("xx", "yy", "zz", "xy", "xz", "yz")   #: the component order of ffs.particles
 _PAIRS = tuple(("xyz".index(k[0]), "xyz".index(k[1])) for k in MOMENT_KEYS)
@@ -23,11 +24,11 @@ _PAIRS = tuple(("xyz".index(k[0]), "xyz".index(k[1])) for k in MOMENT_KEYS)
 
 @dataclass(frozen=True)
 class ChannelSolution:
-    """f(y, v) of one marginal: ``F[i]`` the nodal values over ``grid`` averaged over cell i.
+    """The solution of :func:`ffs.kinetic.channel_solution`.
 
-    ``F`` is normalised to probability: sum_i h w.F[i] = 1; :meth:`profiles` scales it to the
-    particle units of ``ffs.particles``. ``raw`` = (n, int v f, int v v f) per cell (see
-    :meth:`raw_moments`). With the moment method ``grid`` is the v_y axis and F the (y, v_y) marginal.
+    ``F`` (ny, nv): the (y, v_y) marginal in the cells (y_i, v_j), normalised to probability
+    (sum_ij h dv F_ij = 1); :meth:`profiles` scales it to the particle units of ``ffs.particles``.
+    ``raw`` = (n, int v f, int v v f) per y cell (see :meth:`raw_moments`).
     """
     grid: ops.VelocityGrid
     edges: np.ndarray
@@ -44,18 +45,17 @@ class ChannelSolution:
         return 0.5 * (self.edges[1:] + self.edges[:-1])
 
     @property
-    def h(self):
-        return float(self.edges[1] - self.edges[0])
+    def widths(self):
+        """(ny,) cell widths in y."""
+        return np.diff(self.edges)
 
     def mass(self):
-        """Total probability, sum_i h int F_i dv (1 by construction of the bordered system)."""
-        return float(self.h * np.sum(self.F @ self.grid.weights))
+        """Total probability, sum_i h_i int F_i dv (1 by construction of the bordered system)."""
+        return float(np.sum(self.widths * (self.F @ self.grid.weights)))
 
     def wall_normal_flux(self):
         """(ny + 1,) discrete particle flux int v_y f dv at every cell face (0 for the steady state)."""
-        b = self.info.get("boundary", "walls")
-        return ops.wall_fluxes(self.grid, self.F, self.h, self.info.get("kappa", 1.0 / 3.0), b,
-                               self.info.get("shift_steps", 0))
+        return ops.wall_fluxes(self.grid, self.F, self.info.get("kappa", 1.0 / 3.0), self.info.get("boundary", "walls"))
 
     def raw_moments(self):
         """Per cell: n (ny,), int v_i f (ny, 3), int v_i v_j f (ny, 6) (xx yy zz xy xz yz); NaN where absent."""
@@ -79,33 +79,26 @@ class ChannelSolution:
         return (interp(n), np.stack([interp(mean[:, c]) for c in range(3)], -1),
                 np.stack([interp(cov[:, k]) for k in range(6)], -1))
 
-    def pdf(self, y, v):
-        """f at wall-normal positions y (...) and velocities v (..., len(grid.axes)); 0 outside the
-        velocity domain. Piecewise quadratic in v, linear in y between cell centres."""
-        y = np.asarray(y, dtype=float)
-        v = np.asarray(v, dtype=float)
-        if v.shape[-1:] != (len(self.grid.axes),) or v.shape[:-1] != np.broadcast_shapes(v.shape[:-1], y.shape):
-            raise ValueError(f"v must have shape y.shape + ({len(self.grid.axes)},), got {v.shape}")
-        yb = np.broadcast_to(y, v.shape[:-1]).ravel()
-        t = np.clip(np.interp(yb, self.y, np.arange(self.y.size, dtype=float)), 0, self.y.size - 1)
-        i0 = np.minimum(np.floor(t).astype(int), self.y.size - 2)
-        frac = t - i0
-        shape = self.grid.shape
-        vals = np.ones((yb.size, 1))
-        index = np.zeros((yb.size, 1), dtype=np.int64)
-        for p, line in enumerate(self.grid.lines):
-            idx, phi = _p2_local(line.nodes, v.reshape(-1, len(shape))[:, p])
-            vals = (vals[:, :, None] * phi[:, None, :]).reshape(yb.size, -1)
-            index = (index[:, :, None] * shape[p] + idx[:, None, :]).reshape(yb.size, -1)
-        f = (1 - frac)[:, None] * self.F[i0[:, None], index] + frac[:, None] * self.F[i0[:, None] + 1, index]
-        return np.sum(vals * f, axis=1).reshape(v.shape[:-1])
+    def pdf(self, y, v_y):
+        """The (y, v_y) marginal f(y, v_y) = int f dv_x dv_z (probability per unit y and v_y), bilinear
+        between cell centres; constant beyond the outermost centres, 0 outside the v_y range."""
+        y, v = np.broadcast_arrays(np.asarray(y, dtype=float), np.asarray(v_y, dtype=float))
+        if np.any((y < self.edges[0]) | (y > self.edges[-1])):
+            raise ValueError(f"y must lie in [{self.edges[0]:g}, {self.edges[-1]:g}]")
+        ty = np.clip(np.interp(y, self.y, np.arange(self.y.size, dtype=float)), 0, self.y.size - 1)
+        tv = np.interp(v, self.grid.nodes, np.arange(self.grid.size, dtype=float))
+        i, j = np.minimum(ty.astype(int), self.y.size - 2), np.minimum(tv.astype(int), self.grid.size - 2)
+        a, b = ty - i, tv - j
+        F = self.F
+        f = ((1 - a) * ((1 - b) * F[i, j] + b * F[i, j + 1]) + a * ((1 - b) * F[i + 1, j] + b * F[i + 1, j + 1]))
+        return np.where(np.abs(v) <= self.grid.faces[-1], f, 0.0)
 
     def binned(self, edges):
         """Per bin of ``edges``: probability P_b, mean (nb, 3), moments about the within-bin line
         (nb, 6). Each cell's content is spread uniformly over the cell."""
         edges = np.asarray(edges, dtype=float)
         n, first, second = self.raw_moments()
-        h = self.h
+        h = self.widths
         nb = edges.size - 1
         acc = np.zeros((nb, 1 + 3 + 6 + 3 + 2))
         for b in range(nb):
@@ -165,21 +158,6 @@ class ChannelSolution:
         return ds
 
 
-def raw_from_pdf(grid, F):
-    """Per cell raw moments (n, int v f, int v v f) of nodal values F (ny, Nv) by the nodal quadrature."""
-    w = grid.weights
-    n = F @ w
-    v = {c: grid.nodes(c) for c in grid.axes}
-    first = np.full((n.size, 3), np.nan)
-    second = np.full((n.size, 6), np.nan)
-    for c in v:
-        first[:, c] = F @ (w * v[c])
-    for k, (i, j) in enumerate(_PAIRS):
-        if i in v and j in v:
-            second[:, k] = F @ (w * v[i] * v[j])
-    return n, first, second
-
-
 def _bin_statistics(acc, no_first, no_second):
     with np.errstate(invalid="ignore", divide="ignore"):
         P = acc[:, 0]
@@ -205,16 +183,3 @@ def _flow_values(flow, y, span):
     except ValueError:
         yc = np.clip(y, span[0], span[-1])
         return np.asarray(flow.mean_velocity(yc)), np.asarray(flow.diffusion(yc))
-
-
-def _p2_local(nodes, x):
-    """For points x: the 3 node indices of the P2 element holding each x and the basis values
-    there (0 outside [nodes[0], nodes[-1]])."""
-    cells = (nodes.size - 1) // 2
-    lo, hi = nodes[0], nodes[-1]
-    s = (x - lo) / (hi - lo) * cells
-    e = np.clip(np.floor(s).astype(int), 0, cells - 1)
-    t = s - e                                   # in [0, 1] on the element
-    phi = np.stack([2 * (t - 0.5) * (t - 1), -4 * t * (t - 1), 2 * t * (t - 0.5)], -1)
-    phi[(x < lo) | (x > hi)] = 0.0
-    return 2 * e[:, None] + np.arange(3)[None, :], phi
