@@ -1,6 +1,7 @@
 """Error against wall time: kinetic.solve_steady beside FiPy and fplanck, measured in one run.
 
 Run:  python benchmarks/bench_kinetic.py            (FIPY_SOLVERS=scipy is set below)
+      python benchmarks/bench_kinetic.py --channel  (kinetic.solve_channel: error against wall time)
 Needs the optional extra ``bench`` (fipy, fplanck): pip install -e .[bench]
 
 Cases (wall units, steady states, reference = the Gaussian of ffs.theory):
@@ -117,5 +118,45 @@ def main():
 
 
 
+# ---------------------------------------------------------------- the channel solver
+CHANNEL_RUNS = (1, 13)                  # Table 1 runs (tau_v and d), embedded Couette flow
+CHANNEL_GRIDS = ((50, 16), (100, 32), (200, 64), (400, 128), (800, 256))   # (y cells, v_y cells)
+CHANNEL_REFERENCE = (1600, 512)
+CHANNEL_VARIABLES = ("density", "mean_vx", "moment_xx", "moment_yy", "moment_xy")
+
+
+def channel_profiles(run, y_cells, v_cells):
+    """Wall time and the 40-bin profiles of the (y, v_x, v_y) moments of run ``run`` without collisions."""
+    from ffs import cases
+
+    cfg = cases.case_config(f"table1:{run}:nocoll")
+    t = time.perf_counter()
+    prof = kinetic.solve_channel(cfg.flow, cfg.tau_v, bins=40, marginal="xy", gap=cfg.diameter,
+                                 y_cells=y_cells, v_cells=v_cells)
+    return time.perf_counter() - t, np.stack([prof[v].values for v in CHANNEL_VARIABLES])
+
+
+def channel_errors(prof, ref, interior=slice(None)):
+    """Largest error over the bins per variable, relative to the largest |value| of the reference
+    (for U_p: to max |U_p|; the moments: to max T_ii of the row)."""
+    d = np.abs(prof - ref)[:, interior]
+    return np.max(d, axis=1) / np.max(np.abs(ref), axis=1)
+
+
+def channel_main():
+    """Error against wall time of kinetic.solve_channel, marginal "xy", against a fine reference."""
+    print("| run | y x v_y cells | wall s | " + " | ".join(CHANNEL_VARIABLES) + " | same, bins 2-39 |")
+    print("|---|---|---|" + "---|" * (len(CHANNEL_VARIABLES) + 1))
+    for run in CHANNEL_RUNS:
+        _, ref = channel_profiles(run, *CHANNEL_REFERENCE)
+        for grid in CHANNEL_GRIDS:
+            wall, prof = channel_profiles(run, *grid)
+            e, ei = channel_errors(prof, ref), channel_errors(prof, ref, slice(1, -1))
+            print(f"| {run} | {grid[0]} x {grid[1]} | {wall:.2f} | " + " | ".join(f"{x:.1e}" for x in e)
+                  + f" | {ei.max():.1e} |", flush=True)
+
+
 if __name__ == "__main__":
-    main()
+    import sys
+
+    channel_main() if "--channel" in sys.argv else main()

@@ -6,7 +6,9 @@ A case name is ``table1:N`` (run N of Table 1, N = 1 ... 16) optionally followed
 - ``table1:N:laminar``: the same run without the fluctuating force (turbulence = false),
   the second member of each pair of F in eq. (4.1), figs. 19-20;
 - ``table1:N:dxx0``: D_xx = 0 (D_scale xx = 0, which also removes D_xy), the runs of
-  fig. 21 (T_xx / (tau_v D_yy) against St_gamma^2).
+  fig. 21 (T_xx / (tau_v D_yy) against St_gamma^2);
+- ``table1:N:nocoll``: without particle-particle collisions (collisions = false), the case that
+  ``ffs.kinetic.solve_channel`` solves deterministically.
 
 Groups expand to several names: ``table1:all`` (1-16), ``table1:a``, ``table1:b``,
 ``table1:c`` (the regimes of Table 1: runs 1-5, 6-9, 10-16), ``table1:1-5`` (a range),
@@ -37,6 +39,7 @@ VARIANTS = {
     "turbulent": {},
     "laminar": {"turbulence": False},
     "dxx0": {"D_scale": {"xx": 0.0}},
+    "nocoll": {"collisions": False},
 }
 #: Regimes of Table 1 (a: tau_v < tau_c_pp, b: tau_v < tau_c_pw, c: tau_c_pp < tau_v).
 REGIMES = {"a": tuple(range(1, 6)), "b": tuple(range(6, 10)), "c": tuple(range(10, 17))}

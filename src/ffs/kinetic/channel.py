@@ -27,8 +27,8 @@ DEFAULT_Y_CELLS = 160          #: finite-volume cells across the channel
 DEFAULT_V_CELLS = 64           #: finite-volume cells in v_y
 DEFAULT_EXTENT = 6.0           #: half-width of the v_y range in standard deviations sqrt(tau_v max D_yy)
 DEFAULT_KAPPA = 1.0 / 3.0      #: upwind-biased reconstruction (third-order fluxes)
-DEFAULT_Y_GRADING = 0.9        #: y cells 19 times finer at the walls than at the centre
-DEFAULT_V_GRADING = 3.0        #: v_y cells about 10 times finer at v_y = 0 than at the ends
+DEFAULT_Y_GRADING = 0.95       #: y cells 39 times finer at the walls than at the centre
+DEFAULT_V_GRADING = 6.0        #: v_y cells about 200 times finer at v_y = 0 than at the ends (sinh map)
 _BOUNDARIES = ("walls", "periodic")
 
 

@@ -1,0 +1,93 @@
+"""The collisionless kinetic profile beside the simulated collisionless profiles, for ``ffs report``.
+
+:func:`collisionless_section` takes the results of a sweep (case name -> ``SimulationResult`` or
+``EnsembleResult``), keeps the cases run without particle-particle collisions (the ``:nocoll``
+variant), solves each deterministically with ``ffs.kinetic.solve_channel`` on the same flow, tau_v,
+bins and excluded layer d/2, and returns the markdown and the figure. Deviations are counted in
+standard errors of the ensemble where one is given. Wall units.
+"""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from ffs import kinetic
+
+__all__ = ["collisionless_section", "kinetic_profiles", "PANELS"]
+
+#: Profile variables drawn and tabulated, with their labels.
+PANELS = (("density", "n / n_mean"), ("mean_vx", "U_p"), ("moment_xx", "<v'x v'x>"), ("moment_yy", "<v'y v'y>"),
+          ("moment_zz", "<v'z v'z>"), ("moment_xy", "<v'x v'y>"))
+
+
+def kinetic_profiles(cfg, bins, **options):
+    """The deterministic profiles of a collisionless configuration (walls: the centres in [d/2, ly - d/2])."""
+    gap = cfg.diameter if cfg.y_boundary == "walls" else 0.0
+    boundary = "walls" if cfg.y_boundary == "walls" else "periodic"
+    return kinetic.solve_channel(cfg.flow, cfg.tau_v, bins=bins, n_particles=cfg.n_particles, marginal="xyz",
+                                 gap=gap, boundary=boundary, ly=cfg.ly, **options)
+
+
+def _members(result):
+    """(config, mean profiles, standard errors or None) of a SimulationResult or EnsembleResult."""
+    if hasattr(result, "profiles_mean"):
+        return result.results[0].config, result.profiles_mean, result.profiles_sem
+    return result.config, result.profiles, None
+
+
+def _row(name, sim, sem, kin):
+    cells = [name]
+    for var, _ in PANELS:
+        d = np.abs(sim[var].values - kin[var].values)
+        if sem is None:
+            cells.append(f"{np.nanmax(d / np.maximum(np.abs(kin[var].values), 1e-300)):.2g} (rel.)")
+        else:
+            cells.append(f"{np.nanmax(d / sem[var].values):.2f}")
+    return "| " + " | ".join(cells) + " |"
+
+
+def _draw(panels, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6.4), constrained_layout=True)
+    for ax, (var, label) in zip(axes.ravel(), PANELS):
+        for name, sim, sem, kin in panels:
+            y = sim.y.values
+            err = None if sem is None else 3.0 * sem[var].values
+            ax.errorbar(y, sim[var].values, yerr=err, fmt=".", ms=3, label=f"{name} simulated")
+            ax.plot(kin.y.values, kin[var].values, "-", lw=1, label=f"{name} kinetic")
+        ax.set_xlabel("y (wall units)")
+        ax.set_ylabel(label)
+    axes[0, 0].legend(fontsize=6)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def collisionless_section(results, figures_dir, **options):
+    """(markdown, figure path or None) for the collisionless cases of ``results``.
+
+    ``results`` maps case names to ``SimulationResult`` or ``EnsembleResult``; a case counts when its
+    configuration has collisions = false. ``options`` go to :func:`ffs.kinetic.solve_channel`.
+    """
+    panels = []
+    for name, result in results.items():
+        cfg, sim, sem = _members(result)
+        if cfg.collisions:
+            continue
+        panels.append((name, sim, sem, kinetic_profiles(cfg, sim.sizes["y"], **options)))
+    if not panels:
+        return "", None
+    path = _draw(panels, os.path.join(figures_dir, "collisionless_kinetic_vs_particles.png"))
+    unit = "standard errors of the ensemble" if all(p[2] is not None for p in panels) else "relative deviation"
+    head = "| case | " + " | ".join(label for _, label in PANELS) + " |"
+    lines = ["## Collisionless profiles: kinetic solution and simulation", "",
+             "The steady collisionless kinetic equation (`ffs.kinetic.solve_channel`, same flow, tau_v, bins",
+             f"and excluded layer d/2) beside the simulated profiles; largest deviation over the bins, in {unit}.",
+             "", head, "|" + " --- |" * (len(PANELS) + 1)]
+    lines += [_row(name, sim, sem, kin) for name, sim, sem, kin in panels]
+    lines += ["", f"![collisionless profiles]({os.path.basename(path)})", ""]
+    return "\n".join(lines), path
