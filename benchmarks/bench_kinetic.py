@@ -120,8 +120,8 @@ def main():
 
 # ---------------------------------------------------------------- the channel solver
 CHANNEL_RUNS = (1, 13)                  # Table 1 runs (tau_v and d), embedded Couette flow
-CHANNEL_GRIDS = ((50, 16), (100, 32), (200, 64), (400, 128), (800, 256))   # (y cells, v_y cells)
-CHANNEL_REFERENCE = (1600, 512)
+CHANNEL_GRIDS = ((50, 16), (100, 32), (200, 64), (400, 128))   # (y cells, v_y cells)
+CHANNEL_REFERENCE = (800, 256)
 CHANNEL_VARIABLES = ("density", "mean_vx", "moment_xx", "moment_yy", "moment_xy")
 
 

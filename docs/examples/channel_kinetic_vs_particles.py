@@ -66,12 +66,31 @@ def config(case, seed):
     return cases.case_config(f"{case}:nocoll", n=N, seed=seed, warmup=warmup * tau, sample=sample * tau, bins=BINS)
 
 
+def kinetic_start(sol, cfg, seed):
+    """A particles.State drawn from the kinetic solution: y and v_y from the (y, v_y) marginal, v_x
+    Gaussian about its conditional mean given v_y (from U_p, T_xx, T_xy), v_z Gaussian (T_zz)."""
+    rng = np.random.default_rng([seed, 2024])
+    p = (sol.widths[:, None] * sol.grid.weights[None, :] * sol.F).ravel()
+    cell = rng.choice(p.size, size=cfg.n_particles, p=p / p.sum())
+    i, j = np.divmod(cell, sol.grid.size)
+    y = sol.edges[i] + rng.random(i.size) * sol.widths[i]
+    vy = sol.grid.faces[j] + rng.random(j.size) * sol.grid.weights[j]
+    _, mean, cov = sol.cell_moments()
+    slope = cov[i, 3] / cov[i, 1]
+    vx = mean[i, 0] + slope * vy + rng.standard_normal(i.size) * np.sqrt(np.maximum(cov[i, 0] - slope * cov[i, 3], 0.0))
+    vz = rng.standard_normal(i.size) * np.sqrt(cov[i, 2])
+    pos = np.column_stack([rng.random(i.size) * cfg.lx, y, rng.random(i.size) * cfg.lz])
+    return particles.State(pos=pos, vel=np.column_stack([vx, vy, vz]))
+
+
 def compare(case):
-    members = [particles.simulate(config(case, seed)) for seed in range(1, K + 1)]
+    cfg = config(case, 1)
+    sol = kinetic.channel_solution(cfg.flow, cfg.tau_v, marginal="xyz", gap=cfg.diameter, ly=cfg.ly, **GRID)
+    kin = sol.profiles(BINS, cfg.n_particles)
+    start = case.startswith("table1")      # the wall layer of the embedded flow fills over ~40 tau_v
+    members = [particles.simulate(config(case, seed), initial_state=kinetic_start(sol, cfg, seed) if start else None)
+               for seed in range(1, K + 1)]
     ens = particles.EnsembleResult(members)
-    cfg = members[0].config
-    kin = kinetic.solve_channel(cfg.flow, cfg.tau_v, bins=BINS, n_particles=cfg.n_particles, marginal="xyz",
-                                gap=cfg.diameter, ly=cfg.ly, **GRID)
     sim, sem = ens.profiles_mean, ens.profiles_sem
     z = {v: float(np.nanmax(np.abs(sim[v].values - kin[v].values) / sem[v].values)) for v in VARIABLES}
     return {"sim": sim, "sem": sem, "kin": kin, "z": z, "members": K, "particles": N}

@@ -1,15 +1,17 @@
 """Steady collisionless particle phase across the channel: eq. (2.1) in (y, v) with walls.
 
-:func:`channel_solution` solves one closed marginal of the steady collisionless equation
+:func:`channel_solution` solves the steady collisionless equation
 
     v_y df/dy = d/dv_i [ (v_i - U_i(y)) f / tau_v ] + D_ij(y) d2f/dv_i dv_j,   lo <= y <= hi,
 
-(:mod:`ffs.kinetic.channel_ops` has the discretisation) with specular walls f(v_y) = f(-v_y) at
-y = lo and y = hi, or periodic in y (with the Lees-Edwards shift f(y + L, v_x) = f(y, v_x - dU)
-when U jumps by dU over the period). The marginals (docs/kinetic.md): "xy" over v_z gives n,
-U_p, T_xx, T_xy, T_yy; "yz" over v_x gives T_yy, T_zz, T_yz; "y" gives n and T_yy. The mass is fixed
-by the bordered system of :mod:`ffs.kinetic.steady`. :func:`solve_channel` returns the profiles
-of :meth:`ChannelSolution.profiles`, binned as ``ffs.particles`` bins its samples.
+with specular walls f(v_y) = f(-v_y) at y = lo = d/2 and y = hi = ly - d/2, or periodic in y (with
+the Lees-Edwards shift f(y + L, v_x) = f(y, v_x - dU) when U jumps by dU over the period), for the
+moments of a marginal: "xy" (over v_z: n, U_p, T_xx, T_xy, T_yy), "yz" (over v_x: n, T_yy, T_zz,
+T_yz), "y" (n, T_yy) or "xyz" (all). The v_x, v_z moments of f obey an exact triangular hierarchy
+of (y, v_y) problems (:mod:`ffs.kinetic.channel_moments`), discretised by
+:mod:`ffs.kinetic.channel_ops`; the mass is fixed by a bordered system. :func:`solve_channel`
+returns the profiles of :meth:`ChannelSolution.profiles`, binned as ``ffs.particles`` bins its
+samples. docs/kinetic.md has the reductions, the method and its checks.
 Wall units; index 0 = x, 1 = y, 2 = z.
 """
 from __future__ import annotations
@@ -23,8 +25,8 @@ from .channel_profiles import ChannelSolution
 
 __all__ = ["channel_solution", "solve_channel", "ChannelSolution", "DEFAULT_Y_CELLS", "DEFAULT_V_CELLS"]
 
-DEFAULT_Y_CELLS = 160          #: finite-volume cells across the channel
-DEFAULT_V_CELLS = 64           #: finite-volume cells in v_y
+DEFAULT_Y_CELLS = 400          #: finite-volume cells across the channel (graded)
+DEFAULT_V_CELLS = 128          #: finite-volume cells in v_y (graded)
 DEFAULT_EXTENT = 6.0           #: half-width of the v_y range in standard deviations sqrt(tau_v max D_yy)
 DEFAULT_KAPPA = 1.0 / 3.0      #: upwind-biased reconstruction (third-order fluxes)
 DEFAULT_Y_GRADING = 0.95       #: y cells 39 times finer at the walls than at the centre

@@ -5,13 +5,16 @@ Each problem of the moment hierarchy (:mod:`ffs.kinetic.channel_moments`) has th
     v_y dg/dy = d/dv_y [ v_y g / tau_v + D_yy(y) dg/dv_y ] - k g / tau_v + s(y, v_y),
 
 a transport in y without diffusion in y. It is discretised by finite volumes in both directions
-on a uniform grid of cells (y_i, v_j), the v_y grid symmetric about 0:
+on a tensor grid of cells (y_i, v_j): in y uniform in xi of the map :func:`channel_map` (cells
+clustered at the walls; the equation is written in xi, times dy/dxi, so it stays conservative), in
+v_y the sinh map of :func:`velocity_grid` (cells clustered at v_y = 0), symmetric about 0:
 
 - in y, the upwind-biased kappa-scheme: the flux v_y g at a face is reconstructed from the two
   cells upwind of it and the one downwind, the upwind side chosen by the sign of v_y of each
   velocity cell (third-order fluxes for kappa = 1/3, second order overall);
 - in v_y, the Scharfetter-Gummel (exponential-fitting) flux of the drift-diffusion operator,
-  J = (D / dv) [B(-z) g_j - B(z) g_(j+1)], z = b dv / D, b = -v_(j+1/2) / tau_v, B(z) = z / (e^z - 1):
+  J = (D / dv) [B(-z) g_j - B(z) g_(j+1)], z = b dv / D, b = -(v_j + v_(j+1)) / (2 tau_v),
+  dv = v_(j+1) - v_j, B(z) = z / (e^z - 1):
   second order where D dominates, the upwind flux where D vanishes (at the walls of the embedded
   flow), never oscillating, and exact for the local Gaussian (zero flux at f_(j+1) / f_j =
   exp(-(v_(j+1)^2 - v_j^2) / (2 tau_v D))), with zero flux through the ends of the velocity range;

@@ -1,0 +1,21 @@
+"""channel_report.collisionless_section on real (small) collisionless runs: markdown and figure."""
+import numpy as np
+
+from ffs import channel_report, particles
+
+
+def test_collisionless_section_tabulates_and_draws(tmp_path):
+    cfg = particles.SimulationConfig(lx=10.0, ly=8.0, lz=10.0, y_boundary="walls", n=300, diameter=0.1,
+                                     collisions=False, tau_v=2.0, shear_rate=0.2,
+                                     D={"xx": 0.3, "yy": 0.2, "zz": 0.25, "xy": -0.05},
+                                     dt=0.1, warmup=10.0, sample=20.0, bins=8, seed=1)
+    ens = particles.EnsembleResult([particles.simulate(cfg.replace(seed=s)) for s in (1, 2, 3)])
+    with_coll = particles.simulate(cfg.replace(collisions=True, n=50, warmup=1.0, sample=1.0))
+    md, path = channel_report.collisionless_section({"uniform:nocoll": ens, "uniform": with_coll}, str(tmp_path),
+                                                    y_cells=40, v_cells=32)
+    assert path is not None and (tmp_path / "collisionless_kinetic_vs_particles.png").stat().st_size > 1000
+    rows = [ln for ln in md.splitlines() if ln.startswith("| uniform")]
+    assert len(rows) == 1 and rows[0].startswith("| uniform:nocoll |")      # the collisional run is left out
+    z = np.array([float(c) for c in rows[0].strip("| ").split(" | ")[1:]])
+    assert z.size == len(channel_report.PANELS) and np.all(np.isfinite(z)) and np.all(z >= 0)   # in standard errors
+    assert channel_report.collisionless_section({"uniform": with_coll}, str(tmp_path)) == ("", None)
