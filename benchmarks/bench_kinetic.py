@@ -119,9 +119,9 @@ def main():
 
 
 # ---------------------------------------------------------------- the channel solver
-CHANNEL_RUNS = (1, 13)                  # Table 1 runs (tau_v and d), embedded Couette flow
-CHANNEL_GRIDS = ((50, 16), (100, 32), (200, 64), (400, 128))   # (y cells, v_y cells)
-CHANNEL_REFERENCE = (800, 256)
+CHANNEL_RUNS = (1,)                     # Table 1 runs (tau_v and d), embedded Couette flow
+CHANNEL_GRIDS = ((50, 64), (100, 128), (100, 256), (200, 256), (200, 512))   # (y cells, v_y cells)
+CHANNEL_REFERENCE = (400, 1024)
 CHANNEL_VARIABLES = ("density", "mean_vx", "moment_xx", "moment_yy", "moment_xy")
 
 

@@ -123,3 +123,17 @@ def test_profiles_have_the_simulator_variables_and_bins():
     assert np.allclose(prof.density, [5 / 9] + [10 / 9] * 8 + [5 / 9], rtol=1e-10)
     assert float((prof.concentration * 1.0).sum()) == pytest.approx(1.0)
     assert np.allclose(prof.moment_yy, 0.2, rtol=1e-5)
+
+
+def test_wall_normal_momentum_and_energy_balances():
+    """Two exact consequences of the (y, v_y) equation: n <v_y^2> is the same at every y (no force in
+    y, zero mean v_y), and <v_y^2> averaged with n equals tau_v D_yy averaged with n (the v_y^2
+    moment integrated over the channel; the wall flux of v_y^3 vanishes by the mirror condition)."""
+    flow = ProfileFlow(10.0, D_SHEAR, U0=2.0, amp=0.8)
+    sol = channel_solution(flow, 3.0, marginal="y", y_cells=100, v_cells=128, v_grading=2.0)
+    n, _, second = sol.raw_moments()
+    P = second[:, 1]
+    assert np.ptp(P) < 5e-4 * P.mean()
+    D = flow.diffusion(sol.y)[:, 1, 1]
+    w = sol.widths
+    assert np.sum(w * P) / (3.0 * np.sum(w * n * D)) == pytest.approx(1.0, abs=2e-3)

@@ -25,12 +25,12 @@ from .channel_profiles import ChannelSolution
 
 __all__ = ["channel_solution", "solve_channel", "ChannelSolution", "DEFAULT_Y_CELLS", "DEFAULT_V_CELLS"]
 
-DEFAULT_Y_CELLS = 400          #: finite-volume cells across the channel (graded)
-DEFAULT_V_CELLS = 128          #: finite-volume cells in v_y (graded)
+DEFAULT_Y_CELLS = 200          #: finite-volume cells across the channel (graded)
+DEFAULT_V_CELLS = 512          #: finite-volume cells in v_y (graded)
 DEFAULT_EXTENT = 6.0           #: half-width of the v_y range in standard deviations sqrt(tau_v max D_yy)
 DEFAULT_KAPPA = 1.0 / 3.0      #: upwind-biased reconstruction (third-order fluxes)
 DEFAULT_Y_GRADING = 0.95       #: y cells 39 times finer at the walls than at the centre
-DEFAULT_V_GRADING = 6.0        #: v_y cells about 200 times finer at v_y = 0 than at the ends (sinh map)
+DEFAULT_V_GRADING = 5.0        #: v_y cells about 75 times finer at v_y = 0 than at the ends (sinh map)
 _BOUNDARIES = ("walls", "periodic")
 
 
