@@ -20,7 +20,7 @@ K = 12
 def bump():
     mp = pytest.MonkeyPatch()
     env = dict(FFS_CH_CASES="bump", FFS_CH_N=250, FFS_CH_K=K, FFS_CH_BINS=12, FFS_CH_WARMUP=8, FFS_CH_SAMPLE=16,
-               FFS_CH_YCELLS=300, FFS_CH_VCELLS=96)
+               FFS_CH_YCELLS=100, FFS_CH_VCELLS=256)
     try:
         for k, v in env.items():
             mp.setenv(k, str(v))

@@ -13,7 +13,7 @@ with their diameters, the ``:nocoll`` variant.
 
 Sizes (environment): FFS_CH_CASES (comma-separated), FFS_CH_N particles per member, FFS_CH_K
 members, FFS_CH_WARMUP and FFS_CH_SAMPLE (in tau_v), FFS_CH_BINS, FFS_CH_YCELLS and FFS_CH_VCELLS (the
-kinetic grid). Run:
+kinetic grid; the solver's defaults otherwise). Run:
 ``python docs/examples/channel_kinetic_vs_particles.py`` (writes docs/figures/channel_kinetic_vs_particles.png).
 """
 import os
@@ -32,7 +32,7 @@ def times(case):
     warm, sample = TIMES[case.split(":")[0]]
     return float(os.environ.get("FFS_CH_WARMUP", warm)), float(os.environ.get("FFS_CH_SAMPLE", sample))
 BINS = int(os.environ.get("FFS_CH_BINS", "20"))
-GRID = dict(y_cells=int(os.environ.get("FFS_CH_YCELLS", "400")), v_cells=int(os.environ.get("FFS_CH_VCELLS", "128")))
+GRID = {k: int(os.environ[e]) for k, e in (("y_cells", "FFS_CH_YCELLS"), ("v_cells", "FFS_CH_VCELLS")) if e in os.environ}
 VARIABLES = ("density", "mean_vx", "moment_xx", "moment_yy", "moment_zz", "moment_xy")
 
 
@@ -92,8 +92,9 @@ def compare(case):
                for seed in range(1, K + 1)]
     ens = particles.EnsembleResult(members)
     sim, sem = ens.profiles_mean, ens.profiles_sem
-    z = {v: float(np.nanmax(np.abs(sim[v].values - kin[v].values) / sem[v].values)) for v in VARIABLES}
-    return {"sim": sim, "sem": sem, "kin": kin, "z": z, "members": K, "particles": N}
+    zb = {v: (sim[v].values - kin[v].values) / sem[v].values for v in VARIABLES}
+    z = {v: float(np.nanmax(np.abs(zb[v]))) for v in VARIABLES}
+    return {"sim": sim, "sem": sem, "kin": kin, "z": z, "z_bins": zb, "members": K, "particles": N}
 
 
 results = {case: compare(case) for case in CASES}
@@ -118,6 +119,8 @@ def draw(path):
 
 if __name__ == "__main__":
     for case, r in results.items():
-        print(case, {k: round(v, 2) for k, v in r["z"].items()})
+        over = sum(int(np.sum(np.abs(zb) > 3.0)) for zb in r["z_bins"].values())
+        print(case, "max |z| per variable", {k: round(v, 2) for k, v in r["z"].items()},
+              f"bins beyond 3 s.e.: {over} of {BINS * len(VARIABLES)}")
     here = os.path.dirname(os.path.abspath(__file__))
     draw(os.path.join(here, "..", "figures", "channel_kinetic_vs_particles.png"))
