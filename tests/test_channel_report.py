@@ -19,3 +19,12 @@ def test_collisionless_section_tabulates_and_draws(tmp_path):
     z = np.array([float(c) for c in rows[0].strip("| ").split(" | ")[1:]])
     assert z.size == len(channel_report.PANELS) and np.all(np.isfinite(z)) and np.all(z >= 0)   # in standard errors
     assert channel_report.collisionless_section({"uniform": with_coll}, str(tmp_path)) == ("", None)
+
+
+def test_nocoll_variant_changes_only_the_collisions():
+    from ffs import cases
+
+    base, free = cases.case_config("table1:13"), cases.case_config("table1:13:nocoll")
+    assert base.collisions and not free.collisions
+    assert free.replace(collisions=True) == base
+    assert cases.expand_cases(["table1:1-2:nocoll"]) == ["table1:1:nocoll", "table1:2:nocoll"]
