@@ -31,6 +31,8 @@ import time
 
 import numpy as np
 
+from ffs import particles
+
 from . import analysis, figures as figs
 from .analysis import CaseData, load_cases
 
@@ -391,9 +393,22 @@ def write_report(paths, report, figures=None, title="ffs report", note=None):
     nc = frozenset(cases[n].run for n in nc_names if cases[n].variant == "turbulent" and cases[n].run is not None)
     md = _intro(title, note, cases, modified, bad) + _figure_sections(drawn, link, turb, F, dxx0, s5)
     md += _table_sections(cases, turb, F, dxx0, s5, nc, nc_names)
+    md += _collisionless(cases, figures, link)
     n_files = sum(len(c.results) for c in cases.values())
     md.append(f"\n_Report written in {time.perf_counter() - t0:.1f} s from {n_files} result file(s)._\n")
     return _write_text(report, "\n".join(md))
+
+
+def _collisionless(cases, figures, link):
+    """The kinetic solution beside the runs without particle-particle collisions (:mod:`ffs.channel_report`)."""
+    runs = {name: c.results[0] if len(c.results) == 1 else particles.EnsembleResult(c.results)
+            for name, c in cases.items() if not c.config.collisions}
+    if not runs:
+        return []
+    from .channel_report import collisionless_section
+
+    text, path = collisionless_section(runs, figures)
+    return ["\n" + text.replace(f"![collisionless profiles]({os.path.basename(path)})", link(path, "collisionless profiles"))]
 
 
 def _write_text(path, text):
