@@ -35,7 +35,7 @@ F_BANDS = {"a": (0.3, 0.8), "c": (0.1, 0.25)}
 
 
 def use_style(plt):
-    """Apply the package style (STYLE) to pyplot for the rest of the session (``ffs report``
+    """Apply the package style (STYLE) to pyplot from now on in this process (``ffs report``
     uses ``plt.style.context(STYLE)`` instead, which restores the settings after)."""
     plt.style.use(STYLE)
 
