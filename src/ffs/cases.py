@@ -6,7 +6,10 @@ A case name is ``table1:N`` (run N of Table 1, N = 1 ... 16) optionally followed
 - ``table1:N:laminar``: the same run without the fluctuating force (turbulence = false),
   the second member of each pair of F in eq. (4.1), figs. 19-20;
 - ``table1:N:dxx0``: D_xx = 0 (D_scale xx = 0, which also removes D_xy), the runs of
-  fig. 21 (T_xx / (tau_v D_yy) against St_gamma^2).
+  fig. 21 (T_xx / (tau_v D_yy) against St_gamma^2);
+- ``table1:N:x1000``: 1000 times the particles (8e6 for run 13) at the same phi, d and tau_v,
+  the box grown by sqrt(1000) in x and z, two threads: the particle count of the 4 cm
+  channel that section 4 sets aside.
 
 Groups expand to several names: ``table1:all`` (1-16), ``table1:a``, ``table1:b``,
 ``table1:c`` (the regimes of Table 1: runs 1-5, 6-9, 10-16), ``table1:1-5`` (a range),
@@ -37,7 +40,10 @@ VARIANTS = {
     "turbulent": {},
     "laminar": {"turbulence": False},
     "dxx0": {"D_scale": {"xx": 0.0}},
+    "x1000": {"threads": 2},
 }
+#: Variant -> factor on N, with the box grown by its square root in x and z (phi kept).
+SCALED = {"x1000": 1000}
 #: Regimes of Table 1 (a: tau_v < tau_c_pp, b: tau_v < tau_c_pw, c: tau_c_pp < tau_v).
 REGIMES = {"a": tuple(range(1, 6)), "b": tuple(range(6, 10)), "c": tuple(range(10, 17))}
 WARMUP_TAU = 4.0   #: default warm-up, in units of tau_v (section 4)
@@ -129,6 +135,9 @@ def case_config(name, **overrides):
                       diameter=LY / row["channel_over_d"], collisions=True, tau_v=row["tau_v"],
                       profile="couette", dt=1.0, seed=run)
         fields.update(VARIANTS[variant])
+        if variant in SCALED:
+            grow = float(np.sqrt(SCALED[variant]))
+            fields.update(n=SCALED[variant] * fields["n"], lx=LX * grow, lz=LZ * grow)
         cfg = None
     tau_v = overrides.get("tau_v", fields.get("tau_v", cfg.tau_v if cfg is not None else None))
     if "warmup" not in overrides:

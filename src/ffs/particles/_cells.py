@@ -18,13 +18,18 @@ MAX_CELLS_PER_PARTICLE = 4
 
 
 @njit(cache=True)
-def _grid_dims(L0, L1, L2, c0, c1, c2, max_cells):
-    """Cells per axis: side >= (c0, c1, c2) and at most ``max_cells`` cells in all."""
+def _grid_dims(L0, L1, L2, c0, c1, c2, max_cells, min0=1, min2=1):
+    """Cells per axis: side >= (c0, c1, c2) and at most ``max_cells`` cells in all; the cells
+    grow by one factor on every axis, except that axes 0 and 2 keep at least ``min0`` and
+    ``min2`` cells where their sides allow it (a dilute box, whose cell cap would otherwise
+    leave one cell across a periodic axis that holds several)."""
+    lo0 = max(1, min(min0, int(math.floor(L0 / c0))))
+    lo2 = max(1, min(min2, int(math.floor(L2 / c2))))
     f = 1.0
     for _ in range(10000):
-        n0 = max(1, int(math.floor(L0 / (c0 * f))))
+        n0 = max(lo0, int(math.floor(L0 / (c0 * f))))
         n1 = max(1, int(math.floor(L1 / (c1 * f))))
-        n2 = max(1, int(math.floor(L2 / (c2 * f))))
+        n2 = max(lo2, int(math.floor(L2 / (c2 * f))))
         if n0 * n1 * n2 <= max_cells:
             return n0, n1, n2
         f *= max(1.01, 0.999 * (n0 * n1 * n2 / max_cells) ** (1.0 / 3.0))

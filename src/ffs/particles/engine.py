@@ -48,6 +48,7 @@ import time
 import numba
 import numpy as np
 
+from . import _compiling  # noqa: F401  (a line on stderr while numba compiles the kernels)
 from ._cells import _min_dist_brute, _min_dist_cells, _place_random
 from ._flowkernel import _eval_flow_many, make_lut
 from ._kicks import _chol3_psd, _kick_steps_parallel, _kick_steps_serial, scheme_constants
