@@ -2,6 +2,13 @@
 
 Run:  python benchmarks/bench_particles.py [--steps 2000] [--full] [--threads 1 2]
       [--warmup-tau 3] [--scaling [N ...]] [--scaling-warmup 500]
+      python benchmarks/bench_particles.py --report [--report-steps 20] [--report-warmup 30]
+
+--report prints, in one run: the cold-compile seconds (benchmarks/cold_start.py, from a fresh
+numba cache directory it makes itself), the ns per particle-step at N = 1e3, 1e5, 1e6 and 8e6
+(run 13's phi, the box grown in x and z, one thread) with the ratio to 1e3, the bytes per
+particle that a Stepper allocates, and the rate at 8e6 on two threads with its projected wall
+time for 8 tau_v (the case table1:13:x1000).
 
 Cases: run 13 (N = 8000, phi = 7e-4, d = 105.4/39.3, tau_v = 1018.5) and run 1 (phi = 9.44e-5,
 d = 105.4/76.6, tau_v = 223.2) of Table 1: walls, collisions, dt = 1, box 10 pi delta x
@@ -100,7 +107,16 @@ def main():
                     help="cost per particle-step at these N (run-13 phi, box grown in x and z)")
     ap.add_argument("--scaling-warmup", type=int, default=500,
                     help="steps before the timing of --scaling (N = 1e7 takes about 2 s a step)")
+    ap.add_argument("--report", action="store_true",
+                    help="cold compile, cost against N up to 8e6, memory and the 8e6 rate on 2 threads")
+    ap.add_argument("--report-steps", type=int, default=20,
+                    help="timed steps per N of --report (at least 4e6 / N)")
+    ap.add_argument("--report-warmup", type=int, default=30, help="steps before the timings of --report")
     a = ap.parse_args()
+    if a.report:
+        from bench_report import report
+        report(a, setup)
+        return
     print(f"# {platform.processor() or platform.machine()}, numba {numba.__version__}, "
           f"{numba.config.NUMBA_NUM_THREADS} threads available")
     kick_rate = time_runs(a)

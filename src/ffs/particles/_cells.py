@@ -18,7 +18,7 @@ MAX_CELLS_PER_PARTICLE = 4
 
 
 @njit(cache=True)
-def _grid_dims(L0, L1, L2, c0, c1, c2, max_cells, min0=1, min2=1):
+def _grid_dims(L0, L1, L2, c0, c1, c2, max_cells, min0, min2):
     """Cells per axis: side >= (c0, c1, c2) and at most ``max_cells`` cells in all; the cells
     grow by one factor on every axis, except that axes 0 and 2 keep at least ``min0`` and
     ``min2`` cells where their sides allow it (a dilute box, whose cell cap would otherwise
@@ -55,7 +55,7 @@ def _place_random(n, lx, ly, lz, diameter, ybc, seed, max_attempts):
     periodic_y = ybc != WALLS
     y0 = 0.0 if periodic_y else 0.5 * diameter
     yspan = ly if periodic_y else ly - diameter
-    nx, ny, nz = _grid_dims(lx, ly, lz, diameter, diameter, diameter, max(8, 2 * n))
+    nx, ny, nz = _grid_dims(lx, ly, lz, diameter, diameter, diameter, max(8, 2 * n), np.int64(1), np.int64(1))
     cx = lx / nx
     cy = ly / ny
     cz = lz / nz
@@ -163,7 +163,7 @@ def _min_dist_cells(pos, lx, ly, lz, ybc, offset, c):
     Returns inf when the lattice has fewer than 3 cells along a periodic axis.
     """
     n = pos.shape[0]
-    nx, ny, nz = _grid_dims(lx, ly, lz, c, c, c, max(27, 4 * n))
+    nx, ny, nz = _grid_dims(lx, ly, lz, c, c, c, max(27, 4 * n), np.int64(1), np.int64(1))
     if nx < 3 or nz < 3 or (ybc != WALLS and ny < 3):
         return np.inf
     cx = lx / nx; cy = ly / ny; cz = lz / nz

@@ -307,7 +307,7 @@ def _requery_inside(a, t0, rows, win, pairs, lat, ovf, box, dt, offset0, store):
                                      dt, offset0, store)
                         q = nodes[q, 3]
     if ovf.meta[0] > 0:
-        _query_overflow(a, t0, 0, ovf, rows, box, dt, offset0, store)
+        _query_overflow(a, t0, np.int64(0), ovf, rows, box, dt, offset0, store)
 
 
 @no_refcount
@@ -327,7 +327,7 @@ def _requery(a, t0, wall_event, rows, win, lat, ovf, box, dt, offset0, store):
         if t0 + tw <= dt:
             _push_room(store, t0 + tw, a, -1, 0, 0, 0, rows.cnt[a], 0, _key(rows.ids, a, -1))
     for s in range(-box.smax, box.smax + 1):
-        _query(a, s, t0, 0, rows, win, lat, ovf, box, dt, offset0, store)
+        _query(a, s, t0, np.int64(0), rows, win, lat, ovf, box, dt, offset0, store)
     meta = ovf.meta
     if not ovf.flag[a]:
         grid = lat.grid

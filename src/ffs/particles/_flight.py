@@ -12,6 +12,7 @@ the store and the flight goes on where ``meta`` says it stands.
 
 Wall units. fastmath is off: the prediction relies on inf and exact comparisons.
 """
+import numpy as np
 from numba import njit, prange
 
 from ._collisions import _contained, _in_window, _query, _requery, _requery_inside, _wall_time
@@ -202,7 +203,7 @@ def _flight_escaped(rows, win, flags, lat, ovf, store, box, dt, offset0):
     meta = store.meta
     esc = flags.esc
     for e in range(meta[NEXT], meta[NESC]):
-        _requery(esc[e], 0.0, False, rows, win, lat, ovf, box, dt, offset0, store)
+        _requery(np.int64(esc[e]), 0.0, np.bool_(False), rows, win, lat, ovf, box, dt, offset0, store)
         if meta[FULL]:
             meta[NEXT] = e
             return True
@@ -232,7 +233,7 @@ def _flight_images(rows, win, flags, lat, ovf, store, box, dt, offset0):
     pos = rows.pos; vel = rows.vel; grid = lat.grid
     infl = box.infl; ly = box.ly
     for e in range(meta[NEXT], meta[NCAND]):
-        i = esc[e]
+        i = np.int64(esc[e])    # the index type of _query's other call site: one compiled variant
         y = pos[i, 1]
         y1 = y + vel[i, 1] * dt
         for s in (-1, 1):
@@ -338,4 +339,4 @@ def _repredict(c, t, rows, win, pairs, lat, ovf, box, dt, offset0, store):
     if box.smax == 0 and _in_window(c, t, rows, win, box, dt):
         _requery_inside(c, t, rows, win, pairs, lat, ovf, box, dt, offset0, store)
     else:
-        _requery(c, t, True, rows, win, lat, ovf, box, dt, offset0, store)
+        _requery(c, t, np.bool_(True), rows, win, lat, ovf, box, dt, offset0, store)

@@ -1,4 +1,12 @@
-"""Compilation options shared by the kernels."""
+"""Compilation options shared by the kernels, and the rule that keeps their cold compile short.
+
+numba compiles a kernel once per tuple of argument types, and a literal int or bool
+argument (``0``, ``True``, a module constant such as ``STREAM_KICK``) is a type of its own:
+``f(x, 0)`` and ``f(x, k)`` compile f twice, with everything it calls. Calls between kernels
+therefore pass ``np.int64(...)`` or ``np.bool_(...)`` where they would pass a constant, and
+cast int32 indices read from the work arrays to int64 where the callee also gets an int64
+(docs/performance.md, "Cold start").
+"""
 from numba import njit
 
 

@@ -263,16 +263,21 @@ def _zig_candidate(w):
 @njit(cache=True)
 def _zig_redo(seed, index, step, stream, p0, p1, p2, p3, z0, z1, z2, z3, n):
     """Replace those of the first ``n`` normals z_k whose primary word p_k failed the fast
-    test by the rest of the ziggurat (:func:`_zig_rejected`); one call site, out of the
-    hot path."""
-    if _zig_candidate(p0)[1]:
-        z0 = _zig_rejected(seed, index, step, stream, 0, p0)
-    if _zig_candidate(p1)[1]:
-        z1 = _zig_rejected(seed, index, step, stream, 1, p1)
-    if _zig_candidate(p2)[1]:
-        z2 = _zig_rejected(seed, index, step, stream, 2, p2)
-    if n > 3 and _zig_candidate(p3)[1]:
-        z3 = _zig_rejected(seed, index, step, stream, 3, p3)
+    test by the rest of the ziggurat (:func:`_zig_rejected`); out of the hot path. One call
+    site in a loop, not one per normal: LLVM inlines the callee at each call site, and four
+    copies took four times its compile time."""
+    for k in range(n):
+        p = p0 if k == 0 else (p1 if k == 1 else (p2 if k == 2 else p3))
+        if _zig_candidate(p)[1]:
+            z = _zig_rejected(seed, index, step, stream, k, p)
+            if k == 0:
+                z0 = z
+            elif k == 1:
+                z1 = z
+            elif k == 2:
+                z2 = z
+            else:
+                z3 = z
     return z0, z1, z2, z3
 
 
@@ -288,7 +293,7 @@ def _gauss4(seed, index, step, stream):
     z2, r2 = _zig_candidate(p2)
     z3, r3 = _zig_candidate(p3)
     if r0 | r1 | r2 | r3:
-        return _zig_redo(seed, index, step, stream, p0, p1, p2, p3, z0, z1, z2, z3, 4)
+        return _zig_redo(seed, index, step, np.int64(stream), p0, p1, p2, p3, z0, z1, z2, z3, np.int64(4))
     return z0, z1, z2, z3
 
 
@@ -301,7 +306,7 @@ def _gauss3(seed, index, step, stream):
     z1, r1 = _zig_candidate(p1)
     z2, r2 = _zig_candidate(p2)
     if r0 | r1 | r2:
-        z0, z1, z2, _ = _zig_redo(seed, index, step, stream, p0, p1, p2, p3, z0, z1, z2, 0.0, 3)
+        z0, z1, z2, _ = _zig_redo(seed, index, step, np.int64(stream), p0, p1, p2, p3, z0, z1, z2, 0.0, np.int64(3))
     return z0, z1, z2
 
 
@@ -341,6 +346,6 @@ def _gauss3_rows(seed, ids, step, stream, out):
             z1, r1 = _zig_candidate(p1)
             z2, r2 = _zig_candidate(p2)
             if r0 | r1 | r2:
-                z0, z1, z2, _ = _zig_redo(seed, ids[i0 + j], step, stream, p0, p1, p2, p0,
-                                          z0, z1, z2, 0.0, 3)
+                z0, z1, z2, _ = _zig_redo(seed, ids[i0 + j], step, np.int64(stream), p0, p1, p2, p0,
+                                          z0, z1, z2, 0.0, np.int64(3))
             out[i0 + j, 0] = z0; out[i0 + j, 1] = z1; out[i0 + j, 2] = z2

@@ -74,10 +74,12 @@ def _unsort(ids, pos, vel):
         ids[i] = i
 
 
-def new_workspace(n, collisions, lx, ly, lz, sort_every):
-    """The work arrays of the step loop for n particles (about 610 B per particle with
-    collisions; 660 allocated, ``ebox`` and ``wflag`` only touched with threads), an
-    _records.Workspace.
+def new_workspace(n, collisions, lx, ly, lz, sort_every, threaded=False):
+    """The work arrays of the step loop for n particles, an _records.Workspace: about 390 B
+    per particle with collisions on one thread, 440 with threads (``ebox`` and ``wflag``
+    have one row otherwise). The event store starts at n / 8 events, the pair list at n / 4
+    pairs and its adjacency at n / 2 rows; the step loop doubles them when full and returns
+    them (a cut flight goes on where it stood: the same bits).
 
     They are kept between calls (engine.Stepper): fresh memory costs page faults on every
     call, 2 ms for 8000 particles, as much as 2-3 time steps. Between calls they satisfy
@@ -88,24 +90,25 @@ def new_workspace(n, collisions, lx, ly, lz, sort_every):
     """
     m = n if collisions and n > 1 else 1
     ncell = max(64, MAX_CELLS_PER_PARTICLE * m) + 1
-    nev = 2 * m + 64
+    nev = m // 8 + 64
+    mt = m if threaded else 1     # rows of the arrays that only the threaded binding reads
     i8 = np.int64
     i4 = np.int32       # indices of particles, cells, nodes, pairs and events; wraps
     nx = ny = nz = 1
     if sort_every > 0 and n > 1:
         side = (lx * ly * lz / n) ** (1.0 / 3.0)
-        nx, ny, nz = _grid_dims(lx, ly, lz, side, side, side, n)
+        nx, ny, nz = _grid_dims(lx, ly, lz, side, side, side, n, 1, 1)
     ws = Workspace(
         ids=np.arange(n), wall_hits=np.zeros(n, i8), tref=np.zeros(m), cnt=np.zeros(m, i8),
         klo=np.zeros((m, 3), i4), khi=np.zeros((m, 3), i4), cstart=np.zeros(ncell, i4), ent=np.zeros(m, i4),
         ek=np.zeros((m, 4), i4), ovf_flag=np.zeros(m, np.bool_), ovf_list=np.zeros(m, i4), ovf_meta=np.zeros(3, i8),
-        wbox=np.zeros((m, 6)), ebox=np.zeros((m, 6)), nw=np.zeros((m, 2), i4), outside=np.zeros(m, np.bool_),
-        escaped=np.zeros(m, np.bool_), wflag=np.zeros(m, np.bool_), esc=np.zeros(m, i4), wcand=np.zeros(m, i4),
+        wbox=np.zeros((m, 6)), ebox=np.zeros((mt, 6)), nw=np.zeros((m, 2), i4), outside=np.zeros(m, np.bool_),
+        escaped=np.zeros(m, np.bool_), wflag=np.zeros(mt, np.bool_), esc=np.zeros(m, i4), wcand=np.zeros(m, i4),
         adj_start=np.zeros(m + 1, i4), grid=np.zeros(9), window=np.zeros(2, i8), head=-np.ones(ncell, i4),
         nodes=np.zeros((8 * m + 64, 4), i4), orng=np.zeros((m, 6), i4), touched=np.zeros(ncell, i4),
         touched_count=np.zeros(1, i8), sort_cells=np.zeros(nx * ny * nz + 1, i8),
-        sort_dims=np.array([nx, ny, nz], i8), ev_meta=np.zeros(META_SIZE, i8), pairs=np.zeros((2 * m + 16, 4), i4),
-        adj=np.zeros((4 * m + 32, 3), i4), ev=np.zeros((nev, 8), i8), evt=np.zeros(nev), ht=np.zeros(nev),
+        sort_dims=np.array([nx, ny, nz], i8), ev_meta=np.zeros(META_SIZE, i8), pairs=np.zeros((m // 4 + 16, 4), i4),
+        adj=np.zeros((m // 2 + 32, 3), i4), ev=np.zeros((nev, 8), i8), evt=np.zeros(nev), ht=np.zeros(nev),
         hi=np.zeros(nev, i4))
     ws.orng[:, 1] = -1      # overflow cell ranges: none (upper < lower)
     return ws

@@ -120,7 +120,7 @@ def _window_length(vel, lat, ksteps, dt, box):
         e2 = ((vm2 + d2_) * T + 2.0 * infl) * (1.0 + 1e-12)
         y0 = (box.ylo if smax == 0 else 0.0) - e1
         ly_grid = (box.yhi if smax == 0 else ly) + e1 - y0
-        nx, ny, nz = _grid_dims(lx, ly_grid, lz, e0, e1, e2, lat.cstart.shape[0] - 1, 2, 2)
+        nx, ny, nz = _grid_dims(lx, ly_grid, lz, e0, e1, e2, lat.cstart.shape[0] - 1, np.int64(2), np.int64(2))
         if nx >= 2 and nz >= 2 and (smax == 0 or ly >= 2.0 * e1):
             break
         if k == 1:

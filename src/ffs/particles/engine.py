@@ -131,7 +131,7 @@ class Stepper:
     """:func:`advance` for many calls with the same parameters, keeping what can be kept.
 
     It validates the parameters and tables once, keeps the work arrays of the collision
-    engine (about 610 B per particle, 660 with threads) between calls, so that fresh
+    engine (about 380 B per particle, 430 with threads: :attr:`work_nbytes`) between calls, so that fresh
     memory is not paged in on every call (2 ms for 8000 particles, 2-3 time steps of run
     13), and times the steps to choose the length of the collision window
     (``_tuning.WindowTuner``). The results are those of :func:`advance`, bit for bit:
@@ -190,11 +190,17 @@ class Stepper:
         """The Flow this Stepper was made for."""
         return self._flow
 
+    @property
+    def work_nbytes(self):
+        """Bytes of the work arrays this Stepper holds (0 before its first call); the State
+        a call returns (pos and vel, 48 B per particle) comes on top."""
+        return 0 if self._ws is None else sum(a.nbytes for a in self._ws[2])
+
     def _workspace(self, n):
         p = self._params
         sort_every = SORT_EVERY if n >= SORT_MIN else 0
         if self._ws is None or self._ws[0] != n:
-            self._ws = (n, sort_every, new_workspace(n, p.collisions, p.lx, p.ly, p.lz, sort_every))
+            self._ws = (n, sort_every, new_workspace(n, p.collisions, p.lx, p.ly, p.lz, sort_every, p.threads > 1))
         return self._ws[1:]
 
     def advance(self, state, nsteps):

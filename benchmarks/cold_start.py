@@ -1,0 +1,103 @@
+"""Cold start of the particle engine: the compile time of each kernel with an empty numba cache.
+
+Run:  python benchmarks/cold_start.py [--top 25] [--threads 1]
+
+In a child process with a fresh NUMBA_CACHE_DIR (a temporary directory set here) it imports
+ffs.particles and runs what ``ffs run table1:13`` compiles: simulate() of run 13's set-up
+(walls, the embedded Couette flow, collisions, the sampling) with 200 particles for 40 steps.
+numba's ``numba:compile`` events give each kernel's compile time, inclusive (with the kernels
+it compiles on the way) and exclusive (its own). A second child with the same, now warm,
+cache times the warm overhead: the import and the same run, loaded from the cache.
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+CHILD = r"""
+import json, sys, time
+t0 = time.perf_counter()
+from numba.core import event
+from ffs.particles import SimulationConfig, simulate
+t_import = time.perf_counter() - t0
+threads = int(sys.argv[1])
+stack, rows = [], {}
+class Rec(event.Listener):
+    def on_start(self, ev):
+        stack.append([time.perf_counter(), 0.0])
+    def on_end(self, ev):
+        t_start, inner = stack.pop()
+        incl = time.perf_counter() - t_start
+        if stack:
+            stack[-1][1] += incl
+        d = ev.data["dispatcher"]
+        name = f"{d.py_func.__module__}.{d.py_func.__qualname__}"
+        r = rows.setdefault(name, [0.0, 0.0, 0, []])
+        r[0] += incl; r[1] += incl - inner; r[2] += 1
+        r[3].append(str(ev.data["args"]))
+event.register("numba:compile", Rec())
+cfg = SimulationConfig(n=200, diameter=105.4 / 39.3, tau_v=1018.5, profile="couette", warmup=20.0,
+                       sample=20.0, seed=13, threads=threads)
+t1 = time.perf_counter()
+c1 = time.process_time()
+simulate(cfg, progress=False)
+t_run = time.perf_counter() - t1
+print(json.dumps(dict(import_s=t_import, run_s=t_run, run_cpu_s=time.process_time() - c1, kernels=rows)))
+"""
+
+
+def run_child(cache_dir, threads):
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    out = subprocess.run([sys.executable, "-c", CHILD, str(threads)], env=env, check=True,
+                         capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def cold_start(threads=1):
+    """(cold child, warm child): each a dict of import_s, run_s and kernels {name: [inclusive
+    s, exclusive s, compiles]}; the cold one from an empty cache, the warm one from its cache."""
+    with tempfile.TemporaryDirectory(prefix="ffs-numba-") as cache:
+        t = time.perf_counter()
+        cold = run_child(cache, threads)
+        cold["wall_s"] = time.perf_counter() - t
+        t = time.perf_counter()
+        warm = run_child(cache, threads)
+        warm["wall_s"] = time.perf_counter() - t
+    return cold, warm
+
+
+def print_table(cold, warm, top):
+    compile_s = sum(r[1] for r in cold["kernels"].values())
+    print(f"cold: import {cold['import_s']:.1f} s, first run {cold['run_s']:.1f} s ({cold['run_cpu_s']:.1f} s of CPU), "
+          f"of which compiling "
+          f"{compile_s:.1f} s ({len(cold['kernels'])} kernels); process {cold['wall_s']:.1f} s")
+    print(f"warm: import {warm['import_s']:.2f} s, first run {warm['run_s']:.2f} s "
+          f"(compiling {sum(r[1] for r in warm['kernels'].values()):.1f} s); process {warm['wall_s']:.1f} s")
+    print(f"{'kernel':<58} {'own s':>7} {'with callees s':>15} {'compiles':>9}")
+    for name, (incl, excl, count, _) in sorted(cold["kernels"].items(), key=lambda kv: -kv[1][1])[:top]:
+        print(f"{name.removeprefix('ffs.particles.'):<58} {excl:7.2f} {incl:15.2f} {count:9d}")
+    if warm["kernels"]:
+        print("compiled again in the warm process:", ", ".join(
+            f"{k.removeprefix('ffs.particles.')} ({v[1]:.1f} s)" for k, v in
+            sorted(warm["kernels"].items(), key=lambda kv: -kv[1][1])))
+    return compile_s
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--top", type=int, default=25, help="kernels to list, the costliest first")
+    ap.add_argument("--threads", type=int, default=1, help="threads of the run (2: the threaded binding)")
+    ap.add_argument("--json", help="also write the measurements (with each compile's argument types) here")
+    a = ap.parse_args()
+    cold, warm = cold_start(a.threads)
+    print_table(cold, warm, a.top)
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(dict(cold=cold, warm=warm), f, indent=1)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,38 @@
+"""The line that says numba is compiling: written when a kernel compiles, once per line, and
+not when the kernel is already compiled."""
+import io
+
+from numba import njit
+from numba.core import event
+
+from ffs.particles._compiling import COMPILING, COMPILING_THREADED, NOTICE, CompileNotice
+
+
+def _compile_twice(notice):
+    event.register("numba:compile", notice)
+    try:
+        def plus_one(x):
+            return x + 1
+        kernel = njit(plus_one)       # not cached: the line of the kernels compiled in every process
+        values = [kernel(1), kernel(2), kernel(1.5)]    # compiles for int64, then for float64
+    finally:
+        event.unregister("numba:compile", notice)
+    return values
+
+
+def test_notice_says_compiling_once_for_kernels_of_its_package():
+    out = io.StringIO()
+    assert _compile_twice(CompileNotice(prefix=__name__, stream=out)) == [2, 3, 2.5]
+    assert out.getvalue() == COMPILING_THREADED + "\n"
+
+
+def test_notice_ignores_other_packages():
+    out = io.StringIO()
+    _compile_twice(CompileNotice(prefix="ffs.particles", stream=out))
+    assert out.getvalue() == ""
+
+
+def test_engine_listens_and_the_lines_name_the_first_run():
+    import ffs.particles.engine  # noqa: F401  (registers NOTICE)
+    assert NOTICE.prefix == "ffs.particles"
+    assert COMPILING == "compiling kernels (first run only)…"
