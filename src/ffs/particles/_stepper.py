@@ -75,11 +75,13 @@ def _unsort(ids, pos, vel):
 
 
 def new_workspace(n, collisions, lx, ly, lz, sort_every, threaded=False):
-    """The work arrays of the step loop for n particles, an _records.Workspace: about 390 B
-    per particle with collisions on one thread, 440 with threads (``ebox`` and ``wflag``
+    """The work arrays of the step loop for n particles, an _records.Workspace: about 275 B
+    per particle with collisions on one thread, 325 with threads (``ebox`` and ``wflag``
     have one row otherwise). The event store starts at n / 8 events, the pair list at n / 4
     pairs and its adjacency at n / 2 rows; the step loop doubles them when full and returns
-    them (a cut flight goes on where it stood: the same bits).
+    them (a cut flight goes on where it stood: the same bits). The overflow nodes (and the
+    cells they touch) are 2 n: a particle that finds them full joins the linear overflow
+    list (_collisions._requery), which finds the same partners.
 
     They are kept between calls (engine.Stepper): fresh memory costs page faults on every
     call, 2 ms for 8000 particles, as much as 2-3 time steps. Between calls they satisfy
@@ -105,7 +107,7 @@ def new_workspace(n, collisions, lx, ly, lz, sort_every, threaded=False):
         wbox=np.zeros((m, 6)), ebox=np.zeros((mt, 6)), nw=np.zeros((m, 2), i4), outside=np.zeros(m, np.bool_),
         escaped=np.zeros(m, np.bool_), wflag=np.zeros(mt, np.bool_), esc=np.zeros(m, i4), wcand=np.zeros(m, i4),
         adj_start=np.zeros(m + 1, i4), grid=np.zeros(9), window=np.zeros(2, i8), head=-np.ones(ncell, i4),
-        nodes=np.zeros((8 * m + 64, 4), i4), orng=np.zeros((m, 6), i4), touched=np.zeros(ncell, i4),
+        nodes=np.zeros((2 * m + 64, 4), i4), orng=np.zeros((m, 6), i4), touched=np.zeros(2 * m + 64, i4),
         touched_count=np.zeros(1, i8), sort_cells=np.zeros(nx * ny * nz + 1, i8),
         sort_dims=np.array([nx, ny, nz], i8), ev_meta=np.zeros(META_SIZE, i8), pairs=np.zeros((m // 4 + 16, 4), i4),
         adj=np.zeros((m // 2 + 32, 3), i4), ev=np.zeros((nev, 8), i8), evt=np.zeros(nev), ht=np.zeros(nev),

@@ -131,7 +131,7 @@ class Stepper:
     """:func:`advance` for many calls with the same parameters, keeping what can be kept.
 
     It validates the parameters and tables once, keeps the work arrays of the collision
-    engine (about 380 B per particle, 430 with threads: :attr:`work_nbytes`) between calls, so that fresh
+    engine (about 275 B per particle, 325 with threads: :attr:`work_nbytes`) between calls, so that fresh
     memory is not paged in on every call (2 ms for 8000 particles, 2-3 time steps of run
     13), and times the steps to choose the length of the collision window
     (``_tuning.WindowTuner``). The results are those of :func:`advance`, bit for bit:
