@@ -430,7 +430,7 @@ def test_flight_cut_at_any_event_gives_the_same_step(ybc, boost):
     tab = Flow.uniform(p.ly, 0.0, np.eye(3) * 0.5).tables()
     s = advance(initial_state(p, tab, 800), p, tab, 5)[0]
     box = _box(p)
-    w = new_workspace(s.n, True, p.lx, p.ly, p.lz, 0)
+    w = new_workspace(s.n, True, p.lx, p.ly, p.lz, 0, True)    # with the rows of the threaded flags
     pos, vel = np.array(s.pos), np.array(s.vel)
     kick_pass(w.ids, pos, vel, _kick(p, tab), s.step)
     _, _, pairs = _build(w, pos, vel, 2, p.dt, box)
