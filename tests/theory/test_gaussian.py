@@ -28,10 +28,13 @@ def test_gaussian_normalised_and_second_moments_by_quadrature(T):
         m2 = integrate.quad(lambda x: x * x * f(x), -L, L, epsabs=1e-13)[0]
         np.testing.assert_allclose([mass, m2], [1.0, T[0, 0]], rtol=1e-9)
     else:
-        f = lambda y, x: theory.gaussian_pdf([x, y], T)
-        opts = dict(epsabs=1e-11, epsrel=1e-11)
-        mass = integrate.dblquad(f, -L, L, -L, L, **opts)[0]
-        txy = integrate.dblquad(lambda y, x: x * y * f(y, x), -L, L, -L, L, **opts)[0]
+        # trapezoid rule on a uniform grid: exponentially accurate for a smooth density that
+        # has decayed to ~1e-14 at the edges (8 standard deviations)
+        x = np.linspace(-L, L, 801)
+        X, Y = np.meshgrid(x, x, indexing="ij")
+        f = theory.gaussian_pdf(np.stack([X, Y], axis=-1), T)
+        integral = lambda g: integrate.trapezoid(integrate.trapezoid(g, x, axis=1), x)
+        mass, txy = integral(f), integral(X * Y * f)
         np.testing.assert_allclose([mass, txy], [1.0, T[0, 1]], rtol=1e-8)
 
 
