@@ -35,6 +35,10 @@ FORMAT = "ffs.SimulationResult/1"
 STATE_GROUP = "final_state"
 #: netCDF group of a result file that holds the flow's tables (table_knots, table_coef).
 FLOW_GROUP = "flow"
+#: The library that writes result files: netCDF4 (the reference C library) writes the same
+#: netCDF-4 files about 4 times as fast as h5netcdf, whose dimension-scale bookkeeping costs
+#: about 10 ms per variable; files are read with h5netcdf.
+WRITE_ENGINE = "netcdf4"
 #: The summary keys of the public contract (API.md); summary() may hold more.
 SUMMARY_KEYS = ("core_moments", "mean_velocity_core", "shear_rate_core", "collisions", "collision_times",
                 "particle_steps", "wall_seconds", "min_gap_over_d")
@@ -107,11 +111,11 @@ class SimulationResult:
         hist.attrs.setdefault("Conventions", _cf.CONVENTIONS)
 
         def write(tmp):
-            root.to_netcdf(tmp, mode="w", engine="h5netcdf")
-            hist.to_netcdf(tmp, mode="a", engine="h5netcdf", group="histograms")
+            root.to_netcdf(tmp, mode="w", engine=WRITE_ENGINE)
+            hist.to_netcdf(tmp, mode="a", engine=WRITE_ENGINE, group="histograms")
             if state is not None:
-                state.to_netcdf(tmp, mode="a", engine="h5netcdf", group=STATE_GROUP)
-            _flow_dataset(self.config.flow).to_netcdf(tmp, mode="a", engine="h5netcdf", group=FLOW_GROUP)
+                state.to_netcdf(tmp, mode="a", engine=WRITE_ENGINE, group=STATE_GROUP)
+            _flow_dataset(self.config.flow).to_netcdf(tmp, mode="a", engine=WRITE_ENGINE, group=FLOW_GROUP)
             _integrity.seal(tmp)
         return atomic_write(path, write)
 
@@ -268,7 +272,7 @@ class EnsembleResult:
                       "config_toml": self.results[0].config.to_toml(), "metadata_json": json.dumps(metadata)}
 
         def write(tmp):
-            mean.to_netcdf(tmp, mode="w", engine="h5netcdf")
-            sem.to_netcdf(tmp, mode="a", engine="h5netcdf", group="sem")
+            mean.to_netcdf(tmp, mode="w", engine=WRITE_ENGINE)
+            sem.to_netcdf(tmp, mode="a", engine=WRITE_ENGINE, group="sem")
             _integrity.seal(tmp)
         return atomic_write(path, write)
