@@ -26,12 +26,12 @@ writes the markdown. Wall units throughout.
 from __future__ import annotations
 
 import os
-import tempfile
 import time
 
 import numpy as np
 
 from ffs import particles
+from ffs.particles.results import atomic_write
 
 from . import analysis, figures as figs
 from .analysis import CaseData, load_cases
@@ -412,19 +412,9 @@ def _collisionless(cases, figures, link):
 
 
 def _write_text(path, text):
-    """Write ``text`` to a new temporary file in the target folder (mkstemp: O_EXCL, never a
-    fixed name that could be a symlink), then rename it onto ``path``."""
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "w") as fh:
+    """Write ``text`` atomically (:func:`ffs.particles.results.atomic_write`: a new mkstemp file in
+    the target folder, never a fixed name that could be a symlink, then a rename)."""
+    def write(tmp):
+        with open(tmp, "w") as fh:
             fh.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-    return path
+    return atomic_write(path, write)

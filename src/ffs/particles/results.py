@@ -28,7 +28,7 @@ from .config import SimulationConfig
 from .flow import COMPONENTS, as_flow
 from .state import State, load_checkpoint
 
-__all__ = ["SimulationResult", "EnsembleResult", "SUMMARY_KEYS", "write_json"]
+__all__ = ["SimulationResult", "EnsembleResult", "SUMMARY_KEYS", "atomic_write", "write_json"]
 
 FORMAT = "ffs.SimulationResult/1"
 #: netCDF group of a result file that holds the final particle state.
