@@ -205,7 +205,7 @@ def radial_outflux(v_r, T_xx, eps, tau_v):
 
     Examples
     --------
-    >>> float(radial_outflux(1.0, 1.0, 0.1, 2.0) / radial_pdf(1.0, 1.0, 0.1))
+    >>> round(float(radial_outflux(1.0, 1.0, 0.1, 2.0) / radial_pdf(1.0, 1.0, 0.1)), 12)
     0.05
     """
     return radial_loss_rate(eps, tau_v) * radial_pdf(v_r, T_xx, eps)
