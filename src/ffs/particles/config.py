@@ -18,6 +18,7 @@ import functools
 import json
 import math
 import os
+import re
 import tomllib
 from dataclasses import dataclass, field
 
@@ -99,6 +100,23 @@ def _bool(name, x):
     if not isinstance(x, bool):
         raise config_error(name, f"must be true or false, got {x!r}")
     return x
+
+
+#: Units of a wall-time checkpoint_every, in seconds.
+_TIME_UNITS = {"s": 1.0, "min": 60.0, "h": 3600.0}
+_CHECKPOINT_TIME = re.compile(r"([0-9]+(?:\.[0-9]*)?(?:[eE][+-]?[0-9]+)?)\s*(s|min|h)")
+
+
+def _checkpoint_every(x):
+    """None, a number of steps in [1, 1e12], or a wall time "<number><s|min|h>" > 0 (stripped)."""
+    name = "checkpoint_every"
+    if x is None or _is_int(x):
+        return x if x is None else _int(name, x, lo=1, hi=BOUNDS["steps"])
+    m = _CHECKPOINT_TIME.fullmatch(x.strip()) if isinstance(x, str) else None
+    if m is None or not 0.0 < float(m.group(1)) < math.inf:
+        raise config_error(name, "must be a number of steps >= 1 (e.g. 5000) or a wall time > 0 in s, min or h "
+                                 f"(e.g. \"600s\", \"10min\", \"2h\"), got {x!r}")
+    return x.strip()
 
 
 def _choice(name, x, options):
@@ -184,6 +202,11 @@ class SimulationConfig:
         Threads of the engine's kicks (results do not depend on it).
     sample_every : int
         Sample the particles every this many steps (warm-up and sampling).
+    checkpoint_every : int or str, optional
+        Write a checkpoint (:mod:`ffs.particles.checkpoint`) at the first chunk boundary after
+        this many steps (an integer >= 1), or after this much wall time (a text: a number
+        and ``s``, ``min`` or ``h``, e.g. ``"600s"``, ``"10min"``); None (default): none.
+        Results do not depend on it.
     bins : int
         Wall-normal bins of the profiles over [0, ly].
     core_bins : int
@@ -222,6 +245,7 @@ class SimulationConfig:
     scheme: str = "exact"
     threads: int = 1
     sample_every: int = 10
+    checkpoint_every: int | str | None = None
     bins: int = 40
     core_bins: int = 8
     hist_bins: int = 60
@@ -333,6 +357,7 @@ class SimulationConfig:
         _rule(check_euler, self.scheme, dt, self.tau_v)
         _int("threads", self.threads, lo=1, hi=BOUNDS["threads"])
         _int("sample_every", self.sample_every, lo=1, hi=BOUNDS["steps"])
+        self._set("checkpoint_every", _checkpoint_every(self.checkpoint_every))
 
     def _check_output(self):
         _int("bins", self.bins, lo=1, hi=BOUNDS["bins"])
@@ -376,6 +401,15 @@ class SimulationConfig:
     @property
     def sample_steps(self) -> int:
         return int(round(self.sample / self.dt))
+
+    @property
+    def checkpoint_interval(self) -> tuple:
+        """(steps, seconds) between checkpoints: one of the two set, or (None, None) for none."""
+        x = self.checkpoint_every
+        if x is None or _is_int(x):
+            return x, None
+        number, unit = _CHECKPOINT_TIME.fullmatch(x).groups()
+        return None, float(number) * _TIME_UNITS[unit]
 
     @property
     def core(self) -> tuple[float, float]:

@@ -41,6 +41,16 @@ def _snapshot(pos, vel):
     return pos, vel
 
 
+def _restore(dst, arrays, key):
+    """Copy arrays[key] into the accumulator array dst (ValueError naming key on a mismatch)."""
+    if key not in arrays:
+        raise ValueError(f"{key} is missing")
+    src = np.asarray(arrays[key])
+    if src.shape != dst.shape or src.dtype != dst.dtype:
+        raise ValueError(f"{key} has shape {src.shape} and dtype {src.dtype}, expected {dst.shape} and {dst.dtype}")
+    dst[...] = src
+
+
 def _central(counts, s1, s2, h):
     """From shifted sums: mean of w (..., 3), mean offset of y from the bin centre (...,) and
     the moments (..., 6) about the within-bin least-squares line; NaN where counts == 0."""
@@ -140,6 +150,16 @@ class BinnedMoments:
             raise ValueError(f"block must be in [0, {self.blocks}), got {block!r}")
         _bin_moments(pos, vel, self.lo, self.hi, self.shift, self._counts[block], self._s1[block], self._s2[block])
         self.snapshots[block] += 1
+
+    def arrays(self, prefix=""):
+        """The accumulated sums as {prefix + name: array}: what :meth:`restore` takes back."""
+        return {prefix + k: v for k, v in (("counts", self._counts), ("s1", self._s1), ("s2", self._s2),
+                                           ("snapshots", self.snapshots))}
+
+    def restore(self, arrays, prefix=""):
+        """Set the sums to those of :meth:`arrays` (of an accumulator built the same way)."""
+        for name, dst in self.arrays().items():
+            _restore(dst, arrays, prefix + name)
 
     # per-bin results over all blocks
     @property
@@ -272,6 +292,19 @@ class CoreHistograms:
                          self.hist, self.outside)
         self.samples += int(self.hist[0].sum() + self.outside[0] - before)
 
+    def arrays(self, prefix=""):
+        """The counts as {prefix + name: array}: what :meth:`restore` takes back."""
+        return {prefix + "hist": self.hist, prefix + "outside": self.outside,
+                prefix + "samples": np.array(self.samples, dtype=np.int64)}
+
+    def restore(self, arrays, prefix=""):
+        """Set the counts to those of :meth:`arrays` (of histograms built the same way)."""
+        _restore(self.hist, arrays, prefix + "hist")
+        _restore(self.outside, arrays, prefix + "outside")
+        samples = np.zeros((), dtype=np.int64)
+        _restore(samples, arrays, prefix + "samples")
+        self.samples = int(samples)
+
     def pdf(self, k):
         """Probability density of variable k per unit of it (normalised by all core samples,
         so it integrates to the fraction inside the range)."""
@@ -329,6 +362,17 @@ class TimeSeries:
         y = np.asarray(pos)[:, 1]
         self.wall[block] += (np.count_nonzero(y < self.wall_bin), np.count_nonzero(y >= self.ly - self.wall_bin))
         self.collisions[block] += np.asarray(collisions, dtype=np.int64)
+
+    def arrays(self, prefix=""):
+        """The sums as {prefix + name: array}, those of the core bins included."""
+        return {**self.core.arrays(prefix + "core."), prefix + "collisions": self.collisions,
+                prefix + "wall": self.wall}
+
+    def restore(self, arrays, prefix=""):
+        """Set the sums to those of :meth:`arrays` (of a series built the same way)."""
+        self.core.restore(arrays, prefix + "core.")
+        _restore(self.collisions, arrays, prefix + "collisions")
+        _restore(self.wall, arrays, prefix + "wall")
 
     def to_dataset(self, edges):
         """Over ``time`` (block centres; ``edges`` (blocks + 1,) the block limits in time since the

@@ -20,13 +20,13 @@ from __future__ import annotations
 
 import datetime
 import math
+import os
 import platform
 import time
 import warnings
-from typing import NamedTuple
-
 import numpy as np
 
+from . import checkpoint as checkpoint_io
 from . import engine
 from ._io import package_version
 from ._progress import progress_bar
@@ -54,12 +54,11 @@ class EquilibrationWarning(UserWarning):
     """The two halves of the sampling period disagree: the run was not in its steady state."""
 
 
-def _chunks(nsteps, every):
-    done = 0
-    while done < nsteps:
-        k = min(every, nsteps - done)
-        done += k
-        yield k, done
+def _chunks(nsteps, every, first=0):
+    """(index, steps, steps done after it) of the chunks of ``every`` steps, from chunk ``first``."""
+    for i in range(first, -(-nsteps // every)):
+        done = min((i + 1) * every, nsteps)
+        yield i, done - i * every, done
 
 
 def _shift(flow, centres):
@@ -76,38 +75,135 @@ def _finite_or_none(x):
 class _Steps:
     """The Stepper of one run: times its calls (``seconds``) and moves the progress bar."""
 
-    def __init__(self, stepper, bar):
-        self.stepper, self.bar, self.seconds = stepper, bar, 0.0
+    def __init__(self, stepper, bar, n, seconds=0.0):
+        self.stepper, self.bar, self.n, self.seconds = stepper, bar, n, seconds
 
     def advance(self, state, k):
         t = time.perf_counter()
         state, counts = self.stepper.advance(state, k)
         self.seconds += time.perf_counter() - t
         if self.bar is not None:
-            self.bar.update(k)
+            self.bar.update(k * self.n)
         return state, counts
 
 
-class _Sampled(NamedTuple):
-    """The accumulators of the sampling period."""
-    prof: BinnedMoments
-    core: BinnedMoments
-    hist: CoreHistograms
-    counts: np.ndarray
-    snapshots: int
-    series: TimeSeries
-    block_edges: np.ndarray
+def _new_pilot(cfg):
+    core_lo, core_hi = cfg.core
+    pilot = BinnedMoments(core_lo, core_hi, cfg.core_bins)
+    pilot.shift = _shift(cfg.flow, pilot.centres)
+    return pilot
 
 
-def simulate(cfg: SimulationConfig, progress=None, initial_state=None) -> SimulationResult:
+class _Sampler:
+    """The accumulators of the sampling period; the histograms' reference line and ranges
+    come from the pilot."""
+
+    def __init__(self, cfg, pilot):
+        ref_a, ref_b, y_ref, sigma = _reference(pilot, cfg)
+        core_lo, core_hi = cfg.core
+        self.dt, self.n_snap = cfg.dt, -(-cfg.sample_steps // cfg.sample_every)
+        self.blocks, self.nt = min(BLOCKS, self.n_snap), min(TIME_BLOCKS, self.n_snap)
+        self.prof = BinnedMoments(0.0, cfg.ly, cfg.bins)
+        self.prof.shift = _shift(cfg.flow, self.prof.centres)
+        self.core = BinnedMoments(core_lo, core_hi, cfg.core_bins, blocks=self.blocks)
+        self.core.shift = _shift(cfg.flow, self.core.centres)
+        self.hist = CoreHistograms(core_lo, core_hi, ref_a, ref_b, y_ref, sigma, cfg.hist_width, cfg.hist_bins)
+        ts_core = BinnedMoments(core_lo, core_hi, cfg.core_bins, blocks=self.nt)
+        ts_core.shift = self.core.shift
+        self.series = TimeSeries(ts_core, cfg.ly, self.prof.width)
+        self.counts = np.zeros(2, dtype=np.int64)   # collisions (pp, pw) of the sampling period
+        self.edges = np.zeros(self.nt + 1)          # limits of the time blocks
+
+    def add(self, i, done, state, collisions):
+        """The snapshot after sampling chunk i (``done`` steps), with the chunk's collisions."""
+        c = np.asarray(collisions, dtype=np.int64)
+        self.counts += c
+        self.prof.add(state.pos, state.vel)
+        self.core.add(state.pos, state.vel, block=i * self.blocks // self.n_snap)
+        self.hist.add(state.pos, state.vel)
+        b = i * self.nt // self.n_snap
+        self.series.add(state.pos, state.vel, b, c)
+        self.edges[b + 1] = done * self.dt
+
+    def arrays(self):
+        """Every sum as {name: array} (for a checkpoint)."""
+        return {**self.prof.arrays("prof."), **self.core.arrays("core."), **self.hist.arrays("hist."),
+                **self.series.arrays("series."), "counts": self.counts, "edges": self.edges}
+
+    def restore(self, arrays):
+        """Set every sum to those of :meth:`arrays`."""
+        for name, part in (("prof", self.prof), ("core", self.core), ("hist", self.hist), ("series", self.series)):
+            part.restore(arrays, name + ".")
+        for name, dst in (("counts", self.counts), ("edges", self.edges)):
+            src = np.asarray(arrays[name])
+            if src.shape != dst.shape or src.dtype != dst.dtype:
+                raise ValueError(f"{name} has shape {src.shape} and dtype {src.dtype}, expected {dst.shape}")
+            dst[...] = src
+
+
+class _Run:
+    """The phases of one run (warm-up with its pilot, then sampling), each advanced in chunks
+    of ``sample_every`` steps, with a checkpoint after a chunk when the writer says one is due."""
+
+    def __init__(self, cfg, steps, writer, initial_step, wall_before=0.0):
+        self.cfg, self.steps, self.writer, self.initial_step = cfg, steps, writer, initial_step
+        self.pilot, self.sampler = _new_pilot(cfg), None
+        self.t0, self.wall_before = time.perf_counter(), wall_before
+
+    def wall(self):
+        return self.wall_before + time.perf_counter() - self.t0
+
+    def restore(self, saved):
+        """The sums of a checkpoint (:class:`~ffs.particles.checkpoint.Checkpoint`)."""
+        try:
+            self.pilot.restore(saved.arrays, "pilot.")
+            if saved.phase == "sampling":
+                self.sampler = _Sampler(self.cfg, self.pilot)
+                self.sampler.restore(saved.arrays)
+        except (KeyError, ValueError) as err:
+            raise checkpoint_io.CheckpointError(f"the checkpoint is not whole: {err}") from None
+
+    def warmup(self, state, first=0):
+        """The warm-up from chunk ``first``, with the pilot over its second half."""
+        cfg, pilot = self.cfg, self.pilot
+        pilot_from = cfg.warmup_steps // 2
+        for i, k, done in _chunks(cfg.warmup_steps, cfg.sample_every, first):
+            state, _ = self.steps.advance(state, k)
+            if done > pilot_from:
+                pilot.add(state.pos, state.vel)
+            self._save(state, "warmup", i + 1)
+        if pilot.counts.sum() < 2 or np.count_nonzero(pilot.counts) < 2:
+            pilot.add(state.pos, state.vel)
+        self.sampler = _Sampler(cfg, pilot)
+        return state
+
+    def sample(self, state, first=0):
+        """The sampling period from chunk ``first``: a snapshot after every chunk."""
+        for i, k, done in _chunks(self.cfg.sample_steps, self.cfg.sample_every, first):
+            state, c = self.steps.advance(state, k)
+            self.sampler.add(i, done, state, c)
+            if done < self.cfg.sample_steps:
+                self._save(state, "sampling", i + 1)
+        return state
+
+    def _save(self, state, phase, chunks):
+        if self.writer is None or not self.writer.due(state):
+            return
+        arrays = self.pilot.arrays("pilot.")
+        if phase == "sampling":
+            arrays.update(self.sampler.arrays())
+        self.writer.write(state, phase, chunks, arrays, self.steps.seconds, self.wall(), self.initial_step)
+
+
+def simulate(cfg: SimulationConfig, progress=None, initial_state=None, checkpoint=None) -> SimulationResult:
     """Run warm-up then sampling for one configuration.
 
     Parameters
     ----------
     cfg : SimulationConfig
     progress : bool, optional
-        Show a tqdm progress bar; by default only when stderr is a terminal, and only after
-        the run has lasted PROGRESS_DELAY (2) seconds.
+        Show a tqdm progress bar (particle steps per second and the time left); by default
+        only when stderr is a terminal, and only after the run has lasted PROGRESS_DELAY (2) seconds.
     initial_state : particles.State, optional
         Start from this state (its step counter and Lees-Edwards offset go on) instead of
         random placement, e.g. ``res.final_state`` of an earlier run or ``State.load(path)``.
@@ -115,6 +211,13 @@ def simulate(cfg: SimulationConfig, progress=None, initial_state=None) -> Simula
         either way, with the same seed and flow): give ``cfg.replace(warmup=0.0)`` to sample
         at once (the pilot of the histogram ranges is then the given state). It must have
         ``cfg.n_particles`` particles, inside the box, without overlap when collisions are on.
+    checkpoint : str or path, optional
+        Checkpoint file (:mod:`ffs.particles.checkpoint`). When it exists the run goes on from
+        it (a :class:`~ffs.particles.checkpoint.CheckpointError`, a ValueError, when it is of
+        another configuration, ffs version or initial state, or not whole); with
+        ``cfg.checkpoint_every`` set, checkpoints are written to it as the run goes. The
+        result is that of a run never stopped, bit for bit (timing fields aside). The file is
+        left in place: remove it once the result is saved (the runner does).
 
     Returns
     -------
@@ -132,32 +235,34 @@ def simulate(cfg: SimulationConfig, progress=None, initial_state=None) -> Simula
     """
     if not isinstance(cfg, SimulationConfig):
         raise TypeError(f"cfg must be a SimulationConfig, got {type(cfg).__name__}")
-    t0 = time.perf_counter()
     params = cfg.engine_params
     n = cfg.n_particles
-    if initial_state is not None:
-        state = _check_initial_state(initial_state, cfg, params)
-    else:
-        try:
-            state = engine.initial_state(params, cfg.flow, n)
-        except ValueError as err:
-            raise config_error("n" if cfg.n is not None else "volume_fraction", err) from None
-    first_step = state.step
+    state, saved, start = _starting_state(cfg, params, initial_state, checkpoint)
+    first_step = saved.info["initial_step"] if saved else state.step
     n_warm, n_samp = cfg.warmup_steps, cfg.sample_steps
-    bar = progress_bar(n_warm + n_samp, progress, f"ffs seed {cfg.seed}")
     stepper = engine.Stepper(params, cfg.flow)
     state, _ = stepper.advance(state, 0)   # compiles (or loads) the step loop, outside the timed steps
-    steps = _Steps(stepper, bar)
-    state, pilot = _warmup(cfg, steps, state)
-    state, out = _sample(cfg, steps, state, pilot)
+    bar = progress_bar(n * (n_warm + n_samp), progress, f"ffs seed {cfg.seed}", unit=" particle-steps",
+                       initial=n * (state.step - first_step))
+    steps = _Steps(stepper, bar, n, saved.info["step_seconds"] if saved else 0.0)
+    resumes = saved.info["resumes"] + 1 if saved else 0
+    writer = (checkpoint_io.CheckpointWriter(checkpoint, cfg, start, state, resumes)
+              if checkpoint is not None and cfg.checkpoint_every is not None else None)
+    run = _Run(cfg, steps, writer, first_step, saved.info["wall_seconds"] if saved else 0.0)
+    phase, chunks = ("warmup", 0) if saved is None else (saved.phase, saved.chunks)
+    if saved is not None:
+        run.restore(saved)
+    if phase == "warmup":
+        state, chunks = run.warmup(state, chunks), 0
+    state = run.sample(state, chunks)
     if bar is not None:
         bar.close()
     min_gap = engine.min_gap_over_d(state, params)
-    wall = time.perf_counter() - t0
+    wall, out = run.wall(), run.sampler
 
     summary = _summary(cfg, out.core, out.hist, out.counts, n_samp, min_gap, wall, steps.seconds,
-                       n * (n_warm + n_samp), out.snapshots)
-    series = out.series.to_dataset(out.block_edges)
+                       n * (n_warm + n_samp), out.n_snap)
+    series = out.series.to_dataset(out.edges)
     summary["equilibration"] = equilibration_test(series, tau_v=cfg.tau_v)
     summary["equilibrated"] = summary["equilibration"]["equilibrated"]
     if not summary["equilibrated"]:
@@ -168,9 +273,27 @@ def simulate(cfg: SimulationConfig, progress=None, initial_state=None) -> Simula
     metadata = _metadata(cfg, wall)
     metadata["initial_step"] = first_step   # > 0: continued from a given state
     metadata["resumed"] = initial_state is not None
+    metadata["checkpoint_resumes"] = resumes   # times the run went on from a checkpoint
     profiles = out.prof.to_dataset(cfg.flow, n, cfg.ly).merge(series)
     profiles = _cf.decorate(profiles.assign_coords(_run_coords(cfg)))
     return SimulationResult(cfg, profiles, out.hist.to_dataset(), summary, metadata, final_state=state)
+
+
+def _starting_state(cfg, params, initial_state, checkpoint):
+    """(state, checkpoint read or None, origin): the state of a checkpoint when ``checkpoint``
+    is a file, else ``initial_state`` (checked) or random placement."""
+    if initial_state is not None:
+        state = _check_initial_state(initial_state, cfg, params)
+    start = checkpoint_io.origin(initial_state)
+    if checkpoint is not None and os.path.exists(checkpoint):
+        saved = checkpoint_io.load(checkpoint, cfg, start)
+        return saved.state, saved, start
+    if initial_state is None:
+        try:
+            state = engine.initial_state(params, cfg.flow, cfg.n_particles)
+        except ValueError as err:
+            raise config_error("n" if cfg.n is not None else "volume_fraction", err) from None
+    return state, None, start
 
 
 def _run_coords(cfg):
@@ -236,52 +359,6 @@ def equilibration_test(series, k=EQUILIBRATION_K, tau_v=None):
     return {"z": {name: _finite_or_none(v) if v is not None else None for name, v in z.items()},
             "max_abs_z": _finite_or_none(zmax), "worst": worst,
             "k": float(k), "blocks": int(series.sizes["time"]), "equilibrated": bool(zmax <= k)}
-
-
-def _warmup(cfg, steps, state):
-    """The warm-up, with the pilot pass over its second half: (state, pilot)."""
-    core_lo, core_hi = cfg.core
-    pilot = BinnedMoments(core_lo, core_hi, cfg.core_bins)
-    pilot.shift = _shift(cfg.flow, pilot.centres)
-    pilot_from = cfg.warmup_steps // 2
-    for k, done in _chunks(cfg.warmup_steps, cfg.sample_every):
-        state, _ = steps.advance(state, k)
-        if done > pilot_from:
-            pilot.add(state.pos, state.vel)
-    if pilot.counts.sum() < 2 or np.count_nonzero(pilot.counts) < 2:
-        pilot.add(state.pos, state.vel)
-    return state, pilot
-
-
-def _sample(cfg, steps, state, pilot):
-    """The sampling period: (state, _Sampled)."""
-    ref_a, ref_b, y_ref, sigma = _reference(pilot, cfg)
-    core_lo, core_hi = cfg.core
-    n_samp, every = cfg.sample_steps, cfg.sample_every
-    prof = BinnedMoments(0.0, cfg.ly, cfg.bins)
-    prof.shift = _shift(cfg.flow, prof.centres)
-    n_snap = -(-n_samp // every)
-    blocks = min(BLOCKS, n_snap)
-    core = BinnedMoments(core_lo, core_hi, cfg.core_bins, blocks=blocks)
-    core.shift = _shift(cfg.flow, core.centres)
-    hist = CoreHistograms(core_lo, core_hi, ref_a, ref_b, y_ref, sigma, cfg.hist_width, cfg.hist_bins)
-    nt = min(TIME_BLOCKS, n_snap)
-    ts_core = BinnedMoments(core_lo, core_hi, cfg.core_bins, blocks=nt)
-    ts_core.shift = core.shift
-    series = TimeSeries(ts_core, cfg.ly, prof.width)
-    counts = np.zeros(2, dtype=np.int64)
-    edges = np.zeros(nt + 1)
-    for i, (k, done) in enumerate(_chunks(n_samp, every)):
-        state, c = steps.advance(state, k)
-        c = np.asarray(c, dtype=np.int64)
-        counts += c
-        prof.add(state.pos, state.vel)
-        core.add(state.pos, state.vel, block=i * blocks // n_snap)
-        hist.add(state.pos, state.vel)
-        b = i * nt // n_snap
-        series.add(state.pos, state.vel, b, c)
-        edges[b + 1] = done * cfg.dt
-    return state, _Sampled(prof, core, hist, counts, n_snap, series, edges)
 
 
 def _check_initial_state(state, cfg, params):
