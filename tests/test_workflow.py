@@ -146,7 +146,7 @@ def test_sweep_rejects_bad_input_before_work(tmp_path):
 def test_sweep_failures_are_collected(tmp_path, monkeypatch):
     calls = []
 
-    def fake(task):
+    def fake(task, **options):
         calls.append(task.case)
         if task.case == "table1:8":
             raise RuntimeError("boom")

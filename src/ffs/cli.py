@@ -111,7 +111,7 @@ def _run(args):
     _warn_single(args)
     paths = run_config(args.config, args.out, ensembles=args.ensembles, seed=args.seed, force=args.force,
                        progress=_progress(args), echo=_echo(args), overrides=parse_overrides(args.set),
-                       **_where(args))
+                       resume=True if args.resume else None, **_where(args))
     _emit(args, {"files": paths, "summaries": _summaries([p for p in paths if p.endswith(".nc")])})
 
 
@@ -169,9 +169,13 @@ def _add_run(sub):
     _add_where(p)
     p.add_argument("--seed", type=int, default=None, help="override [run] seed")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--force", action="store_true",
-                   help="rerun members whose result file exists (by default a file with the same configuration "
-                        "and ffs version is kept)")
+    again = p.add_mutually_exclusive_group()
+    again.add_argument("--force", action="store_true",
+                       help="rerun members whose result file exists (by default a file with the same configuration "
+                            "and ffs version is kept), all from the start")
+    again.add_argument("--resume", action="store_true",
+                       help="continue each unfinished member from its checkpoint ([run] checkpoint_every); a "
+                            "checkpoint of another configuration is an error (without --resume it is discarded)")
     _add_common(p, sets=True)
     p.set_defaults(func=_run)
 

@@ -8,6 +8,12 @@ configuration's seed, the case name, k) (:func:`ffs.particles.runner.member_seed
 ``.nc`` has a ``.summary.json`` beside it. These are the files and seeds of ``ffs sweep``, so
 either command keeps the members the other finished
 (:func:`ffs.particles.runner.is_finished`).
+
+A member whose configuration sets ``[run] checkpoint_every`` writes checkpoints to
+``<out>/<stem>_member<k>.checkpoint.npz``; a rerun goes on from them by itself (one of
+another configuration or version is discarded), ``resume=True`` (``--resume``) insists (a
+checkpoint that cannot continue its member is an error), and ``force`` starts afresh. The
+result is that of a run never stopped, bit for bit.
 """
 from __future__ import annotations
 
@@ -42,7 +48,7 @@ def _report(outcome, echo):
 
 
 def run_config(config, out_dir, ensembles=1, workers=0, seed=None, force=False, progress=None, echo=print,
-               scheduler=None, processes=None, overrides=None):
+               scheduler=None, processes=None, overrides=None, resume=None):
     """Run a configuration (or an ensemble of it) into ``out_dir``; returns the files written or kept.
 
     Parameters
@@ -59,7 +65,7 @@ def run_config(config, out_dir, ensembles=1, workers=0, seed=None, force=False, 
     seed : int, optional
         Replaces the configuration's seed (the base seed of the members).
     force : bool
-        Rerun members whose file is finished.
+        Rerun members whose file is finished, and every member from the start.
     progress : bool, optional
         Progress bar (default: on a terminal).
     echo : callable
@@ -70,6 +76,11 @@ def run_config(config, out_dir, ensembles=1, workers=0, seed=None, force=False, 
         The older form of ``workers`` (1: in this process).
     overrides : dict, optional
         Configuration fields to change (``--set``; :func:`ffs.cases.apply_overrides`).
+    resume : bool, optional
+        Checkpoints: None (default) continues each unfinished member from its checkpoint when
+        it is of the same configuration and ffs version (others are discarded); True
+        continues from every checkpoint and refuses one that cannot continue its member
+        (``--resume``); False starts afresh (:func:`ffs.particles.runner.run_tasks`).
 
     Returns
     -------
@@ -88,7 +99,7 @@ def run_config(config, out_dir, ensembles=1, workers=0, seed=None, force=False, 
     ens_paths.append(os.path.splitext(ens_paths[0])[0] + ".summary.json")
     with outputs.output_lock([t.path for t in tasks] + (ens_paths if ensembles > 1 else [])):  # checks, locks
         outcomes = runner.run_tasks(tasks, workers=workers, progress=progress, force=force, scheduler=scheduler,
-                                    on_done=lambda o: _report(o, echo), desc="ffs run")
+                                    on_done=lambda o: _report(o, echo), desc="ffs run", resume=resume)
         paths = [t.path for t in tasks]
         if ensembles > 1:
             ens = particles.EnsembleResult([o.result() for o in outcomes])

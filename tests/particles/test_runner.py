@@ -59,11 +59,11 @@ def test_failures_raised_at_once_or_collected(tmp_path, monkeypatch):
     real = runner.run_task
     calls = []
 
-    def flaky(task):
+    def flaky(task, **options):
         calls.append(task.config.seed)
         if task.config.seed == 4:
             raise RuntimeError("boom")
-        return real(task)
+        return real(task, **options)
 
     monkeypatch.setattr(runner, "run_task", flaky)
     tasks = [runner.Task(CONFIG.replace(seed=s), tmp_path / f"m{s}.nc") for s in (3, 4, 5)]

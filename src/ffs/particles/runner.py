@@ -28,6 +28,12 @@ holds the lock of each output folder (:mod:`ffs.particles.outputs`).
 On Dask, the worker that ran a task writes its file, so the output folder must be shared by
 the machines; a task without a path returns its result to the caller.
 
+Checkpoints: a task with a path whose configuration sets ``checkpoint_every`` writes
+checkpoints to ``<stem>.checkpoint.npz`` beside its file (:mod:`ffs.particles.checkpoint`);
+a rerun goes on from there (``resume`` of :func:`run_tasks`), with the result of a run never
+stopped, bit for bit, and the checkpoint is removed once the result file is written.
+``checkpoint_every`` is left out of the configuration hash: it changes no result.
+
 Results do not depend on where they run (counter-based random numbers): serially, on one
 or two local workers or on a remote cluster, files are identical apart from timing fields.
 """
@@ -42,8 +48,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _integrity
+from . import checkpoint as checkpoint_io
 from .config import SimulationConfig
-from .outputs import locked_outputs
+from .outputs import locked_outputs, remove_stale_temporaries
 from ._io import package_version as _package_version
 from ._progress import progress_bar
 from .params import SEED_LIMIT
@@ -68,13 +75,10 @@ def package_version():
 
 
 def config_hash(cfg):
-    """SHA-256 (hex) of the configuration's TOML text, its flow's tables (the content of a
-    profile file, not only its path) and the package version: what identifies a finished
-    result file."""
-    h = hashlib.sha256(f"{cfg.to_toml()}\n# ffs {package_version()}\n".encode("utf-8"))
-    for table in cfg.flow.tables():
-        h.update(repr(table.shape).encode("ascii") + table.astype("<f8").tobytes())
-    return h.hexdigest()
+    """SHA-256 (hex) of the configuration's TOML text (``checkpoint_every`` left out: results
+    do not depend on it), its flow's tables (the content of a profile file, not only its path)
+    and the package version: what identifies a finished result file."""
+    return checkpoint_io.config_hash(cfg, package_version())
 
 
 def stored_identity(path):
@@ -139,6 +143,11 @@ class Task:
     @property
     def summary_path(self):
         return None if self.path is None else os.path.splitext(self.path)[0] + ".summary.json"
+
+    @property
+    def checkpoint_path(self):
+        """``<stem>.checkpoint.npz`` beside the result file (:mod:`ffs.particles.checkpoint`)."""
+        return None if self.path is None else os.path.splitext(self.path)[0] + ".checkpoint.npz"
 
     @property
     def label(self):
@@ -283,10 +292,26 @@ def _stamp(res, task):
                             metadata_version=METADATA_VERSION)
 
 
-def run_task(task):
+def _checkpoint(task, resume):
+    """The checkpoint file the task goes on from and writes to (None without a path): with
+    ``resume`` None one of another configuration or version, or not whole, is removed;
+    False removes any; True keeps it (simulate refuses one that cannot continue the run)."""
+    path = task.checkpoint_path
+    if path is not None and os.path.exists(path) and resume is not True:
+        if resume is False or checkpoint_io.identity_problem(path, task.config) is not None:
+            checkpoint_io.remove(path)
+    return path
+
+
+def run_task(task, progress=False, resume=None):
     """Simulate one task; with a path, stamp the hash, case and member into the metadata and
-    write the result file and its summary. Returns the result."""
-    res = simulate(task.config, progress=False)
+    write the result file and its summary, then remove its checkpoint. Returns the result.
+
+    A task with a path goes on from its checkpoint (:attr:`Task.checkpoint_path`) when there is
+    one of its configuration and ffs version, and writes checkpoints there with
+    ``checkpoint_every`` set; ``resume`` as :func:`run_tasks`. ``progress``: the run's own
+    progress bar (:func:`~ffs.particles.simulate`)."""
+    res = simulate(task.config, progress=progress, checkpoint=_checkpoint(task, resume))
     _stamp(res, task)
     if task.path is None:
         return res
@@ -294,10 +319,11 @@ def run_task(task):
     summary = _with_identity(res.summary(), res.metadata)
     res.to_netcdf(task.path)
     write_json(task.summary_path, summary)
+    checkpoint_io.remove(task.checkpoint_path)
     return res
 
 
-def run_on_worker(task):
+def run_on_worker(task, resume=None):
     """:func:`run_task` as a Dask task: a task with a path writes its file and returns None
     (nothing but the outcome travels back), one without returns its result. The task runs with
     Dask's synchronous scheduler as the default: xarray then guards its file writes with local
@@ -306,14 +332,14 @@ def run_on_worker(task):
     import dask
 
     with dask.config.set(scheduler="synchronous"):
-        res = run_task(task)
+        res = run_task(task, resume=resume)
     return res if task.path is None else None
 
 
-def _run_serial(todo, finish):
+def _run_serial(todo, finish, progress, resume):
     for i, t in todo:
         try:
-            res = run_task(t)
+            res = run_task(t, progress=progress, resume=resume)
         except Exception as err:  # noqa: BLE001 - collected by finish
             finish(i, None, err)
         else:
@@ -358,13 +384,15 @@ class _RunBar:
 
 
 def _split(tasks, force, on_done):
-    """(outcomes with the finished tasks kept, the (index, task) pairs to run, largest first)."""
+    """(outcomes with the finished tasks kept (their checkpoints removed), the (index, task)
+    pairs to run, largest first)."""
     outcomes, todo = [None] * len(tasks), []
     for i, t in enumerate(tasks):
         if not isinstance(t, Task):
             raise TypeError(f"tasks must hold Task objects, got {type(t).__name__}")
     for i, t in enumerate(tasks):
         if not force and is_finished(t):
+            checkpoint_io.remove(t.checkpoint_path)
             outcomes[i] = Outcome(t, "kept")
             if on_done is not None:
                 on_done(outcomes[i])
@@ -376,7 +404,7 @@ def _split(tasks, force, on_done):
 
 @locked_outputs
 def run_tasks(tasks, workers=0, progress=None, force=False, keep_going=False, on_done=None, desc="ffs runs",
-              scheduler=None, client=None, processes=None, echo=None):
+              scheduler=None, client=None, processes=None, echo=None, resume=None):
     """Run every task that is not finished; one Outcome per task, in the order of ``tasks``.
 
     Parameters
@@ -387,9 +415,10 @@ def run_tasks(tasks, workers=0, progress=None, force=False, keep_going=False, on
         worker processes (:func:`ffs.particles.cluster.dask_client`), when more than one task
         is to run (one runs in this process). Results do not depend on it.
     progress : bool, optional
-        Progress bar over the runs (default: on a terminal, after 2 s).
+        Progress bars (default: on a terminal, after 2 s): one over the runs when more than one
+        is to run, and in this process one over the particle steps of the run under way.
     force : bool
-        Run finished tasks too.
+        Run finished tasks too, from the start (their checkpoints removed).
     keep_going : bool
         When a task fails: False raises its error at once (no new task starts); True runs
         the others and raises :class:`RunError` listing the failures at the end.
@@ -405,6 +434,12 @@ def run_tasks(tasks, workers=0, progress=None, force=False, keep_going=False, on
         The older form of ``workers`` (1: in this process, P > 1: P workers).
     echo : callable, optional
         Called with the line that names a started LocalCluster and its dashboard (default: stderr).
+    resume : bool, optional
+        Checkpoints (:attr:`Task.checkpoint_path`): None (default) goes on from the checkpoint of
+        a task when it is of the task's configuration and ffs version and removes any other;
+        True goes on from every checkpoint and fails a task whose checkpoint cannot continue it
+        (:class:`~ffs.particles.checkpoint.CheckpointError`); False starts every task afresh.
+        A task without a checkpoint starts from the beginning; results are the same either way.
 
     Returns
     -------
@@ -412,8 +447,12 @@ def run_tasks(tasks, workers=0, progress=None, force=False, keep_going=False, on
     """
     tasks = list(tasks)
     workers = resolve_workers(workers, processes)
+    if force and resume:
+        raise ValueError("give force or resume, not both (force runs from the start)")
+    resume = False if force else resume
+    remove_stale_temporaries([t.checkpoint_path for t in tasks if isinstance(t, Task) and t.path is not None])
     outcomes, todo = _split(tasks, force, on_done)
-    bar = _RunBar(len(todo), progress, desc)
+    bar = _RunBar(len(todo), progress if len(todo) > 1 else False, desc)
     failures = {}
 
     def finish(i, res, err):
@@ -431,11 +470,11 @@ def run_tasks(tasks, workers=0, progress=None, force=False, keep_going=False, on
     try:
         local = scheduler is None and client is None
         if local and (workers == 0 or len(todo) == 1):  # one run alone needs no cluster
-            _run_serial(todo, finish)
+            _run_serial(todo, finish, progress, resume)
         elif todo:
             from .cluster import run_on_dask
 
-            run_on_dask(todo, run_on_worker, finish, workers=workers, scheduler=scheduler, client=client, echo=echo)
+            run_on_dask(todo, functools.partial(run_on_worker, resume=resume), finish, workers=workers, scheduler=scheduler, client=client, echo=echo)
     finally:
         bar.close()
     if failures:
