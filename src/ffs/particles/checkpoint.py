@@ -104,7 +104,7 @@ def identity_problem(path, cfg, start="placed"):
     except CheckpointError as err:
         return str(err)
     want = _identity(cfg, start)
-    for key, what in (("config_sha256", "another configuration"), ("ffs_version", "another ffs version"),
+    for key, what in (("ffs_version", "another ffs version"), ("config_sha256", "another configuration"),
                       ("origin", "another initial state")):
         if meta.get(key) != want[key]:
             return (f"checkpoint {path!r} is of {what} ({key} {meta.get(key)!r}, this run {want[key]!r}); "
