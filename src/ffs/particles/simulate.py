@@ -14,6 +14,10 @@
 particles (its step counter goes on); with ``warmup = 0`` sampling starts at once, and the
 trajectory is bit for bit that of one longer run.
 
+``checkpoint=PATH`` writes a checkpoint there every ``checkpoint_every`` (steps or wall time),
+after a chunk, and goes on from the one it finds (:mod:`ffs.particles.checkpoint`): the
+result is that of a run never stopped, bit for bit.
+
 Definitions of every output are in docs/configuration.md. Wall units throughout.
 """
 from __future__ import annotations
