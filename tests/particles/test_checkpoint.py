@@ -190,3 +190,17 @@ def test_one_progress_bar_in_particle_steps_for_a_single_run(tmp_path, capsys):
     runner.run_tasks([runner.Task(cfg, tmp_path / "m.nc")], progress=True)
     err = capsys.readouterr().err
     assert "particle-steps/s" in err and "runs)" not in err
+
+
+def test_a_checkpoint_missing_an_accumulator_is_refused(tmp_path, monkeypatch):
+    cfg = _walls()
+    path = tmp_path / "run.checkpoint.npz"
+    _stopped_after(monkeypatch, 15)   # in sampling
+    with pytest.raises(Stop):
+        particles.simulate(cfg, progress=False, checkpoint=path)
+    monkeypatch.undo()
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files if k != "hist.outside"}
+    np.savez(path, **arrays)
+    with pytest.raises(checkpoint.CheckpointError, match="not whole: hist.outside is missing"):
+        particles.simulate(cfg, progress=False, checkpoint=path)

@@ -73,8 +73,9 @@ def _identity(cfg, start):
 
 @dataclass(frozen=True)
 class Checkpoint:
-    """A checkpoint read back: the state, ``phase`` and ``chunks`` done in it, the
-    accumulator arrays, and ``info`` (step_seconds, wall_seconds, initial_step, resumes)."""
+    """A checkpoint read back from ``path``: the state, ``phase`` and ``chunks`` done in it,
+    the accumulator arrays, and ``info`` (step_seconds, wall_seconds, initial_step, resumes)."""
+    path: str
     state: State
     phase: str
     chunks: int
@@ -133,7 +134,7 @@ def load(path, cfg, start="placed"):
         raise CheckpointError(f"checkpoint {path!r} is not whole: {err}") from None
     if state.n != cfg.n_particles:
         raise CheckpointError(f"checkpoint {path!r} has {state.n} particles, the configuration {cfg.n_particles}")
-    return Checkpoint(state, phase, chunks, arrays, info)
+    return Checkpoint(path, state, phase, chunks, arrays, info)
 
 
 def remove(path):

@@ -165,7 +165,7 @@ class _Run:
                 self.sampler = _Sampler(self.cfg, self.pilot)
                 self.sampler.restore(saved.arrays)
         except (KeyError, ValueError) as err:
-            raise checkpoint_io.CheckpointError(f"the checkpoint is not whole: {err}") from None
+            raise checkpoint_io.CheckpointError(f"checkpoint {saved.path!r} is not whole: {err}") from None
 
     def warmup(self, state, first=0):
         """The warm-up from chunk ``first``, with the pilot over its second half."""
