@@ -246,7 +246,7 @@ def simulate(cfg: SimulationConfig, progress=None, initial_state=None, checkpoin
     n_warm, n_samp = cfg.warmup_steps, cfg.sample_steps
     stepper = engine.Stepper(params, cfg.flow)
     state, _ = stepper.advance(state, 0)   # compiles (or loads) the step loop, outside the timed steps
-    bar = progress_bar(n * (n_warm + n_samp), progress, f"ffs seed {cfg.seed}", unit=" particle-steps",
+    bar = progress_bar(n * (n_warm + n_samp), progress, "ffs steps", unit=" particle-steps",
                        initial=n * (state.step - first_step))
     steps = _Steps(stepper, bar, n, saved.info["step_seconds"] if saved else 0.0)
     resumes = saved.info["resumes"] + 1 if saved else 0
