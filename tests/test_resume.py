@@ -5,7 +5,9 @@ The reference is an uninterrupted run of the same configuration into its own fol
 :func:`ffs.runs.run_config`, the code of ``ffs run``). The interrupted run is a subprocess,
 killed (SIGKILL) as soon as its first checkpoint file exists and before its result does; the
 rerun with ``--resume`` must continue from that checkpoint (its metadata counts one resume).
-About a second of steps; the subprocesses spend most of their time importing.
+About a second of steps; the subprocesses spend most of their time importing. In process:
+``--resume`` refuses a checkpoint of another configuration (exit code 3), a plain rerun discards
+it, and ``--force --resume`` is a usage error.
 """
 import os
 import signal
@@ -14,8 +16,10 @@ import sys
 import time
 
 import numpy as np
+import pytest
 
-from ffs.particles import SimulationResult
+from ffs.cli import main
+from ffs.particles import SimulationResult, checkpoint
 from ffs.runs import run_config
 
 CONFIG = """
@@ -87,3 +91,51 @@ def test_kill_9_between_checkpoints_then_resume(tmp_path):
     assert_same_payload(str(ref / "resume_member0.nc"), str(result))
     names = sorted(os.listdir(out))
     assert names == [".ffs.lock", "resume_member0.nc", "resume_member0.summary.json"], names   # no .tmp, no checkpoint
+
+
+SMALL = """
+[box]
+lx = 15.0
+ly = 12.0
+lz = 15.0
+[particles]
+n = 80
+diameter = 1.0
+[fluid]
+tau_v = 2.0
+shear_rate = 0.2
+D = { xx = 0.3, yy = 0.1, zz = 0.1 }
+[run]
+dt = 0.2
+warmup = 2.0
+sample = 4.0
+seed = SEED
+checkpoint_every = 10
+"""
+
+
+def test_resume_refuses_a_checkpoint_of_another_configuration_and_a_rerun_discards_it(tmp_path, monkeypatch, capsys):
+    for seed in (1, 2):
+        (tmp_path / f"s{seed}").mkdir()
+        (tmp_path / f"s{seed}" / "small.toml").write_text(SMALL.replace("SEED", str(seed)))
+    first, second = str(tmp_path / "s1" / "small.toml"), str(tmp_path / "s2" / "small.toml")
+
+    real = checkpoint.CheckpointWriter.write
+
+    def write_then_stop(*args, **kwargs):   # the run stops after its first checkpoint (^C: main lets it through)
+        real(*args, **kwargs)
+        raise KeyboardInterrupt
+    monkeypatch.setattr(checkpoint.CheckpointWriter, "write", write_then_stop)
+    with pytest.raises(KeyboardInterrupt):
+        main(["run", first, "--out", str(tmp_path / "out"), "--no-progress"])
+    monkeypatch.undo()
+    ckpt = tmp_path / "out" / "small_member0.checkpoint.npz"
+    assert ckpt.is_file()
+    assert main(["run", second, "--out", str(tmp_path / "out"), "--no-progress", "--resume"]) == 3
+    assert "is of another configuration" in capsys.readouterr().err and ckpt.is_file()
+    with pytest.raises(SystemExit) as usage:
+        main(["run", second, "--out", str(tmp_path / "out"), "--force", "--resume"])
+    assert usage.value.code == 2
+    assert main(["run", second, "--out", str(tmp_path / "out"), "--no-progress"]) == 0   # discarded, run afresh
+    result = SimulationResult.from_netcdf(str(tmp_path / "out" / "small_member0.nc"))
+    assert result.metadata["checkpoint_resumes"] == 0 and not ckpt.exists()
