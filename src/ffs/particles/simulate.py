@@ -149,10 +149,10 @@ class _Run:
     """The phases of one run (warm-up with its pilot, then sampling), each advanced in chunks
     of ``sample_every`` steps, with a checkpoint after a chunk when the writer says one is due."""
 
-    def __init__(self, cfg, steps, writer, initial_step, wall_before=0.0):
+    def __init__(self, cfg, steps, writer, initial_step, t0, wall_before=0.0):
         self.cfg, self.steps, self.writer, self.initial_step = cfg, steps, writer, initial_step
         self.pilot, self.sampler = _new_pilot(cfg), None
-        self.t0, self.wall_before = time.perf_counter(), wall_before
+        self.t0, self.wall_before = t0, wall_before   # wall time: this call's since t0, and before
 
     def wall(self):
         return self.wall_before + time.perf_counter() - self.t0
@@ -239,6 +239,7 @@ def simulate(cfg: SimulationConfig, progress=None, initial_state=None, checkpoin
     """
     if not isinstance(cfg, SimulationConfig):
         raise TypeError(f"cfg must be a SimulationConfig, got {type(cfg).__name__}")
+    t0 = time.perf_counter()
     params = cfg.engine_params
     n = cfg.n_particles
     state, saved, start = _starting_state(cfg, params, initial_state, checkpoint)
@@ -252,7 +253,7 @@ def simulate(cfg: SimulationConfig, progress=None, initial_state=None, checkpoin
     resumes = saved.info["resumes"] + 1 if saved else 0
     writer = (checkpoint_io.CheckpointWriter(checkpoint, cfg, start, state, resumes)
               if checkpoint is not None and cfg.checkpoint_every is not None else None)
-    run = _Run(cfg, steps, writer, first_step, saved.info["wall_seconds"] if saved else 0.0)
+    run = _Run(cfg, steps, writer, first_step, t0, saved.info["wall_seconds"] if saved else 0.0)
     phase, chunks = ("warmup", 0) if saved is None else (saved.phase, saved.chunks)
     if saved is not None:
         run.restore(saved)
