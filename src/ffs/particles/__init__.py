@@ -8,6 +8,7 @@ Public API (the contract of API.md)::
     ens = particles.run_ensemble(cfg, n_ensembles, workers=0)     # 0: in this process; N: Dask workers
     res.final_state.save(path); particles.State.load(path)       # the particle state, bit for bit
     particles.simulate(cfg.replace(warmup=0.0), initial_state=res.final_state)   # continues the run
+    particles.simulate(cfg.replace(checkpoint_every=5000), checkpoint=path)   # resumable, bit for bit
 
 The engine layer below ``simulate`` (parameters, state, time steps) is :mod:`ffs.particles.engine`.
 
@@ -15,6 +16,7 @@ Wall units throughout (length nu/u*, time nu/u*^2).
 """
 from importlib.resources import files
 
+from .checkpoint import CheckpointError
 from .config import SimulationConfig
 from .errors import ConfigError, EngineError
 from .flow import Flow
@@ -23,7 +25,7 @@ from .runner import ensemble_configs, run_ensemble, run_members
 from .simulate import simulate
 from .state import State
 
-__all__ = ["ConfigError", "EngineError", "SimulationConfig", "Flow", "SimulationResult", "EnsembleResult",
+__all__ = ["CheckpointError", "ConfigError", "EngineError", "SimulationConfig", "Flow", "SimulationResult", "EnsembleResult",
            "simulate", "run_ensemble", "run_members", "ensemble_configs", "default_config_path", "State"]
 
 
