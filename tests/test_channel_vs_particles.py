@@ -48,3 +48,26 @@ def test_the_wall_migration_is_large_and_resolved(bump):
     n = r["kin"].density.values
     assert n[0] > 10.0 * n[n.size // 2]
     assert float(r["kin"].density.mean()) == pytest.approx(1.0, rel=1e-12)
+
+
+def test_the_two_datasets_carry_the_same_cf_attributes():
+    """Every variable and coordinate the kinetic Dataset shares with simulate(cfg).profiles has the
+    same CF attributes (units, wall_units, long_name, standard_name, bounds)."""
+    from ffs import kinetic, particles
+
+    cfg = particles.SimulationConfig(lx=10.0, ly=8.0, lz=10.0, y_boundary="walls", n=50, diameter=0.1,
+                                     collisions=False, tau_v=2.0, shear_rate=0.2,
+                                     D={"xx": 0.3, "yy": 0.2, "zz": 0.25, "xy": -0.05},
+                                     dt=0.1, warmup=1.0, sample=2.0, bins=8, seed=1)
+    sim = particles.simulate(cfg, progress=False).profiles
+    kin = kinetic.solve_channel(cfg.flow, cfg.tau_v, bins=8, marginal="xyz", gap=cfg.diameter, ly=cfg.ly,
+                                n_particles=cfg.n_particles, y_cells=24, v_cells=16)
+    shared = sorted(set(kin.variables) & set(sim.variables))
+    assert {"counts", "concentration", "density", "mean_vx", "moment_xy", "fluid_D_yy", "y", "y_bounds"} <= set(shared)
+    for name in shared:
+        own = {k: v for k, v in kin[name].attrs.items() if k != "comment"}
+        assert own == sim[name].attrs, name
+        assert name.endswith("_bounds") or own["units"] == "1", name
+    for name in kin.data_vars:                               # the cell values too
+        assert kin[name].attrs["units"] == "1" and kin[name].attrs["wall_units"], name
+    assert kin.attrs["Conventions"] == "CF-1.10"

@@ -35,7 +35,7 @@ def test_periodic_shear_is_the_lyapunov_gaussian():
     errs = []
     for cells in (32, 64):
         sol = channel_solution(ProfileFlow(L, D_SHEAR, shear=S), tau, marginal="xyz", boundary="periodic",
-                               y_cells=16, v_cells=cells, v_grading=0.0)
+                               y_cells=16, v_cells=cells, v_grading=0.0, v_switch=np.inf)
         n, mean, cov = sol.cell_moments()
         assert np.ptp(n) < 1e-12 * n.mean()
         assert np.max(np.abs(mean[:, 0] - S * sol.y)) < 1e-10
@@ -48,7 +48,8 @@ def test_walls_without_mean_flow_are_uniform_and_gaussian():
     """Check 2: walls, uniform isotropic D, U = 0: uniform n, zero mean and tau_v D, the v_y marginal
     the Gaussian of eq. (2.7) at the cell centres (Scharfetter-Gummel is exact for it)."""
     tau, d = 4.0, 0.05
-    sol = channel_solution(ProfileFlow(8.0, d * np.eye(3)), tau, marginal="xyz", y_cells=24, v_cells=40)
+    sol = channel_solution(ProfileFlow(8.0, d * np.eye(3)), tau, marginal="xyz", y_cells=24, v_cells=40,
+                           v_grading=5.0, v_switch=np.inf)
     n, mean, cov = sol.cell_moments()
     assert np.ptp(n) < 1e-10
     assert np.max(np.abs(mean)) < 1e-12
@@ -78,13 +79,14 @@ def _profile(sol, y):
     return np.concatenate([n[:, None] * sol.ly, mean[:, :1], cov[:, [0, 1, 3]]], axis=1)
 
 
-@pytest.mark.parametrize("refine", ["y", "v"])
-def test_observed_order_is_second(refine):
+@pytest.mark.parametrize("refine, switch", [("y", np.inf), ("v", np.inf), ("v", 0.0)])
+def test_observed_order_is_second(refine, switch):
     """Check 4: errors against a fine solution fall as h^2 in y (kappa-scheme with the midpoint
-    source) and in v_y (Scharfetter-Gummel), on a smooth inhomogeneous channel."""
+    source) and in v_y (Scharfetter-Gummel, switch = inf; the upwind-quadratic drift with the
+    central diffusion flux, switch = 0), on a smooth inhomogeneous channel."""
     flow = ProfileFlow(10.0, D_SHEAR * [[1, 0, 1], [0, 1, 1], [1, 1, 1]], U0=1.0, amp=0.6)
     y = np.linspace(2.0, 8.0, 7)
-    opts = dict(marginal="xy", y_grading=0.0, v_grading=0.0)
+    opts = dict(marginal="xy", y_grading=0.0, v_grading=0.0, v_switch=switch)
     if refine == "y":
         runs = [dict(y_cells=c, v_cells=24) for c in (20, 40, 320)]
     else:
@@ -93,7 +95,7 @@ def test_observed_order_is_second(refine):
     scale = np.max(np.abs(p[-1]), axis=0)
     e = [np.max(np.abs(q - p[-1]) / scale) for q in p[:2]]
     order = np.log2(e[0] / e[1])
-    assert 1.8 < order < 2.8, order
+    assert 1.8 < order < (2.8 if np.isinf(switch) else 3.2), order     # third-order drift flux: 2.9 here
 
 
 def test_bad_input_names_the_field():
@@ -113,7 +115,8 @@ def test_bad_input_names_the_field():
 def test_profiles_have_the_simulator_variables_and_bins():
     """The binned Dataset: bins over [0, ly] with the excluded layer d/2 empty of centres."""
     flow = ProfileFlow(10.0, 0.05 * np.eye(3))
-    prof = kinetic.solve_channel(flow, 4.0, bins=10, marginal="xyz", gap=1.0, y_cells=40)
+    prof = kinetic.solve_channel(flow, 4.0, bins=10, marginal="xyz", gap=1.0, y_cells=40, v_grading=5.0,
+                                v_switch=np.inf)
     for name in ("counts", "concentration", "density", "mean_vx", "mean_vy", "mean_vz", "fluid_U",
                  "moment_xx", "moment_yy", "moment_zz", "moment_xy", "moment_xz", "moment_yz",
                  "fluid_D_xx", "fluid_D_yy", "fluid_D_zz", "fluid_D_xy"):

@@ -9,7 +9,7 @@ the Lees-Edwards shift f(y + L, v_x) = f(y, v_x - dU) when U jumps by dU over th
 moments of a marginal: "xy" (over v_z: n, U_p, T_xx, T_xy, T_yy), "yz" (over v_x: n, T_yy, T_zz,
 T_yz), "y" (n, T_yy) or "xyz" (all). The v_x, v_z moments of f obey an exact triangular hierarchy
 of (y, v_y) problems (:mod:`ffs.kinetic.channel_moments`), discretised by
-:mod:`ffs.kinetic.channel_ops`; the mass is fixed by a bordered system. :func:`solve_channel`
+:mod:`ffs.kinetic.channel_ops`; the mass is fixed by pinning one cell. :func:`solve_channel`
 returns the profiles of :meth:`ChannelSolution.profiles`, binned as ``ffs.particles`` bins its
 samples. docs/kinetic.md has the reductions, the method and its checks.
 Wall units; index 0 = x, 1 = y, 2 = z.
@@ -30,7 +30,9 @@ DEFAULT_V_CELLS = 512          #: finite-volume cells in v_y (graded)
 DEFAULT_EXTENT = 6.0           #: half-width of the v_y range in standard deviations sqrt(tau_v max D_yy)
 DEFAULT_KAPPA = 1.0 / 3.0      #: upwind-biased reconstruction (third-order fluxes)
 DEFAULT_Y_GRADING = 0.95       #: y cells 39 times finer at the walls than at the centre
-DEFAULT_V_GRADING = 5.0        #: v_y cells about 75 times finer at v_y = 0 than at the ends (sinh map)
+DEFAULT_V_FINE = 0.3           #: finest v_y scale of the mixed map, in sqrt(tau_v min_y D_yy) (the narrowest local width)
+DEFAULT_V_FRACTION = 0.5       #: share of the v_y cells in the logarithmic part of the mixed map
+DEFAULT_V_SWITCH = 0.5         #: cell Peclet number above which the v_y drift flux is the upwind quadratic
 _BOUNDARIES = ("walls", "periodic")
 
 
@@ -71,7 +73,8 @@ def _check(flow, tau_v, marginal, boundary, ly, gap, y_cells, kappa):
 
 def channel_solution(flow, tau_v, *, marginal="xy", boundary="walls", ly=None, gap=0.0,
                      y_cells=DEFAULT_Y_CELLS, v_cells=DEFAULT_V_CELLS, extent=DEFAULT_EXTENT, v_max=None,
-                     y_grading=None, v_grading=DEFAULT_V_GRADING, kappa=DEFAULT_KAPPA):
+                     y_grading=None, v_grading=None, v_fine=None, v_fraction=DEFAULT_V_FRACTION,
+                     v_switch=DEFAULT_V_SWITCH, kappa=DEFAULT_KAPPA):
     """Solve the steady collisionless channel equation for the moments of one marginal of f(y, v).
 
     Parameters
@@ -99,8 +102,15 @@ def channel_solution(flow, tau_v, *, marginal="xy", boundary="walls", ly=None, g
     y_grading : float in [0, 1), optional
         Clustering of the y cells at the walls (:func:`ffs.kinetic.channel_ops.channel_map`);
         DEFAULT_Y_GRADING with walls, 0 when periodic.
-    v_grading : float >= 0
-        Clustering of the v_y cells at v_y = 0 (:func:`ffs.kinetic.channel_ops.velocity_grid`).
+    v_grading : float >= 0, optional
+        The sinh map of the v_y cells with this clustering at v_y = 0, instead of the mixed map
+        (:func:`ffs.kinetic.channel_ops.velocity_grid`).
+    v_fine, v_fraction : float, optional
+        The mixed map: finest scale (default DEFAULT_V_FINE sqrt(tau_v min_y D_yy), at least
+        1e-5 v_max) and the share of cells in its logarithmic part.
+    v_switch : float
+        Cell Peclet number above which the v_y drift flux is upwind quadratic, not Scharfetter-Gummel
+        (inf: SG everywhere; :func:`ffs.kinetic.channel_ops.drift_diffusion_matrix`).
     kappa : float
         Reconstruction in y of the kappa-scheme (-1 linear upwind, 0 Fromm, 1/3 third-order fluxes).
 
@@ -129,11 +139,14 @@ def channel_solution(flow, tau_v, *, marginal="xy", boundary="walls", ly=None, g
             raise ValueError("flow: D_yy is zero across the channel; the v_y distribution has no width")
     elif not (np.isfinite(v_max) and v_max > 0):
         raise ValueError(f"v_max must be a finite number > 0, got {v_max!r}")
-    grid = ops.velocity_grid(v_max, v_cells, v_grading)
-    g, lam = hierarchy.solve_hierarchy(grid, hierarchy.ORDERS[marginal], float(tau_v), U, D, np.diff(edges), kappa,
-                                       boundary, jump)
+    if v_grading is None and v_fine is None:
+        v_fine = max(DEFAULT_V_FINE * np.sqrt(tau_v * np.min(D[:, 1, 1])), 1e-5 * v_max)
+    grid = ops.velocity_grid(v_max, v_cells, v_grading or 0.0, v_fine if v_grading is None else None, v_fraction)
+    g, lam, _ = hierarchy.solve_hierarchy(grid, hierarchy.ORDERS[marginal], float(tau_v), U, D, np.diff(edges),
+                                             kappa, boundary, jump, v_switch)
     info = {"seconds": time.perf_counter() - t0, "multiplier": lam, "y_cells": y_cells, "v_cells": grid.size,
-            "kappa": kappa, "boundary": boundary, "y_grading": y_grading, "v_grading": v_grading, "marginal": marginal, "n_dofs": int(g[(0, 0)].size * len(g))}
+            "kappa": kappa, "boundary": boundary, "y_grading": y_grading, "v_grading": v_grading, "v_fine": v_fine,
+            "v_switch": v_switch, "marginal": marginal, "n_dofs": int(g[(0, 0)].size * len(g))}
     return ChannelSolution(grid=grid, edges=edges, F=g[(0, 0)], raw=hierarchy.raw_moments(grid, g),
                            tau_v=float(tau_v), ly=ly, flow=flow, info=info)
 

@@ -8,7 +8,7 @@ integrating by parts (f decays in v) gives, exactly (docs/kinetic.md; U_z = 0),
                    - 2 a D_xy dg_(a-1)b/dv_y - 2 b D_yz dg_a(b-1)/dv_y,
 
 L_y g = d/dv_y (v_y g / tau_v) + D_yy d2g/dv_y2. g_00 is the (y, v_y) marginal (a null vector, fixed
-by the bordered system); every higher g_ab solves a non-singular problem (absorption (a + b) /
+by pinning one cell); every higher g_ab solves a non-singular problem (absorption (a + b) /
 tau_v) with sources from lower orders, so a + b <= 2 gives n, U_p and every <v'_i v'_j> exactly
 from five two-dimensional solves. Under the Lees-Edwards shift f(y + L, v_x) = f(y, v_x - dU) the
 ghost cells of g_ab carry sum_j C(a, j) dU^(a-j) g_jb. Wall units.
@@ -30,16 +30,27 @@ ORDERS = {"y": ((0, 0),), "xy": ((0, 0), (1, 0), (2, 0)), "yz": ((0, 0), (0, 1),
           "xyz": ((0, 0), (1, 0), (0, 1), (2, 0), (0, 2), (1, 1))}
 
 
+def factor(A):
+    """Sparse LU (SuperLU) of A: the minimum-degree ordering of A^T + A, pivots preferred on the
+    diagonal (the structure of the channel operators is nearly symmetric: about half the fill of
+    COLAMD)."""
+    return splu(sp.csc_matrix(A), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1,
+                options={"SymmetricMode": True})
+
+
 def pinned_null_vector(A, pin):
-    """Solve [A e_p; e_p^T 0] [g; lam] = [0; 1]: the null vector of A with g_p = 1 (a sparse border:
-    lam = 0 when 1^T A = 0, as for the channel operator)."""
-    N = A.shape[0]
-    e = sp.csc_matrix(([1.0], ([pin], [0])), shape=(N, 1))
-    B = sp.bmat([[A, e], [e.T, None]], format="csc")
-    rhs = np.zeros(N + 1)
-    rhs[-1] = 1.0
-    sol = splu(B, permc_spec="COLAMD").solve(rhs)
-    return sol[:N], float(sol[N])
+    """(null vector g of A with g_p = 1, LU of the pinned matrix, residual multiplier). Row p of A is
+    replaced by e_p^T: where 1^T A = 0 (the channel operator) row p is a combination of the others,
+    so the pinned matrix is regular and its solution is the null vector; the multiplier
+    (A g)_p = -(sum of the other rows of A g) is 0 up to round-off."""
+    A = sp.csr_matrix(A, copy=True)
+    A.data[A.indptr[pin]:A.indptr[pin + 1]] = 0.0
+    B = (A + sp.csr_matrix(([1.0], ([pin], [pin])), shape=A.shape)).tocsc()
+    B.eliminate_zeros()
+    rhs = np.zeros(A.shape[0])
+    rhs[pin] = 1.0
+    lu = factor(B)
+    return lu.solve(rhs), lu
 
 
 def _sources(order, g, M, C, U, D, tau_v):
@@ -68,9 +79,9 @@ def _ghost_terms(order, g, ny, jump):
     return out
 
 
-def solve_hierarchy(grid, orders, tau_v, U, D, widths, kappa, boundary, jump=0.0):
-    """g_ab (dict (a, b) -> (ny, nv)) on the (y, v_y) grid, g_00 of mass 1, and the multiplier of
-    the bordered system. U (ny,), D (ny, 3, 3) at the cell centres, ``widths`` (ny,) the cells of
+def solve_hierarchy(grid, orders, tau_v, U, D, widths, kappa, boundary, jump=0.0, switch=np.inf):
+    """(g_ab (dict (a, b) -> (ny, nv)) on the (y, v_y) grid with g_00 of mass 1, the multiplier of the
+    pinned row, and a dict with the operator A of g_00 and its pinned LU). One LU per a + b. U (ny,), D (ny, 3, 3) at the cell centres, ``widths`` (ny,) the cells of
     :func:`ffs.kinetic.channel_ops.channel_map`: the transport is written in its uniform xi, the rest
     of each cell's equation multiplied by dy/dxi. ``jump`` = U(top) - U(bottom) when periodic."""
     ny, nv = U.size, grid.size
@@ -78,9 +89,10 @@ def solve_hierarchy(grid, orders, tau_v, U, D, widths, kappa, boundary, jump=0.0
     scale = sp.diags(np.repeat(J, nv))
     M = sp.diags(grid.weights)
     A = ops.transport_matrix(grid, ny, 1.0 / ny, kappa, boundary) + scale @ ops.drift_diffusion_matrix(
-        grid, tau_v, D[:, 1, 1])
+        grid, tau_v, D[:, 1, 1], switch)
     pin = (ny // 2) * nv + nv // 2
-    g0, lam = pinned_null_vector(A.tocsc(), pin)
+    g0, lu = pinned_null_vector(A, pin)
+    lam = float((A @ g0)[pin])
     g = {(0, 0): (g0 / np.sum(widths * (g0.reshape(ny, nv) @ grid.weights))).reshape(ny, nv)}
     Text = ops.extended_transport(grid, ny, 1.0 / ny, kappa) if jump != 0.0 else None
     factors = {}
@@ -89,12 +101,12 @@ def solve_hierarchy(grid, orders, tau_v, U, D, widths, kappa, boundary, jump=0.0
             continue
         k = sum(order)
         if k not in factors:
-            factors[k] = splu((A + scale @ sp.kron(sp.identity(ny), M * (k / tau_v))).tocsc(), permc_spec="COLAMD")
+            factors[k] = factor(A + scale @ sp.kron(sp.identity(ny), M * (k / tau_v)))
         rhs = J[:, None] * _sources(order, g, M, ops.derivative_matrix(grid), U, D, tau_v)
         if Text is not None and order[0] > 0:
             rhs -= (Text @ _ghost_terms(order, g, ny, jump).ravel()).reshape(ny, nv)
         g[order] = factors[k].solve(rhs.ravel()).reshape(ny, nv)
-    return g, lam
+    return g, lam, {"operator": A, "lu": lu}
 
 
 def raw_moments(grid, g):

@@ -14,10 +14,11 @@ v_y the sinh map of :func:`velocity_grid` (cells clustered at v_y = 0), symmetri
   velocity cell (third-order fluxes for kappa = 1/3, second order overall);
 - in v_y, the Scharfetter-Gummel (exponential-fitting) flux of the drift-diffusion operator,
   J = (D / dv) [B(-z) g_j - B(z) g_(j+1)], z = b dv / D, b = -(v_j + v_(j+1)) / (2 tau_v),
-  dv = v_(j+1) - v_j, B(z) = z / (e^z - 1):
-  second order where D dominates, the upwind flux where D vanishes (at the walls of the embedded
-  flow), never oscillating, and exact for the local Gaussian (zero flux at f_(j+1) / f_j =
-  exp(-(v_(j+1)^2 - v_j^2) / (2 tau_v D))), with zero flux through the ends of the velocity range;
+  dv = v_(j+1) - v_j, B(z) = z / (e^z - 1), where |z| <= 1/2: second order there and exact for the
+  local Gaussian (zero flux at f_(j+1) / f_j = exp(-(v_(j+1)^2 - v_j^2) / (2 tau_v D))); where the
+  drift dominates (|z| > 1/2: most of the near-wall layer of the embedded flow, D_yy ~ y^4) SG
+  degrades to the first-order upwind flux, so there the drift flux takes the upwind quadratic and
+  the diffusion the central difference, second order; zero flux through the ends of the range;
 - the specular walls f(v_y) = f(-v_y) at y = lo, hi through two ghost cells at each wall, the mirror
   images, cell by cell in v_y, of the cells inside; or periodic ghosts.
 
@@ -61,16 +62,36 @@ def stretched(t, grading):
     return t if grading == 0 else np.sinh(grading * t) / np.sinh(grading)
 
 
-def velocity_grid(v_max, cells, grading=0.0):
-    """``cells`` (even, >= 4) cells on [-v_max, v_max], uniform in t of v = v_max stretched(t, grading)."""
+def velocity_grid(v_max, cells, grading=0.0, fine=None, fraction=0.5):
+    """``cells`` (even, >= 4) cells on [-v_max, v_max], symmetric about 0.
+
+    ``fine`` None: uniform in t of v = v_max stretched(t, grading) (the sinh map). ``fine`` = v0 > 0:
+    the mixed map, cell density in |v| proportional to (1 - q) / v_max + q / (asinh(v_max / v0)
+    sqrt(v^2 + v0^2)), q = ``fraction``: half-uniform, half-logarithmic, cells of about v0 q-fold
+    finer at 0, geometric growth from v0 up to where the uniform part takes over.
+    """
     cells = int(cells)
     if cells < 4 or cells % 2:
         raise ValueError(f"v_cells must be an even integer >= 4, got {cells!r}")
     if not (np.isfinite(grading) and grading >= 0):
         raise ValueError(f"v_grading must be a finite number >= 0, got {grading!r}")
-    faces = v_max * stretched(np.linspace(-1.0, 1.0, cells + 1), grading)
-    faces[cells // 2] = 0.0
-    return VelocityGrid(faces)
+    if fine is None:
+        faces = v_max * stretched(np.linspace(-1.0, 1.0, cells + 1), grading)
+        faces[cells // 2] = 0.0
+        return VelocityGrid(faces)
+    if not (np.isfinite(fine) and 0 < fine) or not 0.0 <= fraction < 1.0:
+        raise ValueError(f"v_fine must be > 0 and v_fraction in [0, 1), got {fine!r}, {fraction!r}")
+    t = np.linspace(0.0, 1.0, cells // 2 + 1)
+    total = np.arcsinh(v_max / fine)
+    T = lambda v: (1.0 - fraction) * v / v_max + fraction * np.arcsinh(v / fine) / total   # noqa: E731
+    lo, hi = np.zeros_like(t), np.full_like(t, v_max)
+    for _ in range(60):                                        # bisection: T is increasing
+        mid = 0.5 * (lo + hi)
+        below = T(mid) < t
+        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+    pos = 0.5 * (lo + hi)
+    pos[0], pos[-1] = 0.0, v_max
+    return VelocityGrid(np.concatenate([-pos[::-1], pos[1:]]))
 
 
 def channel_map(lo, hi, cells, grading, boundary):
@@ -91,9 +112,33 @@ def _bernoulli(z):
     return np.where(np.abs(z) < 1e-12, 1.0, b)
 
 
-def drift_diffusion_matrix(grid, tau_v, D_yy):
-    """Block diagonal over the y cells of -int_cell d/dv_y (v_y g / tau_v + D_yy dg/dv_y):
-    the Scharfetter-Gummel fluxes, D_yy (ny,) >= 0 at the cell centres."""
+def _upwind_drift(grid):
+    """(cols (3, nf), weights (3, nf), ok (nf,)): the quadratic through the far-upwind, upwind and
+    downwind centres of each interior face, evaluated at the face; upwind is away from v_y = 0 (the
+    drift -v_y / tau_v points to 0). ``ok`` is False where the far-upwind cell lies outside the range."""
+    v, x = grid.nodes, grid.faces[1:-1]
+    nv, j = grid.size, np.arange(grid.size - 1)
+    pos = x > 0
+    cols = np.stack([np.where(pos, j + 2, j - 1), np.where(pos, j + 1, j), np.where(pos, j, j + 1)])
+    ok = (cols[0] >= 0) & (cols[0] < nv)
+    cols[0] = np.clip(cols[0], 0, nv - 1)
+    p = v[cols]
+    w = np.ones_like(p)
+    for a in range(3):
+        for b in range(3):
+            if a != b:
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    w[a] *= np.where(ok, (x - p[b]) / (p[a] - p[b]), 0.0)
+    return cols, np.where(ok, w, 0.0), ok
+
+
+def drift_diffusion_matrix(grid, tau_v, D_yy, switch=0.5):
+    """Block diagonal over the y cells of -int_cell d/dv_y (v_y g / tau_v + D_yy dg/dv_y), D_yy (ny,) >= 0
+    at the cell centres. Face fluxes J = -(v g / tau_v + D dg/dv): Scharfetter-Gummel where the cell
+    Peclet number |z| = |v| dv / (tau_v D) <= ``switch`` (exact for the local Gaussian), elsewhere the
+    drift from the upwind quadratic (:func:`_upwind_drift`) and the central diffusion flux, second
+    order where the drift dominates (SG is first order there: the upwind flux). ``switch`` = inf:
+    Scharfetter-Gummel everywhere."""
     ny, nv = D_yy.size, grid.size
     v = grid.nodes
     dv = np.diff(v)                                                              # centre to centre
@@ -104,14 +149,21 @@ def drift_diffusion_matrix(grid, tau_v, D_yy):
         small = ~np.isfinite(z) | (np.abs(z) > 600.0)                           # upwind limit
         alpha = np.where(small, np.maximum(b, 0.0), D / dv * _bernoulli(-np.where(small, 0.0, z)))
         beta = np.where(small, -np.minimum(b, 0.0), D / dv * _bernoulli(np.where(small, 0.0, z)))
-    # J_(j+1/2) = alpha g_j - beta g_(j+1); row j gets +J_(j+1/2) - J_(j-1/2)
-    base = (np.arange(ny) * nv)[:, None] + np.arange(nv - 1)[None, :]
-    j, k = base.ravel(), base.ravel() + 1
-    a, c = alpha.ravel(), beta.ravel()
-    rows = np.concatenate([j, j, k, k])
-    cols = np.concatenate([j, k, j, k])
-    vals = np.concatenate([a, -c, -a, c])
-    return sp.csr_matrix((vals, (rows, cols)), shape=(ny * nv, ny * nv))
+    cols, w, ok = _upwind_drift(grid)
+    high = (~np.isfinite(z) | (np.abs(z) > switch)) & ok[None, :]
+    drift = -grid.faces[1:-1] / tau_v
+    j = np.arange(nv - 1)
+    # J_(j+1/2) = sum_c coef_c g_c; row j gets +J_(j+1/2), row j + 1 gets -J_(j+1/2)
+    terms = [(j, np.where(high, D / dv, alpha)), (j + 1, np.where(high, -D / dv, -beta))]
+    terms += [(cols[k], np.where(high, drift * w[k], 0.0)) for k in range(3)]
+    base = (np.arange(ny) * nv)[:, None]
+    rows, cs, vals = [], [], []
+    for col, coef in terms:
+        for shift, sign in ((0, 1.0), (1, -1.0)):
+            rows.append((base + j + shift).ravel())
+            cs.append((base + col).ravel())
+            vals.append(sign * np.broadcast_to(coef, b.shape).ravel())
+    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cs))), shape=(ny * nv, ny * nv))
 
 
 def derivative_matrix(grid):

@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
+from ffs.theory import cf
+
 from . import channel_ops as ops
 
 __all__ = ["ChannelSolution", "MOMENT_KEYS"]
@@ -118,7 +120,8 @@ class ChannelSolution:
     def profiles(self, bins=40, n_particles=1.0):
         """xarray.Dataset with the variables of ``ffs.particles.simulate(cfg).profiles`` over ``bins``
         uniform bins of [0, ly] (the bins of the simulator, wall layers of width d/2 included), plus
-        the cell values over ``y_point`` (``point_density``, ``point_mean_v*``, ``point_moment_*``)."""
+        the cell values over ``y_point`` (``point_density``, ``point_mean_v*``, ``point_moment_*``);
+        the CF attributes of :mod:`ffs.theory.cf`, as on the simulator's profiles."""
         if int(bins) != bins or bins < 1:
             raise ValueError(f"bins must be an integer >= 1, got {bins!r}")
         if not (np.isfinite(n_particles) and n_particles > 0):
@@ -128,34 +131,27 @@ class ChannelSolution:
         width = np.diff(edges)
         prob, mean, mom = self.binned(edges)
         U, D = _flow_values(self.flow, centres, self.edges)
-        data = {
-            "counts": (("y",), n_particles * prob, {"long_name": "expected particles per bin in one snapshot"}),
-            "concentration": (("y",), n_particles * prob / width,
-                              {"long_name": "particles per unit y (integrates to N over [0, ly])"}),
-            "density": (("y",), prob * self.ly / width,
-                        {"long_name": "number density normalised by its mean N/(lx ly lz)"}),
-            "fluid_U": (("y",), U, {"long_name": "mean fluid velocity U(y)"}),
-        }
+        data = {"counts": (("y",), n_particles * prob, {"comment": "expected particles per bin in one snapshot"}),
+                "concentration": (("y",), n_particles * prob / width), "density": (("y",), prob * self.ly / width),
+                "fluid_U": (("y",), U)}
         for c, name in enumerate("xyz"):
-            data[f"mean_v{name}"] = (("y",), mean[:, c], {"long_name": f"mean particle velocity, {name}"})
+            data[f"mean_v{name}"] = (("y",), mean[:, c])
         for k, key in enumerate(MOMENT_KEYS):
-            data[f"moment_{key}"] = (("y",), mom[:, k], {"long_name": f"<v'_{key[0]} v'_{key[1]}> about the bin mean"})
+            data[f"moment_{key}"] = (("y",), mom[:, k])
         for key, (i, j) in zip(MOMENT_KEYS[:4], _PAIRS[:4]):
-            data[f"fluid_D_{key}"] = (("y",), D[:, i, j], {"long_name": f"diffusion tensor D_{key}(y) of the flow"})
+            data[f"fluid_D_{key}"] = (("y",), D[:, i, j])
         n, cmean, cov = self.cell_moments()
-        data["point_density"] = (("y_point",), n * self.ly, {"long_name": "number density at y_point"})
+        data["point_density"] = (("y_point",), n * self.ly)
         for c, name in enumerate("xyz"):
-            data[f"point_mean_v{name}"] = (("y_point",), cmean[:, c], {"long_name": f"mean velocity {name} at y_point"})
+            data[f"point_mean_v{name}"] = (("y_point",), cmean[:, c])
         for k, key in enumerate(MOMENT_KEYS):
-            data[f"point_moment_{key}"] = (("y_point",), cov[:, k], {"long_name": f"<v'_{key[0]} v'_{key[1]}> at y_point"})
-        coords = {"y": ("y", centres, {"long_name": "bin centre (wall units)"}),
-                  "y_edge": ("y_edge", edges, {"long_name": "bin edges"}),
-                  "y_point": ("y_point", self.y, {"long_name": "finite-volume cell centre"})}
+            data[f"point_moment_{key}"] = (("y_point",), cov[:, k])
+        coords = {"y": ("y", centres), "y_edge": ("y_edge", edges), "y_point": ("y_point", self.y),
+                  "y_bounds": (("y", "nv"), np.stack([edges[:-1], edges[1:]], -1))}
         ds = xr.Dataset({k: xr.Variable(*v) for k, v in data.items()}, coords=coords)
-        ds.attrs = {"source": "ffs.kinetic.solve_channel", "tau_v": self.tau_v,
-                    "marginal": self.info.get("marginal", ""), "method": self.info.get("method", ""),
-                    "y_cells": self.F.shape[0], "n_dofs": int(self.F.size)}
-        return ds
+        ds.attrs = {"Conventions": cf.CONVENTIONS, "source": "ffs.kinetic.solve_channel", "tau_v": self.tau_v,
+                    "marginal": self.info.get("marginal", ""), "y_cells": self.F.shape[0], "n_dofs": int(self.F.size)}
+        return cf.decorate(ds)
 
 
 def _bin_statistics(acc, no_first, no_second):
