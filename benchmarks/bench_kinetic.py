@@ -120,9 +120,10 @@ def main():
 
 # ---------------------------------------------------------------- the channel solver
 CHANNEL_RUNS = (1,)                     # Table 1 runs (tau_v and d), embedded Couette flow
-CHANNEL_GRIDS = ((50, 64), (100, 128), (100, 256), (200, 256), (200, 512))   # (y cells, v_y cells)
-CHANNEL_REFERENCE = (400, 1024)
+CHANNEL_GRIDS = ((100, 256), (100, 512), (200, 512), (200, 768), (300, 768), (300, 1024))   # (y cells, v_y cells)
+CHANNEL_REFERENCE = ((400, 1024), (200, 1024))     # extrapolated in y (observed order 2: ratio 4.0 of differences)
 CHANNEL_VARIABLES = ("density", "mean_vx", "moment_xx", "moment_yy", "moment_xy")
+WALL_BINS = [0, 1, -2, -1]
 
 
 def channel_profiles(run, y_cells, v_cells):
@@ -136,24 +137,25 @@ def channel_profiles(run, y_cells, v_cells):
     return time.perf_counter() - t, np.stack([prof[v].values for v in CHANNEL_VARIABLES])
 
 
-def channel_errors(prof, ref, interior=slice(None)):
-    """Largest error over the bins per variable, relative to the largest |value| of the reference
-    (for U_p: to max |U_p|; the moments: to max T_ii of the row)."""
-    d = np.abs(prof - ref)[:, interior]
+def channel_errors(prof, ref, bins=slice(None)):
+    """Largest error over ``bins`` per variable, relative to the largest |value| of the reference profile."""
+    d = np.abs(prof - ref)[:, bins]
     return np.max(d, axis=1) / np.max(np.abs(ref), axis=1)
 
 
 def channel_main():
-    """Error against wall time of kinetic.solve_channel, marginal "xy", against a fine reference."""
-    print("| run | y x v_y cells | wall s | " + " | ".join(CHANNEL_VARIABLES) + " | same, bins 2-39 |")
+    """Error against wall time of kinetic.solve_channel, marginal "xy", against a fine reference:
+    wall bins (the two at each wall) and core (bins 3-38) separately."""
+    print("| run | y x v_y cells | wall s | " + " | ".join(f"{v} wall / core" for v in CHANNEL_VARIABLES) + " | worst |")
     print("|---|---|---|" + "---|" * (len(CHANNEL_VARIABLES) + 1))
     for run in CHANNEL_RUNS:
-        _, ref = channel_profiles(run, *CHANNEL_REFERENCE)
+        (_, fine), (_, coarse) = (channel_profiles(run, *g) for g in CHANNEL_REFERENCE)
+        ref = (4.0 * fine - coarse) / 3.0
         for grid in CHANNEL_GRIDS:
             wall, prof = channel_profiles(run, *grid)
-            e, ei = channel_errors(prof, ref), channel_errors(prof, ref, slice(1, -1))
-            print(f"| {run} | {grid[0]} x {grid[1]} | {wall:.2f} | " + " | ".join(f"{x:.1e}" for x in e)
-                  + f" | {ei.max():.1e} |", flush=True)
+            ew, ec = channel_errors(prof, ref, WALL_BINS), channel_errors(prof, ref, slice(2, -2))
+            print(f"| {run} | {grid[0]} x {grid[1]} | {wall:.1f} | " + " | ".join(f"{a:.1e} / {b:.1e}" for a, b in zip(ew, ec))
+                  + f" | {max(ew.max(), ec.max()):.1e} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -59,7 +59,7 @@ def test_walls_without_mean_flow_are_uniform_and_gaussian():
     ratio = sol.F[5] / theory.gaussian_pdf(v[:, None], [[tau * d]])
     assert np.ptp(ratio) < 1e-10 * ratio.mean()                    # the Gaussian shape, exactly
     assert ratio.mean() * 8.0 == pytest.approx(1.0, rel=1e-2)      # its midpoint-rule normalisation
-    assert np.allclose(sol.pdf(3.0, v), sol.F[5], rtol=1e-9)
+    assert np.allclose(sol.pdf(3.0, v), sol.F[5], rtol=1e-9) and np.allclose(sol.marginal_pdf(3.0, v), sol.F[5], rtol=1e-9)
 
 
 def test_mass_and_zero_wall_normal_flux_at_every_face():
@@ -140,3 +140,40 @@ def test_wall_normal_momentum_and_energy_balances():
     D = flow.diffusion(sol.y)[:, 1, 1]
     w = sol.widths
     assert np.sum(w * P) / (3.0 * np.sum(w * n * D)) == pytest.approx(1.0, abs=2e-3)
+
+
+def test_full_pdf_is_the_sheared_gaussian():
+    """pdf="full": the Hermite series in v_x (channel_hermite) of the periodic shear case is the
+    Gaussian of theory.shear_temperature (x, y block) about (S y, 0), to the v_y discretisation
+    (second order, evaluated at the v_y cell centres)."""
+    tau, S, L = 2.0, 0.3, 10.0
+    T = theory.shear_temperature(tau, D_SHEAR, S)[:2, :2]
+    errs = []
+    for cells in (32, 64):
+        sol = channel_solution(ProfileFlow(L, D_SHEAR, shear=S), tau, marginal="xy", boundary="periodic", y_cells=16,
+                               v_cells=cells, v_grading=0.0, v_switch=np.inf, pdf="full", vx_terms=8)
+        y, wx, vy = np.broadcast_arrays(sol.y[[3, 9]][:, None, None], np.linspace(-3, 3, 13)[:, None] * np.sqrt(T[0, 0]),
+                                        sol.grid.nodes[cells // 4: 3 * cells // 4])
+        f = sol.pdf(y, np.stack([wx + S * y, vy], -1)) * L
+        exact = theory.gaussian_pdf(np.stack([wx, vy], -1), T)
+        errs.append(np.max(np.abs(f - exact)) / exact.max())
+    assert errs[1] < 1e-3
+    assert np.log2(errs[0] / errs[1]) == pytest.approx(2.0, abs=0.3)
+
+
+def test_full_pdf_moments_agree_with_the_hierarchy():
+    """On an inhomogeneous channel with walls the v_x moments of the Hermite series (n, U_p, T_xx,
+    T_xy) equal the moment hierarchy's: n exactly (h_0 = g_00), the rest to the discretisation
+    error, which falls at second order or faster with the y cells."""
+    flow = ProfileFlow(10.0, D_SHEAR * [[1, 0, 1], [0, 1, 1], [1, 1, 1]], U0=1.0, amp=0.6)
+    diffs = []
+    for cells in (20, 40):
+        sol = channel_solution(flow, 3.0, marginal="xy", y_cells=cells, v_cells=32, pdf="full", vx_terms=8)
+        full, (n, mean, cov) = sol.vx_moments(), sol.cell_moments()
+        assert np.array_equal(full[0], n)
+        diffs.append(max(np.max(np.abs(a - b)) for a, b in zip(full[1:], (mean[:, 0], cov[:, 0], cov[:, 3]))) / cov[:, 0].max())
+    assert diffs[1] < 1e-3 and diffs[0] / diffs[1] > 3.5, diffs
+    with pytest.raises(ValueError, match="shape"):
+        sol.pdf(5.0, 0.1)
+    with pytest.raises(ValueError, match="pdf"):
+        channel_solution(flow, 3.0, marginal="y", pdf="full")

@@ -20,10 +20,12 @@ import time
 
 import numpy as np
 from . import channel_moments as hierarchy
+from . import channel_hermite as hermite
 from . import channel_ops as ops
+from .channel_hermite import DEFAULT_VX_TERMS
 from .channel_profiles import ChannelSolution
 
-__all__ = ["channel_solution", "solve_channel", "ChannelSolution", "DEFAULT_Y_CELLS", "DEFAULT_V_CELLS"]
+__all__ = ["channel_solution", "solve_channel", "ChannelSolution", "DEFAULT_Y_CELLS", "DEFAULT_V_CELLS", "DEFAULT_VX_TERMS"]
 
 DEFAULT_Y_CELLS = 200          #: finite-volume cells across the channel (graded)
 DEFAULT_V_CELLS = 512          #: finite-volume cells in v_y (graded)
@@ -50,7 +52,7 @@ def _flow_at(flow, y):
     return U, D
 
 
-def _check(flow, tau_v, marginal, boundary, ly, gap, y_cells, kappa):
+def _check(flow, tau_v, marginal, boundary, ly, gap, y_cells, kappa, pdf):
     if marginal not in hierarchy.ORDERS:
         raise ValueError(f"marginal must be one of {sorted(hierarchy.ORDERS)}, got {marginal!r}")
     if boundary not in _BOUNDARIES:
@@ -68,13 +70,15 @@ def _check(flow, tau_v, marginal, boundary, ly, gap, y_cells, kappa):
         raise ValueError(f"y_cells must be an integer >= 4, got {y_cells!r}")
     if not -1.0 <= kappa <= 1.0:
         raise ValueError(f"kappa must lie in [-1, 1], got {kappa!r}")
+    if pdf not in ("marginal", "full") or (pdf == "full" and marginal not in ("xy", "xyz")):
+        raise ValueError(f"pdf must be 'marginal', or 'full' with marginal 'xy' or 'xyz', got {pdf!r} with {marginal!r}")
     return float(ly)
 
 
 def channel_solution(flow, tau_v, *, marginal="xy", boundary="walls", ly=None, gap=0.0,
                      y_cells=DEFAULT_Y_CELLS, v_cells=DEFAULT_V_CELLS, extent=DEFAULT_EXTENT, v_max=None,
                      y_grading=None, v_grading=None, v_fine=None, v_fraction=DEFAULT_V_FRACTION,
-                     v_switch=DEFAULT_V_SWITCH, kappa=DEFAULT_KAPPA):
+                     v_switch=DEFAULT_V_SWITCH, kappa=DEFAULT_KAPPA, pdf="marginal", vx_terms=DEFAULT_VX_TERMS):
     """Solve the steady collisionless channel equation for the moments of one marginal of f(y, v).
 
     Parameters
@@ -113,13 +117,17 @@ def channel_solution(flow, tau_v, *, marginal="xy", boundary="walls", ly=None, g
         (inf: SG everywhere; :func:`ffs.kinetic.channel_ops.drift_diffusion_matrix`).
     kappa : float
         Reconstruction in y of the kappa-scheme (-1 linear upwind, 0 Fromm, 1/3 third-order fluxes).
+    pdf : {"marginal", "full"}
+        "full" (marginal "xy" or "xyz"): also the distribution in v_x, the Hermite series of
+        :mod:`ffs.kinetic.channel_hermite` with ``vx_terms`` + 1 terms (one more LU per term), so
+        that ``sol.pdf(y, (v_x, v_y))`` is the (y, v_x, v_y) marginal.
 
     Returns
     -------
     ChannelSolution
         With ``info`` keys seconds, multiplier (the border's, 0 up to round-off), y_cells, v_cells.
     """
-    ly = _check(flow, tau_v, marginal, boundary, ly, gap, y_cells, kappa)
+    ly = _check(flow, tau_v, marginal, boundary, ly, gap, y_cells, kappa, pdf)
     t0 = time.perf_counter()
     y_cells = int(y_cells)
     lo, hi = 0.5 * gap, ly - 0.5 * gap
@@ -142,13 +150,23 @@ def channel_solution(flow, tau_v, *, marginal="xy", boundary="walls", ly=None, g
     if v_grading is None and v_fine is None:
         v_fine = max(DEFAULT_V_FINE * np.sqrt(tau_v * np.min(D[:, 1, 1])), 1e-5 * v_max)
     grid = ops.velocity_grid(v_max, v_cells, v_grading or 0.0, v_fine if v_grading is None else None, v_fraction)
-    g, lam, _ = hierarchy.solve_hierarchy(grid, hierarchy.ORDERS[marginal], float(tau_v), U, D, np.diff(edges),
+    g, lam, work = hierarchy.solve_hierarchy(grid, hierarchy.ORDERS[marginal], float(tau_v), U, D, np.diff(edges),
                                              kappa, boundary, jump, v_switch)
     info = {"seconds": time.perf_counter() - t0, "multiplier": lam, "y_cells": y_cells, "v_cells": grid.size,
             "kappa": kappa, "boundary": boundary, "y_grading": y_grading, "v_grading": v_grading, "v_fine": v_fine,
             "v_switch": v_switch, "marginal": marginal, "n_dofs": int(g[(0, 0)].size * len(g))}
-    return ChannelSolution(grid=grid, edges=edges, F=g[(0, 0)], raw=hierarchy.raw_moments(grid, g),
-                           tau_v=float(tau_v), ly=ly, flow=flow, info=info)
+    raw = hierarchy.raw_moments(grid, g)
+    vx = None
+    if pdf == "full":
+        n, first, second = raw
+        c = first[:, 0] / n
+        s = np.sqrt(np.maximum(second[:, 0] / n - c * c, 1e-300))
+        h = hermite.hermite_coefficients(grid, int(vx_terms), float(tau_v), U, D, 0.5 * (edges[1:] + edges[:-1]),
+                                         np.diff(edges), g[(0, 0)], c, s, work["operator"], kappa, boundary, ly, jump)
+        vx = (c, s, h)
+        info["seconds"] = time.perf_counter() - t0
+    return ChannelSolution(grid=grid, edges=edges, F=g[(0, 0)], raw=raw, tau_v=float(tau_v), ly=ly, flow=flow,
+                           info=info, vx=vx)
 
 
 def solve_channel(flow, tau_v, *, bins=40, n_particles=1.0, marginal="xy", **options):

@@ -40,6 +40,7 @@ class ChannelSolution:
     ly: float
     flow: object = field(repr=False)
     info: dict = field(default_factory=dict)
+    vx: tuple = field(default=None, repr=False)     # (c (ny,), s (ny,), h (M + 1, ny, nv)): pdf="full"
 
     @property
     def y(self):
@@ -81,19 +82,55 @@ class ChannelSolution:
         return (interp(n), np.stack([interp(mean[:, c]) for c in range(3)], -1),
                 np.stack([interp(cov[:, k]) for k in range(6)], -1))
 
-    def pdf(self, y, v_y):
-        """The (y, v_y) marginal f(y, v_y) = int f dv_x dv_z (probability per unit y and v_y), bilinear
-        between cell centres; constant beyond the outermost centres, 0 outside the v_y range."""
-        y, v = np.broadcast_arrays(np.asarray(y, dtype=float), np.asarray(v_y, dtype=float))
+    def _bilinear(self, y, v_y, tables):
+        """Bilinear interpolation of (..., ny, nv) ``tables`` between the cell centres at (y, v_y)."""
         if np.any((y < self.edges[0]) | (y > self.edges[-1])):
             raise ValueError(f"y must lie in [{self.edges[0]:g}, {self.edges[-1]:g}]")
         ty = np.clip(np.interp(y, self.y, np.arange(self.y.size, dtype=float)), 0, self.y.size - 1)
-        tv = np.interp(v, self.grid.nodes, np.arange(self.grid.size, dtype=float))
+        tv = np.interp(v_y, self.grid.nodes, np.arange(self.grid.size, dtype=float))
         i, j = np.minimum(ty.astype(int), self.y.size - 2), np.minimum(tv.astype(int), self.grid.size - 2)
         a, b = ty - i, tv - j
-        F = self.F
-        f = ((1 - a) * ((1 - b) * F[i, j] + b * F[i, j + 1]) + a * ((1 - b) * F[i + 1, j] + b * F[i + 1, j + 1]))
-        return np.where(np.abs(v) <= self.grid.faces[-1], f, 0.0)
+        F = tables
+        f = ((1 - a) * ((1 - b) * F[..., i, j] + b * F[..., i, j + 1]) + a * ((1 - b) * F[..., i + 1, j] + b * F[..., i + 1, j + 1]))
+        return np.where(np.abs(v_y) <= self.grid.faces[-1], f, 0.0)
+
+    def marginal_pdf(self, y, v_y):
+        """The (y, v_y) marginal f(y, v_y) = int f dv_x dv_z (probability per unit y and v_y), bilinear
+        between cell centres; constant beyond the outermost centres, 0 outside the v_y range."""
+        y, v = np.broadcast_arrays(np.asarray(y, dtype=float), np.asarray(v_y, dtype=float))
+        return self._bilinear(y, v, self.F)
+
+    def pdf(self, y, v):
+        """f at (y, v): with the v_x expansion (``pdf="full"``) v = (v_x, v_y) (shape (..., 2)) and f the
+        (y, v_x, v_y) marginal (probability per unit y, v_x, v_y: the Hermite series of
+        :mod:`ffs.kinetic.channel_hermite`, c, s and h_m interpolated between cell centres); without
+        it v = v_y and f the (y, v_y) marginal (:meth:`marginal_pdf`)."""
+        if self.vx is None:
+            return self.marginal_pdf(y, v)
+        v = np.asarray(v, dtype=float)
+        if v.shape[-1:] != (2,):
+            raise ValueError(f"v must have shape (..., 2) = (v_x, v_y) for the full pdf, got {v.shape}")
+        from .channel_hermite import hermite_functions
+        c, s, h = self.vx
+        y, vx, vy = np.broadcast_arrays(np.asarray(y, dtype=float), v[..., 0], v[..., 1])
+        cy, sy = np.interp(y, self.y, c), np.interp(y, self.y, s)
+        coef = self._bilinear(y, vy, h)                                       # (M + 1,) + y.shape
+        phi = hermite_functions((vx - cy) / sy, h.shape[0] - 1)
+        powers = sy[None] ** -(np.arange(h.shape[0]).reshape((-1,) + (1,) * y.ndim) + 1.0)
+        return np.sum(coef * powers * phi, axis=0)
+
+    def vx_moments(self):
+        """Per cell, from the v_x expansion: n, U_p, <v'_x v'_x>, <v'_x v'_y> (each (ny,)); compare with
+        :meth:`cell_moments` (the moment hierarchy): equal to the discretisation error."""
+        if self.vx is None:
+            raise ValueError("vx_moments needs the v_x expansion: solve with pdf='full'")
+        c, s, h = self.vx
+        w, vy = self.grid.weights, self.grid.nodes
+        q = lambda a, p=0: a @ (w * vy ** p)   # noqa: E731
+        g10, g20 = c[:, None] * h[0] + h[1], (c * c + s * s)[:, None] * h[0] + 2.0 * c[:, None] * h[1] + 2.0 * h[2]
+        n = q(h[0])
+        mean = q(g10) / n
+        return n, mean, q(g20) / n - mean ** 2, q(g10, 1) / n - mean * q(h[0], 1) / n
 
     def binned(self, edges):
         """Per bin of ``edges``: probability P_b, mean (nb, 3), moments about the within-bin line
