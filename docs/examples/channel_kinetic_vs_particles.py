@@ -12,7 +12,9 @@ of the Couette shape) in a narrow channel, whose steady state the particles reac
 with their diameters, the ``:nocoll`` variant.
 
 Sizes (environment): FFS_CH_CASES (comma-separated), FFS_CH_N particles per member, FFS_CH_K
-members, FFS_CH_WARMUP and FFS_CH_SAMPLE (in tau_v), FFS_CH_BINS, FFS_CH_YCELLS and FFS_CH_VCELLS (the
+members, FFS_CH_WARMUP and FFS_CH_SAMPLE (in tau_v), FFS_CH_BINS, FFS_CH_DT (the time step of the
+Couette runs; their case's otherwise), FFS_CH_START ("kinetic", the default for the Couette runs,
+or "own": the simulator's initial state), FFS_CH_YCELLS and FFS_CH_VCELLS (the
 kinetic grid; the solver's defaults otherwise). Run:
 ``python docs/examples/channel_kinetic_vs_particles.py`` (writes docs/figures/channel_kinetic_vs_particles.png).
 """
@@ -63,7 +65,8 @@ def config(case, seed):
                                           collisions=False, tau_v=tau, profile=path, dt=0.1, seed=seed,
                                           warmup=warmup * tau, sample=sample * tau, bins=BINS)
     tau = cases.table1_run(int(case.split(":")[1]))["tau_v"]
-    return cases.case_config(f"{case}:nocoll", n=N, seed=seed, warmup=warmup * tau, sample=sample * tau, bins=BINS)
+    extra = {"dt": float(os.environ["FFS_CH_DT"])} if "FFS_CH_DT" in os.environ else {}
+    return cases.case_config(f"{case}:nocoll", n=N, seed=seed, warmup=warmup * tau, sample=sample * tau, bins=BINS, **extra)
 
 
 def kinetic_start(sol, cfg, seed):
@@ -87,7 +90,7 @@ def compare(case):
     cfg = config(case, 1)
     sol = kinetic.channel_solution(cfg.flow, cfg.tau_v, marginal="xyz", gap=cfg.diameter, ly=cfg.ly, **GRID)
     kin = sol.profiles(BINS, cfg.n_particles)
-    start = case.startswith("table1")      # the wall layer of the embedded flow fills over ~40 tau_v
+    start = case.startswith("table1") and os.environ.get("FFS_CH_START", "kinetic") == "kinetic"   # slow wall layer
     members = [particles.simulate(config(case, seed), initial_state=kinetic_start(sol, cfg, seed) if start else None)
                for seed in range(1, K + 1)]
     ens = particles.EnsembleResult(members)
