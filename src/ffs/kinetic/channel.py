@@ -27,8 +27,8 @@ from .channel_profiles import ChannelSolution
 
 __all__ = ["channel_solution", "solve_channel", "ChannelSolution", "DEFAULT_Y_CELLS", "DEFAULT_V_CELLS", "DEFAULT_VX_TERMS"]
 
-DEFAULT_Y_CELLS = 200          #: finite-volume cells across the channel (graded)
-DEFAULT_V_CELLS = 512          #: finite-volume cells in v_y (graded)
+DEFAULT_Y_CELLS = 300          #: finite-volume cells across the channel (graded)
+DEFAULT_V_CELLS = 768          #: finite-volume cells in v_y (graded)
 DEFAULT_EXTENT = 6.0           #: half-width of the v_y range in standard deviations sqrt(tau_v max D_yy)
 DEFAULT_KAPPA = 1.0 / 3.0      #: upwind-biased reconstruction (third-order fluxes)
 DEFAULT_Y_GRADING = 0.95       #: y cells 39 times finer at the walls than at the centre
