@@ -120,20 +120,22 @@ def main():
 
 # ---------------------------------------------------------------- the channel solver
 CHANNEL_RUNS = (1,)                     # Table 1 runs (tau_v and d), embedded Couette flow
-CHANNEL_GRIDS = ((100, 256), (100, 512), (200, 512), (200, 768), (300, 768), (300, 1024))   # (y cells, v_y cells)
+FORMER = {"v_grading": 5.0, "v_switch": float("inf")}   # sinh map, Scharfetter-Gummel everywhere
+CHANNEL_GRIDS = ((200, 512, FORMER), (100, 256, {}), (100, 512, {}), (200, 512, {}), (200, 768, {}), (300, 768, {}),
+                 (300, 1024, {}))   # (y cells, v_y cells, options); (300, 768) is the default
 CHANNEL_REFERENCE = ((400, 1024), (200, 1024))     # extrapolated in y (observed order 2: ratio 4.0 of differences)
 CHANNEL_VARIABLES = ("density", "mean_vx", "moment_xx", "moment_yy", "moment_xy")
 WALL_BINS = [0, 1, -2, -1]
 
 
-def channel_profiles(run, y_cells, v_cells):
+def channel_profiles(run, y_cells, v_cells, options=None):
     """Wall time and the 40-bin profiles of the (y, v_x, v_y) moments of run ``run`` without collisions."""
     from ffs import cases
 
     cfg = cases.case_config(f"table1:{run}:nocoll")
     t = time.perf_counter()
     prof = kinetic.solve_channel(cfg.flow, cfg.tau_v, bins=40, marginal="xy", gap=cfg.diameter,
-                                 y_cells=y_cells, v_cells=v_cells)
+                                 y_cells=y_cells, v_cells=v_cells, **(options or {}))
     return time.perf_counter() - t, np.stack([prof[v].values for v in CHANNEL_VARIABLES])
 
 
@@ -154,7 +156,8 @@ def channel_main():
         for grid in CHANNEL_GRIDS:
             wall, prof = channel_profiles(run, *grid)
             ew, ec = channel_errors(prof, ref, WALL_BINS), channel_errors(prof, ref, slice(2, -2))
-            print(f"| {run} | {grid[0]} x {grid[1]} | {wall:.1f} | " + " | ".join(f"{a:.1e} / {b:.1e}" for a, b in zip(ew, ec))
+            label = f"{grid[0]} x {grid[1]}" + (" (sinh map a = 5, SG: the former scheme)" if grid[2] else "")
+            print(f"| {run} | {label} | {wall:.1f} | " + " | ".join(f"{a:.1e} / {b:.1e}" for a, b in zip(ew, ec))
                   + f" | {max(ew.max(), ec.max()):.1e} |", flush=True)
 
 
