@@ -73,7 +73,7 @@ def kinetic_start(sol, cfg, seed):
     """A particles.State drawn from the kinetic solution: y and v_y from the (y, v_y) marginal, v_x
     Gaussian about its conditional mean given v_y (from U_p, T_xx, T_xy), v_z Gaussian (T_zz)."""
     rng = np.random.default_rng([seed, 2024])
-    p = (sol.widths[:, None] * sol.grid.weights[None, :] * sol.F).ravel()
+    p = np.maximum(sol.widths[:, None] * sol.grid.weights[None, :] * sol.F, 0.0).ravel()   # tails: -1e-19 of the peak
     cell = rng.choice(p.size, size=cfg.n_particles, p=p / p.sum())
     i, j = np.divmod(cell, sol.grid.size)
     y = sol.edges[i] + rng.random(i.size) * sol.widths[i]
