@@ -11,7 +11,8 @@ T_yz), "y" (n, T_yy) or "xyz" (all). The v_x, v_z moments of f obey an exact tri
 of (y, v_y) problems (:mod:`ffs.kinetic.channel_moments`), discretised by
 :mod:`ffs.kinetic.channel_ops`; the mass is fixed by pinning one cell. :func:`solve_channel`
 returns the profiles of :meth:`ChannelSolution.profiles`, binned as ``ffs.particles`` bins its
-samples. docs/kinetic.md has the reductions, the method and its checks.
+samples, with its CF attributes. ``pdf="full"`` adds f itself in v_x: the exact Hermite
+hierarchy of :mod:`ffs.kinetic.channel_hermite`. docs/kinetic.md has the reductions, the method and its checks.
 Wall units; index 0 = x, 1 = y, 2 = z.
 """
 from __future__ import annotations

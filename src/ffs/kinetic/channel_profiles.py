@@ -1,4 +1,5 @@
-"""The solution f(y, v) of the channel solver: moments per cell, at any y, in bins, and the pdf.
+"""The solution f(y, v) of the channel solver: moments per cell, at any y, in bins, and the pdf
+(the (y, v_y) marginal, or with ``pdf="full"`` the (y, v_x, v_y) marginal).
 
 Cell values are the finite-volume averages over the cells (y_i, v_j) of the (y, v_y) marginal and of
 its v_x, v_z moments g_ab (:mod:`ffs.kinetic.channel_moments`); velocity integrals use the midpoint
@@ -30,7 +31,9 @@ class ChannelSolution:
 
     ``F`` (ny, nv): the (y, v_y) marginal in the cells (y_i, v_j), normalised to probability
     (sum_ij h dv F_ij = 1); :meth:`profiles` scales it to the particle units of ``ffs.particles``.
-    ``raw`` = (n, int v f, int v v f) per y cell (see :meth:`raw_moments`).
+    ``raw`` = (n, int v f, int v v f) per y cell (see :meth:`raw_moments`). ``vx`` (solves with
+    ``pdf="full"``): the centre c, width s and Hermite coefficients h_m of f in v_x
+    (:mod:`ffs.kinetic.channel_hermite`), evaluated by :meth:`pdf` at (y, (v_x, v_y)).
     """
     grid: ops.VelocityGrid
     edges: np.ndarray
