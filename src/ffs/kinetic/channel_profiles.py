@@ -1,4 +1,5 @@
-"""The solution f(y, v) of the channel solver: moments per cell, at any y, in bins, and the pdf.
+"""The solution f(y, v) of the channel solver: moments per cell, at any y, in bins, and the pdf
+(the (y, v_y) marginal, or with ``pdf="full"`` the (y, v_x, v_y) marginal).
 
 Cell values are the finite-volume averages over the cells (y_i, v_j) of the (y, v_y) marginal and of
 its v_x, v_z moments g_ab (:mod:`ffs.kinetic.channel_moments`); velocity integrals use the midpoint
@@ -14,6 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
+from ffs.theory import cf
+
 from . import channel_ops as ops
 
 __all__ = ["ChannelSolution", "MOMENT_KEYS"]
@@ -28,7 +31,9 @@ class ChannelSolution:
 
     ``F`` (ny, nv): the (y, v_y) marginal in the cells (y_i, v_j), normalised to probability
     (sum_ij h dv F_ij = 1); :meth:`profiles` scales it to the particle units of ``ffs.particles``.
-    ``raw`` = (n, int v f, int v v f) per y cell (see :meth:`raw_moments`).
+    ``raw`` = (n, int v f, int v v f) per y cell (see :meth:`raw_moments`). ``vx`` (solves with
+    ``pdf="full"``): the centre c, width s and Hermite coefficients h_m of f in v_x
+    (:mod:`ffs.kinetic.channel_hermite`), evaluated by :meth:`pdf` at (y, (v_x, v_y)).
     """
     grid: ops.VelocityGrid
     edges: np.ndarray
@@ -38,6 +43,7 @@ class ChannelSolution:
     ly: float
     flow: object = field(repr=False)
     info: dict = field(default_factory=dict)
+    vx: tuple = field(default=None, repr=False)     # (c (ny,), s (ny,), h (M + 1, ny, nv)): pdf="full"
 
     @property
     def y(self):
@@ -79,19 +85,55 @@ class ChannelSolution:
         return (interp(n), np.stack([interp(mean[:, c]) for c in range(3)], -1),
                 np.stack([interp(cov[:, k]) for k in range(6)], -1))
 
-    def pdf(self, y, v_y):
-        """The (y, v_y) marginal f(y, v_y) = int f dv_x dv_z (probability per unit y and v_y), bilinear
-        between cell centres; constant beyond the outermost centres, 0 outside the v_y range."""
-        y, v = np.broadcast_arrays(np.asarray(y, dtype=float), np.asarray(v_y, dtype=float))
+    def _bilinear(self, y, v_y, tables):
+        """Bilinear interpolation of (..., ny, nv) ``tables`` between the cell centres at (y, v_y)."""
         if np.any((y < self.edges[0]) | (y > self.edges[-1])):
             raise ValueError(f"y must lie in [{self.edges[0]:g}, {self.edges[-1]:g}]")
         ty = np.clip(np.interp(y, self.y, np.arange(self.y.size, dtype=float)), 0, self.y.size - 1)
-        tv = np.interp(v, self.grid.nodes, np.arange(self.grid.size, dtype=float))
+        tv = np.interp(v_y, self.grid.nodes, np.arange(self.grid.size, dtype=float))
         i, j = np.minimum(ty.astype(int), self.y.size - 2), np.minimum(tv.astype(int), self.grid.size - 2)
         a, b = ty - i, tv - j
-        F = self.F
-        f = ((1 - a) * ((1 - b) * F[i, j] + b * F[i, j + 1]) + a * ((1 - b) * F[i + 1, j] + b * F[i + 1, j + 1]))
-        return np.where(np.abs(v) <= self.grid.faces[-1], f, 0.0)
+        F = tables
+        f = ((1 - a) * ((1 - b) * F[..., i, j] + b * F[..., i, j + 1]) + a * ((1 - b) * F[..., i + 1, j] + b * F[..., i + 1, j + 1]))
+        return np.where(np.abs(v_y) <= self.grid.faces[-1], f, 0.0)
+
+    def marginal_pdf(self, y, v_y):
+        """The (y, v_y) marginal f(y, v_y) = int f dv_x dv_z (probability per unit y and v_y), bilinear
+        between cell centres; constant beyond the outermost centres, 0 outside the v_y range."""
+        y, v = np.broadcast_arrays(np.asarray(y, dtype=float), np.asarray(v_y, dtype=float))
+        return self._bilinear(y, v, self.F)
+
+    def pdf(self, y, v):
+        """f at (y, v): with the v_x expansion (``pdf="full"``) v = (v_x, v_y) (shape (..., 2)) and f the
+        (y, v_x, v_y) marginal (probability per unit y, v_x, v_y: the Hermite series of
+        :mod:`ffs.kinetic.channel_hermite`, c, s and h_m interpolated between cell centres); without
+        it v = v_y and f the (y, v_y) marginal (:meth:`marginal_pdf`)."""
+        if self.vx is None:
+            return self.marginal_pdf(y, v)
+        v = np.asarray(v, dtype=float)
+        if v.shape[-1:] != (2,):
+            raise ValueError(f"v must have shape (..., 2) = (v_x, v_y) for the full pdf, got {v.shape}")
+        from .channel_hermite import hermite_functions
+        c, s, h = self.vx
+        y, vx, vy = np.broadcast_arrays(np.asarray(y, dtype=float), v[..., 0], v[..., 1])
+        cy, sy = np.interp(y, self.y, c), np.interp(y, self.y, s)
+        coef = self._bilinear(y, vy, h)                                       # (M + 1,) + y.shape
+        phi = hermite_functions((vx - cy) / sy, h.shape[0] - 1)
+        powers = sy[None] ** -(np.arange(h.shape[0]).reshape((-1,) + (1,) * y.ndim) + 1.0)
+        return np.sum(coef * powers * phi, axis=0)
+
+    def vx_moments(self):
+        """Per cell, from the v_x expansion: n, U_p, <v'_x v'_x>, <v'_x v'_y> (each (ny,)); compare with
+        :meth:`cell_moments` (the moment hierarchy): equal to the discretisation error."""
+        if self.vx is None:
+            raise ValueError("vx_moments needs the v_x expansion: solve with pdf='full'")
+        c, s, h = self.vx
+        w, vy = self.grid.weights, self.grid.nodes
+        q = lambda a, p=0: a @ (w * vy ** p)   # noqa: E731
+        g10, g20 = c[:, None] * h[0] + h[1], (c * c + s * s)[:, None] * h[0] + 2.0 * c[:, None] * h[1] + 2.0 * h[2]
+        n = q(h[0])
+        mean = q(g10) / n
+        return n, mean, q(g20) / n - mean ** 2, q(g10, 1) / n - mean * q(h[0], 1) / n
 
     def binned(self, edges):
         """Per bin of ``edges``: probability P_b, mean (nb, 3), moments about the within-bin line
@@ -118,7 +160,8 @@ class ChannelSolution:
     def profiles(self, bins=40, n_particles=1.0):
         """xarray.Dataset with the variables of ``ffs.particles.simulate(cfg).profiles`` over ``bins``
         uniform bins of [0, ly] (the bins of the simulator, wall layers of width d/2 included), plus
-        the cell values over ``y_point`` (``point_density``, ``point_mean_v*``, ``point_moment_*``)."""
+        the cell values over ``y_point`` (``point_density``, ``point_mean_v*``, ``point_moment_*``);
+        the CF attributes of :mod:`ffs.theory.cf`, as on the simulator's profiles."""
         if int(bins) != bins or bins < 1:
             raise ValueError(f"bins must be an integer >= 1, got {bins!r}")
         if not (np.isfinite(n_particles) and n_particles > 0):
@@ -128,34 +171,27 @@ class ChannelSolution:
         width = np.diff(edges)
         prob, mean, mom = self.binned(edges)
         U, D = _flow_values(self.flow, centres, self.edges)
-        data = {
-            "counts": (("y",), n_particles * prob, {"long_name": "expected particles per bin in one snapshot"}),
-            "concentration": (("y",), n_particles * prob / width,
-                              {"long_name": "particles per unit y (integrates to N over [0, ly])"}),
-            "density": (("y",), prob * self.ly / width,
-                        {"long_name": "number density normalised by its mean N/(lx ly lz)"}),
-            "fluid_U": (("y",), U, {"long_name": "mean fluid velocity U(y)"}),
-        }
+        data = {"counts": (("y",), n_particles * prob, {"comment": "expected particles per bin in one snapshot"}),
+                "concentration": (("y",), n_particles * prob / width), "density": (("y",), prob * self.ly / width),
+                "fluid_U": (("y",), U)}
         for c, name in enumerate("xyz"):
-            data[f"mean_v{name}"] = (("y",), mean[:, c], {"long_name": f"mean particle velocity, {name}"})
+            data[f"mean_v{name}"] = (("y",), mean[:, c])
         for k, key in enumerate(MOMENT_KEYS):
-            data[f"moment_{key}"] = (("y",), mom[:, k], {"long_name": f"<v'_{key[0]} v'_{key[1]}> about the bin mean"})
+            data[f"moment_{key}"] = (("y",), mom[:, k])
         for key, (i, j) in zip(MOMENT_KEYS[:4], _PAIRS[:4]):
-            data[f"fluid_D_{key}"] = (("y",), D[:, i, j], {"long_name": f"diffusion tensor D_{key}(y) of the flow"})
+            data[f"fluid_D_{key}"] = (("y",), D[:, i, j])
         n, cmean, cov = self.cell_moments()
-        data["point_density"] = (("y_point",), n * self.ly, {"long_name": "number density at y_point"})
+        data["point_density"] = (("y_point",), n * self.ly)
         for c, name in enumerate("xyz"):
-            data[f"point_mean_v{name}"] = (("y_point",), cmean[:, c], {"long_name": f"mean velocity {name} at y_point"})
+            data[f"point_mean_v{name}"] = (("y_point",), cmean[:, c])
         for k, key in enumerate(MOMENT_KEYS):
-            data[f"point_moment_{key}"] = (("y_point",), cov[:, k], {"long_name": f"<v'_{key[0]} v'_{key[1]}> at y_point"})
-        coords = {"y": ("y", centres, {"long_name": "bin centre (wall units)"}),
-                  "y_edge": ("y_edge", edges, {"long_name": "bin edges"}),
-                  "y_point": ("y_point", self.y, {"long_name": "finite-volume cell centre"})}
+            data[f"point_moment_{key}"] = (("y_point",), cov[:, k])
+        coords = {"y": ("y", centres), "y_edge": ("y_edge", edges), "y_point": ("y_point", self.y),
+                  "y_bounds": (("y", "nv"), np.stack([edges[:-1], edges[1:]], -1))}
         ds = xr.Dataset({k: xr.Variable(*v) for k, v in data.items()}, coords=coords)
-        ds.attrs = {"source": "ffs.kinetic.solve_channel", "tau_v": self.tau_v,
-                    "marginal": self.info.get("marginal", ""), "method": self.info.get("method", ""),
-                    "y_cells": self.F.shape[0], "n_dofs": int(self.F.size)}
-        return ds
+        ds.attrs = {"Conventions": cf.CONVENTIONS, "source": "ffs.kinetic.solve_channel", "tau_v": self.tau_v,
+                    "marginal": self.info.get("marginal", ""), "y_cells": self.F.shape[0], "n_dofs": int(self.F.size)}
+        return cf.decorate(ds)
 
 
 def _bin_statistics(acc, no_first, no_second):
