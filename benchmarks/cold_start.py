@@ -5,8 +5,10 @@ Run:  python benchmarks/cold_start.py [--top 25] [--threads 1]
 In a child process with a fresh NUMBA_CACHE_DIR (a temporary directory set here) it imports
 ffs.particles and runs what ``ffs run table1:13`` compiles: simulate() of run 13's set-up
 (walls, the embedded Couette flow, collisions, the sampling) with 200 particles for 40 steps.
-numba's ``numba:compile`` events give each kernel's compile time, inclusive (with the kernels
-it compiles on the way) and exclusive (its own). A second child with the same, now warm,
+numba's ``numba:compile`` events give each kernel's compile time in CPU seconds, inclusive
+(with the kernels it compiles on the way) and exclusive (its own), and the ``numba:llvm_lock``
+events the part of its own time spent in LLVM (optimising its module with every callee
+linked in, and emitting machine code). A second child with the same, now warm,
 cache times the warm overhead: the import and the same run, loaded from the cache.
 """
 import argparse
@@ -24,21 +26,31 @@ from numba.core import event
 from ffs.particles import SimulationConfig, simulate
 t_import = time.perf_counter() - t0
 threads = int(sys.argv[1])
-stack, rows = [], {}
+stack, rows, llvm = [], {}, [0, 0.0]
 class Rec(event.Listener):
     def on_start(self, ev):
-        stack.append([time.perf_counter(), 0.0])
+        stack.append([time.process_time(), 0.0, 0.0])
     def on_end(self, ev):
-        t_start, inner = stack.pop()
-        incl = time.perf_counter() - t_start
+        t_start, inner, own_llvm = stack.pop()
+        incl = time.process_time() - t_start
         if stack:
             stack[-1][1] += incl
         d = ev.data["dispatcher"]
         name = f"{d.py_func.__module__}.{d.py_func.__qualname__}"
-        r = rows.setdefault(name, [0.0, 0.0, 0, []])
-        r[0] += incl; r[1] += incl - inner; r[2] += 1
+        r = rows.setdefault(name, [0.0, 0.0, 0, [], 0.0])
+        r[0] += incl; r[1] += incl - inner; r[2] += 1; r[4] += own_llvm
         r[3].append(str(ev.data["args"]))
+class Llvm(event.Listener):     # LLVM's share of the innermost compile (outermost lock only)
+    def on_start(self, ev):
+        llvm[0] += 1
+        if llvm[0] == 1:
+            llvm[1] = time.process_time()
+    def on_end(self, ev):
+        llvm[0] -= 1
+        if llvm[0] == 0 and stack:
+            stack[-1][2] += time.process_time() - llvm[1]
 event.register("numba:compile", Rec())
+event.register("numba:llvm_lock", Llvm())
 cfg = SimulationConfig(n=200, diameter=105.4 / 39.3, tau_v=1018.5, profile="couette", warmup=20.0,
                        sample=20.0, seed=13, threads=threads)
 t1 = time.perf_counter()
@@ -58,7 +70,8 @@ def run_child(cache_dir, threads):
 
 def cold_start(threads=1):
     """(cold child, warm child): each a dict of import_s, run_s and kernels {name: [inclusive
-    s, exclusive s, compiles]}; the cold one from an empty cache, the warm one from its cache."""
+    CPU s, exclusive CPU s, compiles, argument types, exclusive LLVM CPU s]}; the cold one
+    from an empty cache, the warm one from its cache."""
     with tempfile.TemporaryDirectory(prefix="ffs-numba-") as cache:
         t = time.perf_counter()
         cold = run_child(cache, threads)
@@ -76,9 +89,11 @@ def print_table(cold, warm, top):
           f"{compile_s:.1f} s ({len(cold['kernels'])} kernels); process {cold['wall_s']:.1f} s")
     print(f"warm: import {warm['import_s']:.2f} s, first run {warm['run_s']:.2f} s "
           f"(compiling {sum(r[1] for r in warm['kernels'].values()):.1f} s); process {warm['wall_s']:.1f} s")
-    print(f"{'kernel':<58} {'own s':>7} {'with callees s':>15} {'compiles':>9}")
-    for name, (incl, excl, count, _) in sorted(cold["kernels"].items(), key=lambda kv: -kv[1][1])[:top]:
-        print(f"{name.removeprefix('ffs.particles.'):<58} {excl:7.2f} {incl:15.2f} {count:9d}")
+    llvm_s = sum(r[4] for r in cold["kernels"].values())
+    print(f"cold compile: {compile_s:.1f} CPU s, of which LLVM {llvm_s:.1f} s")
+    print(f"{'kernel':<58} {'own s':>7} {'LLVM s':>7} {'with callees s':>15} {'compiles':>9}")
+    for name, (incl, excl, count, _, lv) in sorted(cold["kernels"].items(), key=lambda kv: -kv[1][1])[:top]:
+        print(f"{name.removeprefix('ffs.particles.'):<58} {excl:7.2f} {lv:7.2f} {incl:15.2f} {count:9d}")
     if warm["kernels"]:
         print("compiled again in the warm process:", ", ".join(
             f"{k.removeprefix('ffs.particles.')} ({v[1]:.1f} s)" for k, v in

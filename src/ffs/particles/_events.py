@@ -67,15 +67,22 @@ STORED, QUEUED, FULL = 0, 1, 2
 
 @njit(cache=True)
 def _grow_f(a):
+    """``a`` (1-d) copied into the first half of an array twice as long (loops: see _grow_i2)."""
     b = np.empty(2 * a.shape[0], dtype=a.dtype)
-    b[:a.shape[0]] = a
+    for k in range(a.shape[0]):
+        b[k] = a[k]
     return b
 
 
 @njit(cache=True)
 def _grow_i2(a):
+    """``a`` (2-d) copied into the first rows of an array with twice as many; loops, not
+    ``b[:m] = a``, whose shape check numba compiles with its error message (seconds of a
+    cold start)."""
     b = np.empty((2 * a.shape[0], a.shape[1]), dtype=a.dtype)
-    b[:a.shape[0]] = a
+    for k in range(a.shape[0]):
+        for c in range(a.shape[1]):
+            b[k, c] = a[k, c]
     return b
 
 

@@ -7,7 +7,22 @@ therefore pass ``np.int64(...)`` or ``np.bool_(...)`` where they would pass a co
 cast int32 indices read from the work arrays to int64 where the callee also gets an int64
 (docs/performance.md, "Cold start").
 """
+import types
+
 from numba import njit
+
+
+def threaded_copy(fn):
+    """``fn`` as a new function named ``<name>_threaded``, for its ``parallel=True`` kernel.
+
+    numba files a cached kernel under its function's qualified name and looks it up by
+    the argument types and the bytecode, not by the compile options: the serial and the
+    threaded kernel of one source would read each other's cache entries."""
+    g = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__ + "_threaded", fn.__defaults__, fn.__closure__)
+    g.__qualname__ = fn.__qualname__ + "_threaded"
+    g.__module__ = fn.__module__
+    g.__doc__ = fn.__doc__
+    return g
 
 
 def no_refcount(fn, parallel=False):
@@ -15,8 +30,8 @@ def no_refcount(fn, parallel=False):
     arrays they are given (numba's ``_nrt`` option, which numba uses itself for such
     kernels). Otherwise every array argument costs a reference-count increment and
     decrement per call, inlined helpers included: about 200 ns for a look-up that takes
-    30 arrays, against 40 ns for its work (docs/performance.md). Serial kernels are cached;
-    parallel ones are not (STYLE.md)."""
+    30 arrays, against 40 ns for its work (docs/performance.md). Cached, the parallel
+    kernels too (under the name of :func:`threaded_copy`)."""
     if parallel:
-        return njit(parallel=True, _nrt=False)(fn)
+        return njit(cache=True, parallel=True, _nrt=False)(threaded_copy(fn))
     return njit(cache=True, _nrt=False)(fn)

@@ -1,5 +1,5 @@
 """The parallel binding of the step loop: the passes of _serial.py compiled with
-``parallel=True`` (not cached, see STYLE.md), and the passes that only threads need: a
+``parallel=True`` (cached like them, see docs/performance.md "Cold start"), and the passes that only threads need: a
 copy of the window boxes in entry order for the scan, four chunks of the scan per
 thread, and the containment flags computed by each thread for the rows it moved.
 """
@@ -14,10 +14,10 @@ from ._window import _box_pass_src, _chunk_per_thread, _copy_entry_boxes_src, _s
 
 box_pass = no_refcount(_box_pass_src, parallel=True)
 scan_pairs = no_refcount(_scan_pairs_src, parallel=True)
-scan_chunks = njit(_chunk_per_thread)
+scan_chunks = njit(cache=True)(_chunk_per_thread)
 copy_entry_boxes = no_refcount(_copy_entry_boxes_src, parallel=True)
 flag_pass = no_refcount(_flag_pass_src, parallel=True)
 kick_pass = no_refcount(_kick_pass_src, parallel=True)
 free_pass = no_refcount(_free_pass_src, parallel=True)
 finish_pass = no_refcount(_finish_pass_src, parallel=True)
-build_window = njit(make_build_window(sys.modules[__name__]))   # with the passes above
+build_window = njit(cache=True)(make_build_window(sys.modules[__name__]))   # with the passes above

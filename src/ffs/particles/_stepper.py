@@ -2,7 +2,7 @@
 
 The loop is made by :func:`make_step_loop` from a module of passes: _serial (every pass
 serial, the loop cached) or _parallel (the per-particle passes and the window build over
-``prange``; not cached, see STYLE.md). The passes write only their own particles and
+``prange``; cached too, see docs/performance.md "Cold start"). The passes write only their own particles and
 their random numbers depend only on (seed, particle, step), so both variants give
 bit-identical results.
 
@@ -54,12 +54,17 @@ def _sort_in_space(ids, pos, vel, cstart, nx, ny, nz, lx, ly, lz):
     for i in range(n):
         order[cstart[key[i]]] = i
         cstart[key[i]] += 1
-    p2 = pos[order]
-    v2 = vel[order]
-    i2 = ids[order]
-    pos[:] = p2
-    vel[:] = v2
-    ids[:] = i2
+    # loops, not pos[:] = pos[order]: numba's array assignment compiles a shape check with
+    # its error message, 5 s of a cold start (docs/performance.md, "Cold start")
+    p2 = pos.copy()
+    v2 = vel.copy()
+    i2 = ids.copy()
+    for i in range(n):
+        o = order[i]
+        for c in range(3):
+            pos[i, c] = p2[o, c]
+            vel[i, c] = v2[o, c]
+        ids[i] = i2[o]
 
 
 @njit(cache=True)
@@ -206,4 +211,4 @@ def make_step_loop(passes):
 
 
 _run_steps_serial = njit(cache=True)(make_step_loop(_serial))
-_run_steps_parallel = njit(make_step_loop(_parallel))
+_run_steps_parallel = njit(cache=True)(make_step_loop(_parallel))

@@ -74,9 +74,12 @@ def make_build_window(passes):
             passes.scan_pairs(n, rows.ids, lat.ent, lat.ek, boxes, by_entry, lat.cstart, store, counts, nx, ny, nz,
                               box.lx, box.lz)
             cap = store.shape[0] // nchunk
-            if counts.max() < cap:
+            most = 0        # counts.max() compiles numpy's reduction (a second of a cold start)
+            for j in range(nchunk):
+                most = max(most, counts[j])
+            if most < cap:
                 break
-            store = np.empty((2 * nchunk * (counts.max() + 1), 4), dtype=store.dtype)
+            store = np.empty((2 * nchunk * (most + 1), 4), dtype=store.dtype)
         npairs = _pack_pairs(store, counts, cap)
         adj = pairs.adj
         if adj.shape[0] < 2 * npairs:
