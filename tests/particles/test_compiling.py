@@ -1,11 +1,11 @@
-"""The line that says numba is compiling: written when a kernel compiles, once per line, and
+"""The line that says numba is compiling: written when a kernel compiles, once, and
 not when the kernel is already compiled."""
 import io
 
 from numba import njit
 from numba.core import event
 
-from ffs.particles._compiling import COMPILING, COMPILING_THREADED, NOTICE, CompileNotice
+from ffs.particles._compiling import COMPILING, NOTICE, CompileNotice
 
 
 def _compile_twice(notice):
@@ -13,7 +13,7 @@ def _compile_twice(notice):
     try:
         def plus_one(x):
             return x + 1
-        kernel = njit(plus_one)       # not cached: the line of the kernels compiled in every process
+        kernel = njit(plus_one)
         values = [kernel(1), kernel(2), kernel(1.5)]    # compiles for int64, then for float64
     finally:
         event.unregister("numba:compile", notice)
@@ -23,7 +23,7 @@ def _compile_twice(notice):
 def test_notice_says_compiling_once_for_kernels_of_its_package():
     out = io.StringIO()
     assert _compile_twice(CompileNotice(prefix=__name__, stream=out)) == [2, 3, 2.5]
-    assert out.getvalue() == COMPILING_THREADED + "\n"
+    assert out.getvalue() == COMPILING + "\n"
 
 
 def test_notice_ignores_other_packages():
@@ -36,3 +36,15 @@ def test_engine_listens_and_the_lines_name_the_first_run():
     import ffs.particles.engine  # noqa: F401  (registers NOTICE)
     assert NOTICE.prefix == "ffs.particles"
     assert COMPILING == "compiling kernels (first run only)…"
+
+
+def test_threaded_kernels_are_cached_under_names_of_their_own():
+    # numba finds a cached kernel by its file name and its bytecode, not by its options: the
+    # threaded pass of a source must not share the serial one's index file
+    from numba.core.caching import NullCache
+
+    from ffs.particles import _parallel, _serial
+    for name in ("box_pass", "scan_pairs", "kick_pass", "free_pass", "finish_pass", "build_window"):
+        serial, threaded = getattr(_serial, name), getattr(_parallel, name)
+        assert not isinstance(threaded._cache, NullCache), name
+        assert threaded._cache._cache_file._index_name != serial._cache._cache_file._index_name, name

@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit
 
 from ._events import _canonical, _floor_div, _image, _key, _pair_time_t, _push_room, _rel
-from ._jit import no_refcount
+from ._jit import llvm_inlined, no_refcount
 from ._records import LEES_EDWARDS, PERIODIC, WALLS  # noqa: F401  (the boundary codes, re-exported)
 
 
@@ -148,10 +148,11 @@ def _fly_alone(i, pos, vel, dt, ylo, yhi, ybc, e_wall):
     return hits
 
 
-@njit(cache=True, inline="always")
+@llvm_inlined
 def _predict(i, j, s, mx, mz, t0, rows, box, dt, offset0, store):
     """Queue the contact of the image s of i with j shifted by (mx, mz), written smaller id
-    first, if it comes before the end of the step."""
+    first, if it comes before the end of the step. Typed once for its five call sites, all
+    with int64 indices (_jit.llvm_inlined)."""
     ids = rows.ids
     a, b, sa, ma, na = _canonical(ids, i, j, s, mx, mz)
     t = _pair_time_t(_rel(a, b, sa, ma, na, t0, rows, box, offset0), box.d2)
@@ -214,16 +215,16 @@ def _query(i, s, t0, jmin, rows, win, lat, ovf, box, dt, offset0, store):
                         continue
                     # entries keep the cells of the window's start: j has since been
                     # wrapped nw[j] times
-                    _predict(i, j, s, _image(kx, ek[p, 0], nx) + nw[j, 0], _image(kz, ek[p, 2], nz) + nw[j, 1],
-                             t0, rows, box, dt, offset0, store)
+                    _predict(i, np.int64(j), s, np.int64(_image(kx, ek[p, 0], nx) + nw[j, 0]),
+                             np.int64(_image(kz, ek[p, 2], nz) + nw[j, 1]), t0, rows, box, dt, offset0, store)
                 if kx < qlo_x or ky < qlo_y or kz < qlo_z:
                     continue
                 q = head[cell]
                 while q >= 0:
                     j = nodes[q, 0]
                     if j >= jmin and j != i:
-                        _predict(i, j, s, (kx - nodes[q, 1]) // nx, (kz - nodes[q, 2]) // nz, t0, rows, box, dt,
-                                 offset0, store)
+                        _predict(i, np.int64(j), s, np.int64((kx - nodes[q, 1]) // nx),
+                                 np.int64((kz - nodes[q, 2]) // nz), t0, rows, box, dt, offset0, store)
                     q = nodes[q, 3]
 
 
@@ -261,7 +262,8 @@ def _query_overflow(i, t0, smax, ovf, rows, box, dt, offset0, store):
                 for mz in range(m0z - 1, m0z + 2):
                     if abs(rz - mz * lz) > reach_z:
                         continue
-                    _predict(i, j, s, mx, mz, t0, rows, box, dt, offset0, store)
+                    _predict(i, np.int64(j), np.int64(s), np.int64(mx), np.int64(mz), t0, rows, box, dt, offset0,
+                             store)
 
 
 @no_refcount
@@ -282,8 +284,8 @@ def _requery_inside(a, t0, rows, win, pairs, lat, ovf, box, dt, offset0, store):
         _push_room(store, t0 + tw, a, -1, 0, 0, 0, rows.cnt[a], 0, _key(ids, a, -1))
     for q in range(pairs.adj_start[a], pairs.adj_start[a + 1]):
         j = adj[q, 0]
-        _predict(a, j, 0, adj[q, 1] - nw[a, 0] + nw[j, 0], adj[q, 2] - nw[a, 1] + nw[j, 1], t0, rows, box, dt,
-                 offset0, store)
+        _predict(a, np.int64(j), np.int64(0), np.int64(adj[q, 1] - nw[a, 0] + nw[j, 0]),
+                 np.int64(adj[q, 2] - nw[a, 1] + nw[j, 1]), t0, rows, box, dt, offset0, store)
     if ovf.meta[1] > 0:
         grid = lat.grid
         head = ovf.head; nodes = ovf.nodes
@@ -303,8 +305,8 @@ def _requery_inside(a, t0, rows, win, pairs, lat, ovf, box, dt, offset0, store):
                     while q >= 0:
                         j = nodes[q, 0]
                         if j != a:
-                            _predict(a, j, 0, (kx - nodes[q, 1]) // nx, (kz - nodes[q, 2]) // nz, t0, rows, box,
-                                     dt, offset0, store)
+                            _predict(a, np.int64(j), np.int64(0), np.int64((kx - nodes[q, 1]) // nx),
+                                     np.int64((kz - nodes[q, 2]) // nz), t0, rows, box, dt, offset0, store)
                         q = nodes[q, 3]
     if ovf.meta[0] > 0:
         _query_overflow(a, t0, np.int64(0), ovf, rows, box, dt, offset0, store)

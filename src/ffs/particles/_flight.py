@@ -88,9 +88,23 @@ def _flight_window(rows, win, pairs, flags, lat, ovf, store, box, dt, offset0, e
     omet = ovf.meta     # linear overflow list, nodes, touched cells
     for c in range(3):
         omet[c] = 0
+    # the phases from the one meta[PHASE] names; a phase that fills the store returns
+    # NEED_ROOM: the arrays are enlarged and the phase START starts again, or the look-up
+    # that was cut is repeated (the events it had queued are then queued twice, which is
+    # harmless) and the flight goes on. Here, not in a kernel of their own: each level of
+    # kernels costs LLVM another optimisation of all it calls (docs/performance.md)
     while True:
-        status = _flight_phases(rows, win, pairs, flags, lat, ovf, store, box, dt, offset0, e_pair, e_wall,
-                                max_events, fresh, flagged)
+        if meta[PHASE] == START and _flight_start(rows, win, pairs, flags, ovf, store, box, dt, offset0, fresh,
+                                                  flagged):
+            status = NEED_ROOM
+        elif meta[PHASE] == ESCAPED and _flight_escaped(rows, win, flags, lat, ovf, store, box, dt, offset0):
+            status = NEED_ROOM
+        elif meta[PHASE] == IMAGES and _flight_images(rows, win, flags, lat, ovf, store, box, dt, offset0):
+            status = NEED_ROOM
+        elif meta[PEND_A] >= 0 and _flight_pending(rows, win, pairs, lat, ovf, store, box, dt, offset0):
+            status = NEED_ROOM
+        else:
+            status = _flight_events(rows, win, pairs, lat, ovf, store, box, dt, offset0, e_pair, e_wall, max_events)
         if status != NEED_ROOM:
             break
         store = _grow_events(store)
@@ -105,27 +119,6 @@ def _flight_window(rows, win, pairs, flags, lat, ovf, store, box, dt, offset0, e
         orng[ovf.nodes[q, 0], 0] = 0
         orng[ovf.nodes[q, 0], 1] = -1
     return 0, meta[NPP], meta[NWALL], store
-
-
-@no_refcount
-def _flight_phases(rows, win, pairs, flags, lat, ovf, store, box, dt, offset0, e_pair, e_wall, max_events, fresh,
-                   flagged):
-    """The phases of the flight from the one ``store.meta`` names (START, ESCAPED, IMAGES,
-    EVENTS). Returns 0 when done, 1 when the event cap is reached, NEED_ROOM when the
-    event store is full: an event was dropped (_push_room). The call after the arrays are
-    enlarged starts the phase START again, or repeats the look-up that was cut (the events
-    it had queued are then queued twice, which is harmless) and goes on."""
-    meta = store.meta
-    if meta[PHASE] == START and _flight_start(rows, win, pairs, flags, ovf, store, box, dt, offset0, fresh,
-                                              flagged):
-        return NEED_ROOM
-    if meta[PHASE] == ESCAPED and _flight_escaped(rows, win, flags, lat, ovf, store, box, dt, offset0):
-        return NEED_ROOM
-    if meta[PHASE] == IMAGES and _flight_images(rows, win, flags, lat, ovf, store, box, dt, offset0):
-        return NEED_ROOM
-    if meta[PEND_A] >= 0 and _flight_pending(rows, win, pairs, lat, ovf, store, box, dt, offset0):
-        return NEED_ROOM
-    return _flight_events(rows, win, pairs, lat, ovf, store, box, dt, offset0, e_pair, e_wall, max_events)
 
 
 @no_refcount

@@ -6,6 +6,13 @@ argument (``0``, ``True``, a module constant such as ``STREAM_KICK``) is a type 
 therefore pass ``np.int64(...)`` or ``np.bool_(...)`` where they would pass a constant, and
 cast int32 indices read from the work arrays to int64 where the callee also gets an int64
 (docs/performance.md, "Cold start").
+
+numba's front end (type inference), not LLVM, takes most of a cold compile, and an
+``inline="always"`` helper is inlined into numba's IR and typed again at every call site.
+A helper that is large or called from many places is therefore compiled once, as a
+kernel of its own that LLVM inlines wherever it is called (:func:`llvm_inlined`); the
+small ones stay ``inline="always"``. A kernel that must stay out of line (the ziggurat's
+slow path) says ``forceinline=False``: numba's callees inherit the option otherwise.
 """
 import types
 
@@ -23,6 +30,14 @@ def threaded_copy(fn):
     g.__module__ = fn.__module__
     g.__doc__ = fn.__doc__
     return g
+
+
+def llvm_inlined(fn):
+    """njit without reference counting (as :func:`no_refcount`), compiled and cached once and
+    inlined by LLVM at every call site (numba's ``forceinline``: LLVM's ``alwaysinline``):
+    the code of an ``inline="always"`` helper without typing it again per call site. One
+    compile per tuple of argument types: callers pass the same types (see above)."""
+    return njit(cache=True, _nrt=False, forceinline=True)(fn)
 
 
 def no_refcount(fn, parallel=False):

@@ -23,7 +23,7 @@ import math
 from numba import njit, prange
 
 from ._flowkernel import _eval_flow
-from ._jit import no_refcount
+from ._jit import llvm_inlined, no_refcount
 from ._rng import STREAM_KICK, _gauss3
 
 
@@ -46,14 +46,13 @@ def _chol3_psd(dxx, dyy, dzz, dxy, dxz, dyz):
     return l00, l10, l11, l20, l21, l22
 
 
-@no_refcount
+@llvm_inlined
 def _kick_one(i, rid, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step):
     """Apply the step's kick to row i in place; random numbers keyed on (seed, rid, step),
     rid being the particle's index in the State (rows may be reordered in space).
 
-    A kernel of its own, not inlined into its four callers (the passes of _passes and the
-    bare loop): numba's front end then types it once instead of once per caller, and LLVM
-    still inlines it where it is called (docs/performance.md, "Cold start")."""
+    Typed once for its four callers (the passes of _passes and the bare loop), and inlined
+    by LLVM into each (_jit.llvm_inlined)."""
     u, dxx, dyy, dzz, dxy, dxz, dyz = _eval_flow(knots, coef, lut, inv, pos[i, 1])
     l00, l10, l11, l20, l21, l22 = _chol3_psd(dxx, dyy, dzz, dxy, dxz, dyz)
     z0, z1, z2 = _gauss3(seed, rid, step, STREAM_KICK)

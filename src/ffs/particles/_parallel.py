@@ -1,17 +1,19 @@
 """The parallel binding of the step loop: the passes of _serial.py compiled with
-``parallel=True`` (cached like them, see docs/performance.md "Cold start"), and the passes that only threads need: a
-copy of the window boxes in entry order for the scan, four chunks of the scan per
-thread, and the containment flags computed by each thread for the rows it moved.
+``parallel=True`` and cached like them (under names of their own, _jit.threaded_copy;
+docs/performance.md "Cold start" says how this was tested), and the passes that only
+threads need: a copy of the window boxes in entry order for the scan, four chunks of the
+scan per thread, and the containment flags computed by each thread for the rows it moved.
 """
 import sys
 
-from numba import njit
+from numba import get_num_threads, njit
 
 from ._flight import _flag_pass_src
 from ._jit import no_refcount
 from ._passes import _finish_pass_src, _free_pass_src, _kick_pass_src
 from ._window import _box_pass_src, _chunk_per_thread, _copy_entry_boxes_src, _scan_pairs_src, make_build_window
 
+get_num_threads()     # starts numba's threads: a cached kernel of this binding may be loaded first
 box_pass = no_refcount(_box_pass_src, parallel=True)
 scan_pairs = no_refcount(_scan_pairs_src, parallel=True)
 scan_chunks = njit(cache=True)(_chunk_per_thread)

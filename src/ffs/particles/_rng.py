@@ -212,7 +212,7 @@ def _u53(w):
     return np.float64(np.int64(w >> _B11)) * _U53
 
 
-@njit(cache=True)
+@njit(cache=True, forceinline=False)      # out of line, also from the kick (_jit.llvm_inlined)
 def _zig_rejected(seed, index, step, stream, k, w):
     """Normal k after its primary word ``w`` failed the fast test: the rest of the ziggurat.
 
@@ -260,7 +260,7 @@ def _zig_candidate(w):
     return (-x if (w >> _B8) & _ONE else x), rabs >= _ZIG_KI[idx]
 
 
-@njit(cache=True)
+@njit(cache=True, forceinline=False)
 def _zig_redo(seed, index, step, stream, p0, p1, p2, p3, z0, z1, z2, z3, n):
     """Replace those of the first ``n`` normals z_k whose primary word p_k failed the fast
     test by the rest of the ziggurat (:func:`_zig_rejected`); out of the hot path. One call

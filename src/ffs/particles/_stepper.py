@@ -1,8 +1,8 @@
 """The time-step loop: kick (eq. 2.9 over dt), then free flight with collisions.
 
 The loop is made by :func:`make_step_loop` from a module of passes: _serial (every pass
-serial, the loop cached) or _parallel (the per-particle passes and the window build over
-``prange``; cached too, see docs/performance.md "Cold start"). The passes write only their own particles and
+serial) or _parallel (the per-particle passes and the window build over ``prange``); both
+loops are cached. The passes write only their own particles and
 their random numbers depend only on (seed, particle, step), so both variants give
 bit-identical results.
 

@@ -30,7 +30,8 @@ _flight.py.
 Wall units. fastmath is off: the prediction relies on inf and exact comparisons.
 """
 import numpy as np
-from numba import get_num_threads, njit, prange
+from numba import njit, prange
+from numba.np.ufunc.parallel import _iget_num_threads
 
 from ._cells import _grid_dims
 from ._collisions import WALLS, _fold
@@ -348,7 +349,10 @@ def _one_chunk():
 
 
 def _chunk_per_thread():
-    return 4 * get_num_threads()
+    # the thread count as numba's parfors read it: cached, where numba.get_num_threads()
+    # in a kernel is a ctypes pointer, which keeps the kernel and its callers out of the
+    # cache (_parallel starts numba's threads at import, which declares the symbol)
+    return 4 * _iget_num_threads()
 
 
 @njit(cache=True)
