@@ -96,12 +96,12 @@ def _place_random(n, lx, ly, lz, diameter, ybc, seed, max_attempts):
                         j = head[(jx * ny + jy) * nz + jz]
                         while j >= 0:
                             dx = x - pos[j, 0]
-                            dx -= lx * np.round(dx / lx)
+                            dx -= lx * np.rint(dx / lx)
                             dy = y - pos[j, 1]
                             if periodic_y:
-                                dy -= ly * np.round(dy / ly)
+                                dy -= ly * np.rint(dy / ly)
                             dz = z - pos[j, 2]
-                            dz -= lz * np.round(dz / lz)
+                            dz -= lz * np.rint(dz / lz)
                             if dx * dx + dy * dy + dz * dz < d2:
                                 ok = False
                                 break
@@ -133,9 +133,9 @@ def _image_dist2(pos, i, j, lx, ly, lz, ybc, offset):
     for sy in range(smin, smax + 1):
         dy = pos[i, 1] - (pos[j, 1] + sy * ly)
         dx = pos[i, 0] - (pos[j, 0] + sy * offset)
-        dx -= lx * np.round(dx / lx)
+        dx -= lx * np.rint(dx / lx)
         dz = pos[i, 2] - pos[j, 2]
-        dz -= lz * np.round(dz / lz)
+        dz -= lz * np.rint(dz / lz)
         r2 = dx * dx + dy * dy + dz * dz
         if r2 < best:
             best = r2

@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._events import _canonical, _floor_div, _image, _key, _pair_time_t, _push_room, _rel
+from ._events import _canonical, _floor_div, _image, _key, _pair_time_t, _push_room, _push_wall, _rel
 from ._jit import llvm_inlined, no_refcount
 from ._records import LEES_EDWARDS, PERIODIC, WALLS  # noqa: F401  (the boundary codes, re-exported)
 
@@ -45,7 +45,7 @@ def _wrap(x, length):
     return x
 
 
-@njit(cache=True, inline="always")
+@llvm_inlined
 def _finish_xyz(x, y, z, vx, box, offset_end):
     """(x, y, z, v_x) brought back into the box (an _records.Box) at the end of a step
     (periodic and LE maps).
@@ -254,8 +254,8 @@ def _query_overflow(i, t0, smax, ovf, rows, box, dt, offset0, store):
             reach_x = d + abs(wx) * h
             rx = pos[i, 0] + vel[i, 0] * hi0 + s * (offset0 + jump * t0) - (pos[j, 0] + vel[j, 0] * hj)
             rz = pos[i, 2] + vel[i, 2] * hi0 - (pos[j, 2] + vel[j, 2] * hj)
-            m0x = int(np.round(rx / lx))
-            m0z = int(np.round(rz / lz))
+            m0x = int(np.rint(rx / lx))
+            m0z = int(np.rint(rz / lz))
             for mx in range(m0x - 1, m0x + 2):
                 if abs(rx - mx * lx) > reach_x:
                     continue
@@ -281,7 +281,7 @@ def _requery_inside(a, t0, rows, win, pairs, lat, ovf, box, dt, offset0, store):
     infl = box.infl
     tw = _wall_time(pos[a, 1], vel[a, 1], box.ylo, box.yhi)
     if t0 + tw <= dt:
-        _push_room(store, t0 + tw, a, -1, 0, 0, 0, rows.cnt[a], 0, _key(ids, a, -1))
+        _push_wall(store, t0 + tw, a, rows.cnt[a], _key(ids, a, -1))
     for q in range(pairs.adj_start[a], pairs.adj_start[a + 1]):
         j = adj[q, 0]
         _predict(a, np.int64(j), np.int64(0), np.int64(adj[q, 1] - nw[a, 0] + nw[j, 0]),
@@ -327,7 +327,7 @@ def _requery(a, t0, wall_event, rows, win, lat, ovf, box, dt, offset0, store):
     if wall_event and box.ybc == WALLS:
         tw = _wall_time(pos[a, 1], vel[a, 1], box.ylo, box.yhi)
         if t0 + tw <= dt:
-            _push_room(store, t0 + tw, a, -1, 0, 0, 0, rows.cnt[a], 0, _key(rows.ids, a, -1))
+            _push_wall(store, t0 + tw, a, rows.cnt[a], _key(rows.ids, a, -1))
     for s in range(-box.smax, box.smax + 1):
         _query(a, s, t0, np.int64(0), rows, win, lat, ovf, box, dt, offset0, store)
     meta = ovf.meta

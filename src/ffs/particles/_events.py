@@ -17,6 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ._jit import llvm_inlined
 from ._records import Events
 
 
@@ -143,12 +144,13 @@ def _push_fixed(store, t, a, b, s, mx, mz, ca, cb, key):
     meta[QUEUED] += 1
 
 
-@njit(cache=True, inline="always")
+@llvm_inlined
 def _push_room(store, t, a, b, s, mx, mz, ca, cb, key):
     """:func:`_push_fixed` if the store (an _records.Events) has room; else the event is
     dropped and meta[FULL] set. The caller then enlarges the arrays and predicts again for
     the same particle: an event queued twice is harmless (once the first copy is processed
-    the second is stale, its counters no longer match)."""
+    the second is stale, its counters no longer match). Typed once (every integer argument
+    int64; a wall event has b = -1) and inlined by LLVM (_jit.llvm_inlined)."""
     meta = store.meta
     if meta[STORED] >= store.ev.shape[0] or meta[QUEUED] >= store.ht.shape[0]:
         meta[FULL] = 1
@@ -157,9 +159,16 @@ def _push_room(store, t, a, b, s, mx, mz, ca, cb, key):
 
 
 @njit(cache=True, inline="always")
+def _push_wall(store, t, a, ca, key):
+    """The wall event of particle a at time t (b = -1) through :func:`_push_room`."""
+    _push_room(store, t, np.int64(a), np.int64(-1), np.int64(0), np.int64(0), np.int64(0), ca, np.int64(0), key)
+
+
+@llvm_inlined
 def _rel(a, b, s, mx, mz, t, rows, box, offset0):
     """Relative position and velocity at time t of the image s of a and b shifted by (mx, mz)
-    (rows: an _records.Rows, box: an _records.Box, offset0: the Lees-Edwards offset at t = 0)."""
+    (rows: an _records.Rows, box: an _records.Box, offset0: the Lees-Edwards offset at t = 0).
+    Typed once, the integers int64 (_jit.llvm_inlined)."""
     pos = rows.pos
     vel = rows.vel
     ha = t - rows.tref[a]

@@ -16,8 +16,9 @@ import numpy as np
 from numba import njit, prange
 
 from ._collisions import _contained, _in_window, _query, _requery, _requery_inside, _wall_time
-from ._events import FULL, QUEUED, STORED, _collide, _grow_events, _heap_pop, _key, _pair_time_t, _push_room, _rel
-from ._jit import no_refcount
+from ._events import (FULL, QUEUED, STORED, _collide, _grow_events, _heap_pop, _key, _pair_time_t, _push_room,
+                      _push_wall, _rel)
+from ._jit import llvm_inlined, no_refcount
 
 # where the flight stands, in ``meta`` of the event store after its counters (_events):
 # its phase, the next item of the phase, the number of escaped particles and of those with
@@ -29,7 +30,7 @@ NEED_ROOM = 3           # a status of the phases: the event store is full
 START, ESCAPED, IMAGES, EVENTS = range(4)
 
 
-@njit(cache=True, inline="always")
+@llvm_inlined
 def _step_flags(i, pos, vel, wbox, nw, outside, dt, box, fresh):
     """(may i meet a wall in this step, is i contained): the wall test is conservative by a
     band 1e-9 ly wide around the walls; in a fresh window the step box lies in the window
@@ -60,7 +61,7 @@ def _flag_pass_src(pos, vel, win, flags, dt, box, fresh):
     wbox = win.wbox; nw = win.nw; outside = win.outside
     wflag = flags.wflag; escaped = flags.escaped
     for i in prange(pos.shape[0]):
-        wc, inside = _step_flags(i, pos, vel, wbox, nw, outside, dt, box, fresh)
+        wc, inside = _step_flags(np.int64(i), pos, vel, wbox, nw, outside, dt, box, fresh)
         wflag[i] = wc
         escaped[i] = not inside
     return True
@@ -161,7 +162,7 @@ def _flight_start(rows, win, pairs, flags, ovf, store, box, dt, offset0, fresh, 
         i = wcand[q]
         tw = _wall_time(pos[i, 1], vel[i, 1], box.ylo, box.yhi)
         if tw <= dt:
-            _push_room(store, tw, i, -1, 0, 0, 0, cnt[i], 0, _key(ids, i, -1))
+            _push_wall(store, tw, i, cnt[i], _key(ids, i, -1))
     plist = pairs.pairs
     nw = win.nw
     for q in range(pairs.npairs):
@@ -171,9 +172,11 @@ def _flight_start(rows, win, pairs, flags, ovf, store, box, dt, offset0, fresh, 
             continue
         mx = plist[q, 2] - nw[a, 0] + nw[b, 0]
         mz = plist[q, 3] - nw[a, 1] + nw[b, 1]
-        t = _pair_time_t(_rel(a, b, 0, mx, mz, 0.0, rows, box, offset0), box.d2)
+        t = _pair_time_t(_rel(np.int64(a), np.int64(b), np.int64(0), np.int64(mx), np.int64(mz), 0.0, rows, box,
+                              offset0), box.d2)
         if t <= dt:
-            _push_room(store, t, a, b, 0, mx, mz, cnt[a], cnt[b], _key(ids, a, b))
+            _push_room(store, t, np.int64(a), np.int64(b), np.int64(0), np.int64(mx), np.int64(mz), cnt[a], cnt[b],
+                       _key(ids, a, b))
     meta = store.meta
     if meta[FULL]:
         meta[STORED] = 0

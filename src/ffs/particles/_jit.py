@@ -5,7 +5,9 @@ argument (``0``, ``True``, a module constant such as ``STREAM_KICK``) is a type 
 ``f(x, 0)`` and ``f(x, k)`` compile f twice, with everything it calls. Calls between kernels
 therefore pass ``np.int64(...)`` or ``np.bool_(...)`` where they would pass a constant, and
 cast int32 indices read from the work arrays to int64 where the callee also gets an int64
-(docs/performance.md, "Cold start").
+(docs/performance.md, "Cold start"). Scalars are rounded with ``np.rint`` (what
+``np.round`` does to a scalar, without compiling numba's general ``round_ndigits``), and
+arrays are copied in loops (``a[:] = b`` compiles a shape check with its error message).
 
 numba's front end (type inference), not LLVM, takes most of a cold compile, and an
 ``inline="always"`` helper is inlined into numba's IR and typed again at every call site.

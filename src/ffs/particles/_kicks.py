@@ -20,6 +20,7 @@ Wall units; index 0 = x, 1 = y, 2 = z.
 """
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from ._flowkernel import _eval_flow
@@ -76,7 +77,8 @@ def _kick_steps_src(pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, ste
     n = pos.shape[0]
     for s in range(nsteps):
         for i in prange(n):
-            _kick_one(i, i, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step0 + s)
+            _kick_one(np.int64(i), np.int64(i), pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed,
+                      np.int64(step0 + s))
 
 
 # compiled as the engine's kick passes are (_serial, _parallel), so that the benchmark

@@ -20,7 +20,7 @@ def _kick_pass_src(ids, pos, vel, kick, step):
     knots = kick.knots; coef = kick.coef; lut = kick.lut; inv = kick.inv
     c_decay = kick.c_decay; c_noise = kick.c_noise; seed = kick.seed
     for i in prange(pos.shape[0]):
-        _kick_one(i, ids[i], pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step)
+        _kick_one(np.int64(i), ids[i], pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step)
 
 
 def _free_pass_src(ids, pos, vel, kick, step, dt, box, e_wall, offset_end, wall_hits):
@@ -29,7 +29,7 @@ def _free_pass_src(ids, pos, vel, kick, step, dt, box, e_wall, offset_end, wall_
     c_decay = kick.c_decay; c_noise = kick.c_noise; seed = kick.seed
     ylo = box.ylo; yhi = box.yhi; ybc = box.ybc
     for i in prange(pos.shape[0]):
-        _kick_one(i, ids[i], pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step)
+        _kick_one(np.int64(i), ids[i], pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step)
         wall_hits[i] += _fly_alone(i, pos, vel, dt, ylo, yhi, ybc, e_wall)
         pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0] = _finish_xyz(pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], box,
                                                                  offset_end)
@@ -58,8 +58,8 @@ def _finish_pass_src(ids, pos, vel, tref, win, dt, box, offset_end, kick_next, k
         if ybc != WALLS and ym != y:
             outside[i] = True
         if xm != x:
-            nw[i, 0] += int(np.round((x - xm) / lx))
+            nw[i, 0] += int(np.rint((x - xm) / lx))
         if zm != z:
-            nw[i, 1] += int(np.round((z - zm) / lz))
+            nw[i, 1] += int(np.rint((z - zm) / lz))
         if kick_next:
-            _kick_one(i, ids[i], pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step_next)
+            _kick_one(np.int64(i), ids[i], pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step_next)

@@ -2,9 +2,8 @@
 
 The loop is made by :func:`make_step_loop` from a module of passes: _serial (every pass
 serial) or _parallel (the per-particle passes and the window build over ``prange``); both
-loops are cached. The passes write only their own particles and
-their random numbers depend only on (seed, particle, step), so both variants give
-bit-identical results.
+loops are cached. The passes write only their own particles and their random numbers
+depend only on (seed, particle, step), so both variants give bit-identical results.
 
 Rows are reordered in space every ``sort_every`` steps (0: never; the engine uses
 SORT_EVERY when N >= SORT_MIN) (better use of the caches for large N); the random
@@ -121,10 +120,11 @@ def new_workspace(n, collisions, lx, ly, lz, sort_every, threaded=False):
     return ws
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _records_of(pos, vel, ws):
     """The Rows (pos, vel and the rows of ``ws``), Window, Flags, Lattice, Overflow and
-    Events of the Workspace ``ws``."""
+    Events of the Workspace ``ws`` (inlined: as a kernel of its own, LLVM took a second
+    over the 40 fields of the Workspace)."""
     return (Rows(ws.ids, pos, vel, ws.tref, ws.cnt), Window(ws.wbox, ws.nw, ws.outside),
             Flags(ws.escaped, ws.wflag, ws.esc, ws.wcand), Lattice(ws.cstart, ws.ent, ws.ek, ws.grid),
             Overflow(ws.head, ws.nodes, ws.orng, ws.touched, ws.touched_count, ws.ovf_flag, ws.ovf_list,

@@ -36,7 +36,7 @@ from numba.np.ufunc.parallel import _iget_num_threads
 from ._cells import _grid_dims
 from ._collisions import WALLS, _fold
 from ._events import _floor_div, _wrapk
-from ._jit import no_refcount
+from ._jit import llvm_inlined, no_refcount
 from ._records import Pairs
 
 SKIN = 0.05      # velocity skin of the window boxes, a fraction of max |v| per axis
@@ -257,7 +257,7 @@ def _adjacency(pairs, npairs, adj_start, adj, n):
     adj_start[n] = 2 * npairs
 
 
-@njit(cache=True, inline="always")
+@llvm_inlined
 def _scan_entry(q, need, mz, kx, ip, pbox, ids, ent, ek, boxes, by_entry, pairs, r, lx, lz):
     """Entry q against p's window box ``pbox`` = (xa, xb, ya, yb, za, zb) (p's cell kx in x;
     q's widths must hold ``need``; z image mz; q's box is row q of ``boxes`` if
@@ -329,18 +329,20 @@ def _scan_pairs_src(n, ids, ent, ek, boxes, by_entry, cstart, pairs, counts, nx,
                         for q in range(q0, cstart[col + kiz + ozhi + 1]):
                             kq = ek[q, 2]
                             below = kq == kiz - 1 and kq >= 0       # q's cell is kiz - 1
-                            found += _scan_entry(q, needy | (4 if below else 0), 1 if kq < 0 else 0, kx, ip,
-                                                 pbox, ids, ent, ek, boxes, by_entry, pairs,
-                                                 base + min(found, last), lx, lz)
+                            found += _scan_entry(np.int64(q), np.int64(needy | (4 if below else 0)),
+                                                 np.int64(1 if kq < 0 else 0), np.int64(kx), np.int64(ip), pbox,
+                                                 ids, ent, ek, boxes, by_entry, pairs,
+                                                 np.int64(base + min(found, last)), lx, lz)
                         continue
                     for oz in range(ozlo, ozhi + 1):    # the column wraps in z: cell by cell
                         kz = kiz + oz
                         q0 = p + 1 if (ox == 0 and oy == 0 and oz == 0) else cstart[col + _wrapk(kz, nz)]
                         for q in range(q0, cstart[col + _wrapk(kz, nz) + 1]):
                             dz = kz - ek[q, 2]
-                            found += _scan_entry(q, needy | (4 if oz < 0 else 0), (dz > 0) - (dz < 0), kx, ip,
-                                                 pbox, ids, ent, ek, boxes, by_entry, pairs,
-                                                 base + min(found, last), lx, lz)
+                            found += _scan_entry(np.int64(q), np.int64(needy | (4 if oz < 0 else 0)),
+                                                 np.int64((dz > 0) - (dz < 0)), np.int64(kx), np.int64(ip), pbox,
+                                                 ids, ent, ek, boxes, by_entry, pairs,
+                                                 np.int64(base + min(found, last)), lx, lz)
         counts[j] = found
 
 
