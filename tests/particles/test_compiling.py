@@ -43,8 +43,13 @@ def test_threaded_kernels_are_cached_under_names_of_their_own():
     # threaded pass of a source must not share the serial one's index file
     from numba.core.caching import NullCache
 
-    from ffs.particles import _parallel, _serial
-    for name in ("box_pass", "scan_pairs", "kick_pass", "free_pass", "finish_pass", "build_window"):
-        serial, threaded = getattr(_serial, name), getattr(_parallel, name)
-        assert not isinstance(threaded._cache, NullCache), name
-        assert threaded._cache._cache_file._index_name != serial._cache._cache_file._index_name, name
+    from ffs.particles import _kicks, _parallel, _serial, _stepper
+    pairs = [(getattr(_serial, name), getattr(_parallel, name))
+             for name in ("box_pass", "scan_pairs", "kick_pass", "free_pass", "finish_pass")]
+    pairs += [(_stepper._run_steps_serial, _stepper._run_steps_parallel),
+              (_kicks._kick_steps_serial, _kicks._kick_steps_parallel)]
+    names = set()
+    for serial, threaded in pairs:
+        assert not isinstance(threaded._cache, NullCache), threaded
+        names |= {serial._cache._cache_file._index_name, threaded._cache._cache_file._index_name}
+    assert len(names) == 2 * len(pairs)

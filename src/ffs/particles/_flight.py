@@ -1,14 +1,17 @@
 """The flight of one step within a collision window (_window.py): ballistic paths with
 exact, time-ordered pair and wall collisions.
 
-A step runs in phases, each a kernel: START lists the escaped particles and the wall
+A step runs in phases: START lists the escaped particles and the wall
 candidates (_step_flags) and queues the wall events and the listed pairs of contained
 particles; ESCAPED looks up every escaped particle in the lattice (_requery); IMAGES looks
 up the y images of contained particles that can reach the window boxes (periodic y);
 EVENTS processes the events in time order, predicting again for the particles of each
-(_repredict). The kernels allocate nothing (no reference counting, _jit.no_refcount):
-when the event store is full a phase returns NEED_ROOM, :func:`_flight_window` doubles
-the store and the flight goes on where ``meta`` says it stands.
+(_repredict). The phases are inlined into one kernel, :func:`_flight_phases`, and
+:func:`_flight_window` into the step loop: each level of kernels costs LLVM another
+optimisation of everything it calls (docs/performance.md, "Cold start"). The phases
+allocate nothing (no reference counting, _jit.no_refcount): when the event store is full
+a phase returns NEED_ROOM, :func:`_flight_window` doubles the store and the flight goes
+on where ``meta`` says it stands.
 
 Wall units. fastmath is off: the prediction relies on inf and exact comparisons.
 """
@@ -67,7 +70,7 @@ def _flag_pass_src(pos, vel, win, flags, dt, box, fresh):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _flight_window(rows, win, pairs, flags, lat, ovf, store, box, dt, offset0, e_pair, e_wall, max_events, fresh,
                    flagged):
     """Ballistic flight of all particles over dt with exact, time-ordered collisions, within
@@ -89,23 +92,9 @@ def _flight_window(rows, win, pairs, flags, lat, ovf, store, box, dt, offset0, e
     omet = ovf.meta     # linear overflow list, nodes, touched cells
     for c in range(3):
         omet[c] = 0
-    # the phases from the one meta[PHASE] names; a phase that fills the store returns
-    # NEED_ROOM: the arrays are enlarged and the phase START starts again, or the look-up
-    # that was cut is repeated (the events it had queued are then queued twice, which is
-    # harmless) and the flight goes on. Here, not in a kernel of their own: each level of
-    # kernels costs LLVM another optimisation of all it calls (docs/performance.md)
     while True:
-        if meta[PHASE] == START and _flight_start(rows, win, pairs, flags, ovf, store, box, dt, offset0, fresh,
-                                                  flagged):
-            status = NEED_ROOM
-        elif meta[PHASE] == ESCAPED and _flight_escaped(rows, win, flags, lat, ovf, store, box, dt, offset0):
-            status = NEED_ROOM
-        elif meta[PHASE] == IMAGES and _flight_images(rows, win, flags, lat, ovf, store, box, dt, offset0):
-            status = NEED_ROOM
-        elif meta[PEND_A] >= 0 and _flight_pending(rows, win, pairs, lat, ovf, store, box, dt, offset0):
-            status = NEED_ROOM
-        else:
-            status = _flight_events(rows, win, pairs, lat, ovf, store, box, dt, offset0, e_pair, e_wall, max_events)
+        status = _flight_phases(rows, win, pairs, flags, lat, ovf, store, box, dt, offset0, e_pair, e_wall,
+                                max_events, fresh, flagged)
         if status != NEED_ROOM:
             break
         store = _grow_events(store)
@@ -123,6 +112,27 @@ def _flight_window(rows, win, pairs, flags, lat, ovf, store, box, dt, offset0, e
 
 
 @no_refcount
+def _flight_phases(rows, win, pairs, flags, lat, ovf, store, box, dt, offset0, e_pair, e_wall, max_events, fresh,
+                   flagged):
+    """The phases of the flight from the one ``store.meta`` names (START, ESCAPED, IMAGES,
+    EVENTS), inlined. Returns 0 when done, 1 when the event cap is reached, NEED_ROOM when
+    the event store is full: an event was dropped (_push_room). The call after the arrays
+    are enlarged starts the phase START again, or repeats the look-up that was cut (the
+    events it had queued are then queued twice, which is harmless) and goes on."""
+    meta = store.meta
+    if meta[PHASE] == START and _flight_start(rows, win, pairs, flags, ovf, store, box, dt, offset0, fresh,
+                                              flagged):
+        return NEED_ROOM
+    if meta[PHASE] == ESCAPED and _flight_escaped(rows, win, flags, lat, ovf, store, box, dt, offset0):
+        return NEED_ROOM
+    if meta[PHASE] == IMAGES and _flight_images(rows, win, flags, lat, ovf, store, box, dt, offset0):
+        return NEED_ROOM
+    if meta[PEND_A] >= 0 and _flight_pending(rows, win, pairs, lat, ovf, store, box, dt, offset0):
+        return NEED_ROOM
+    return _flight_events(rows, win, pairs, lat, ovf, store, box, dt, offset0, e_pair, e_wall, max_events)
+
+
+@njit(cache=True, inline="always")
 def _flight_start(rows, win, pairs, flags, ovf, store, box, dt, offset0, fresh, flagged):
     """Phase START: the escaped particles and the wall candidates listed (_step_flags), the
     wall events queued after the loop (the pushes inside it cost more), then the listed
@@ -189,7 +199,7 @@ def _flight_start(rows, win, pairs, flags, ovf, store, box, dt, offset0, fresh, 
     return False
 
 
-@no_refcount
+@njit(cache=True, inline="always")
 def _flight_escaped(rows, win, flags, lat, ovf, store, box, dt, offset0):
     """Phase ESCAPED: each escaped particle looked up like a particle after a collision at
     t = 0 (the first _requery enters it as overflow nodes; its wall event is already
@@ -220,7 +230,7 @@ def _flight_escaped(rows, win, flags, lat, ovf, store, box, dt, offset0):
     return False
 
 
-@no_refcount
+@njit(cache=True, inline="always")
 def _flight_images(rows, win, flags, lat, ovf, store, box, dt, offset0):
     """Phase IMAGES: the images across y of the candidates of phase ESCAPED looked up in the
     lattice (entries j > i: each pair once). Returns whether the store is full."""
@@ -242,7 +252,7 @@ def _flight_images(rows, win, flags, lat, ovf, store, box, dt, offset0):
     return False
 
 
-@no_refcount
+@njit(cache=True, inline="always")
 def _flight_pending(rows, win, pairs, lat, ovf, store, box, dt, offset0):
     """The look-ups after the last event, cut short by a full store (tref is its time).
     Returns whether the store is full again."""
@@ -260,7 +270,7 @@ def _flight_pending(rows, win, pairs, lat, ovf, store, box, dt, offset0):
     return False
 
 
-@no_refcount
+@njit(cache=True, inline="always")
 def _flight_events(rows, win, pairs, lat, ovf, store, box, dt, offset0, e_pair, e_wall, max_events):
     """Phase EVENTS: the events in time order; after each, the predictions for its
     particles (_repredict). Returns 0 when the queue is empty, 1 when the event cap is
@@ -327,7 +337,7 @@ def _flight_events(rows, win, pairs, lat, ovf, store, box, dt, offset0, e_pair, 
     return status
 
 
-@no_refcount
+@njit(cache=True, inline="always")
 def _repredict(c, t, rows, win, pairs, lat, ovf, box, dt, offset0, store):
     """The predictions for particle c after its velocity changed at time t: from its listed
     partners and the overflow nodes when the rest of its path lies in its window box

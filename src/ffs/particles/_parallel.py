@@ -22,4 +22,4 @@ flag_pass = no_refcount(_flag_pass_src, parallel=True)
 kick_pass = no_refcount(_kick_pass_src, parallel=True)
 free_pass = no_refcount(_free_pass_src, parallel=True)
 finish_pass = no_refcount(_finish_pass_src, parallel=True)
-build_window = njit(cache=True)(make_build_window(sys.modules[__name__]))   # with the passes above
+build_window = njit(inline="always")(make_build_window(sys.modules[__name__]))   # into the step loop

@@ -20,6 +20,7 @@ from numba import njit
 from . import _parallel, _serial
 from ._cells import MAX_CELLS_PER_PARTICLE, _grid_dims
 from ._flight import META_SIZE, _flight_window
+from ._jit import threaded_copy
 from ._records import (Events, Flags, Grown, Lattice, Overflow, Pairs, Rows, Window, Workspace,
                        WORKSPACE)  # noqa: F401  (WORKSPACE: the names of the work arrays)
 
@@ -72,8 +73,9 @@ def _unsort(ids, pos, vel):
     p2 = pos.copy()
     v2 = vel.copy()
     for i in range(pos.shape[0]):
-        pos[ids[i]] = p2[i]
-        vel[ids[i]] = v2[i]
+        for c in range(3):      # element by element: see _sort_in_space
+            pos[ids[i], c] = p2[i, c]
+            vel[ids[i], c] = v2[i, c]
     for i in range(pos.shape[0]):
         ids[i] = i
 
@@ -211,4 +213,4 @@ def make_step_loop(passes):
 
 
 _run_steps_serial = njit(cache=True)(make_step_loop(_serial))
-_run_steps_parallel = njit(cache=True)(make_step_loop(_parallel))
+_run_steps_parallel = njit(cache=True)(threaded_copy(make_step_loop(_parallel)))   # an index file of its own
