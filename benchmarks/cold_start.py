@@ -1,6 +1,6 @@
 """Cold start of the particle engine: the compile time of each kernel with an empty numba cache.
 
-Run:  python benchmarks/cold_start.py [--top 25] [--threads 1]
+Run:  python benchmarks/cold_start.py [--top 25] [--threads 1] [--json FILE]
 
 In a child process with a fresh NUMBA_CACHE_DIR (a temporary directory set here) it imports
 ffs.particles and runs what ``ffs run table1:13`` compiles: simulate() of run 13's set-up
@@ -22,9 +22,11 @@ import time
 CHILD = r"""
 import json, sys, time
 t0 = time.perf_counter()
+c0 = time.process_time()
 from numba.core import event
 from ffs.particles import SimulationConfig, simulate
 t_import = time.perf_counter() - t0
+c_import = time.process_time() - c0
 threads = int(sys.argv[1])
 stack, rows, llvm = [], {}, [0, 0.0]
 class Rec(event.Listener):
@@ -57,7 +59,8 @@ t1 = time.perf_counter()
 c1 = time.process_time()
 simulate(cfg, progress=False)
 t_run = time.perf_counter() - t1
-print(json.dumps(dict(import_s=t_import, run_s=t_run, run_cpu_s=time.process_time() - c1, kernels=rows)))
+print(json.dumps(dict(import_s=t_import, import_cpu_s=c_import, run_s=t_run, run_cpu_s=time.process_time() - c1,
+                      kernels=rows)))
 """
 
 
@@ -87,8 +90,9 @@ def print_table(cold, warm, top):
     print(f"cold: import {cold['import_s']:.1f} s, first run {cold['run_s']:.1f} s ({cold['run_cpu_s']:.1f} s of CPU), "
           f"of which compiling "
           f"{compile_s:.1f} s ({len(cold['kernels'])} kernels); process {cold['wall_s']:.1f} s")
-    print(f"warm: import {warm['import_s']:.2f} s, first run {warm['run_s']:.2f} s "
-          f"(compiling {sum(r[1] for r in warm['kernels'].values()):.1f} s); process {warm['wall_s']:.1f} s")
+    print(f"warm: import {warm['import_s']:.2f} s ({warm['import_cpu_s']:.2f} s of CPU), first run "
+          f"{warm['run_s']:.2f} s ({warm['run_cpu_s']:.2f} s of CPU; compiling "
+          f"{sum(r[1] for r in warm['kernels'].values()):.1f} s); process {warm['wall_s']:.1f} s")
     llvm_s = sum(r[4] for r in cold["kernels"].values())
     print(f"cold compile: {compile_s:.1f} CPU s, of which LLVM {llvm_s:.1f} s")
     print(f"{'kernel':<58} {'own s':>7} {'LLVM s':>7} {'with callees s':>15} {'compiles':>9}")

@@ -6,12 +6,13 @@ candidates (_step_flags) and queues the wall events and the listed pairs of cont
 particles; ESCAPED looks up every escaped particle in the lattice (_requery); IMAGES looks
 up the y images of contained particles that can reach the window boxes (periodic y);
 EVENTS processes the events in time order, predicting again for the particles of each
-(_repredict). The phases are inlined into one kernel, :func:`_flight_phases`, and
-:func:`_flight_window` into the step loop: each level of kernels costs LLVM another
-optimisation of everything it calls (docs/performance.md, "Cold start"). The phases
-allocate nothing (no reference counting, _jit.no_refcount): when the event store is full
-a phase returns NEED_ROOM, :func:`_flight_window` doubles the store and the flight goes
-on where ``meta`` says it stands.
+(_repredict). START and EVENTS are kernels; the small phases are inlined into
+:func:`_flight_phases` and :func:`_flight_window` into the step loop: each level of
+kernels costs LLVM another optimisation of everything it calls, and numba's front end
+takes longer for one large kernel than for its parts (docs/performance.md, "Cold start").
+The phases allocate nothing (no reference counting, _jit.no_refcount): when the event
+store is full a phase returns NEED_ROOM, :func:`_flight_window` doubles the store and the
+flight goes on where ``meta`` says it stands.
 
 Wall units. fastmath is off: the prediction relies on inf and exact comparisons.
 """
@@ -115,7 +116,7 @@ def _flight_window(rows, win, pairs, flags, lat, ovf, store, box, dt, offset0, e
 def _flight_phases(rows, win, pairs, flags, lat, ovf, store, box, dt, offset0, e_pair, e_wall, max_events, fresh,
                    flagged):
     """The phases of the flight from the one ``store.meta`` names (START, ESCAPED, IMAGES,
-    EVENTS), inlined. Returns 0 when done, 1 when the event cap is reached, NEED_ROOM when
+    EVENTS). Returns 0 when done, 1 when the event cap is reached, NEED_ROOM when
     the event store is full: an event was dropped (_push_room). The call after the arrays
     are enlarged starts the phase START again, or repeats the look-up that was cut (the
     events it had queued are then queued twice, which is harmless) and goes on."""
@@ -132,7 +133,7 @@ def _flight_phases(rows, win, pairs, flags, lat, ovf, store, box, dt, offset0, e
     return _flight_events(rows, win, pairs, lat, ovf, store, box, dt, offset0, e_pair, e_wall, max_events)
 
 
-@njit(cache=True, inline="always")
+@no_refcount
 def _flight_start(rows, win, pairs, flags, ovf, store, box, dt, offset0, fresh, flagged):
     """Phase START: the escaped particles and the wall candidates listed (_step_flags), the
     wall events queued after the loop (the pushes inside it cost more), then the listed
@@ -270,7 +271,7 @@ def _flight_pending(rows, win, pairs, lat, ovf, store, box, dt, offset0):
     return False
 
 
-@njit(cache=True, inline="always")
+@no_refcount
 def _flight_events(rows, win, pairs, lat, ovf, store, box, dt, offset0, e_pair, e_wall, max_events):
     """Phase EVENTS: the events in time order; after each, the predictions for its
     particles (_repredict). Returns 0 when the queue is empty, 1 when the event cap is
