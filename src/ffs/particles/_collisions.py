@@ -84,7 +84,7 @@ def _fold(ya, yb, ylo, yhi):
     return max(ya, ylo), yb
 
 
-@njit(cache=True, inline="always")
+@llvm_inlined
 def _contained(x, y, z, vx, vy, vz, xa, xb, ya_, yb_, za, zb, h, box):
     """Is the path (x, y, z) + (vx, vy, vz) t, 0 <= t <= h, inflated by box.infl (folded at
     the walls when box.smax == 0) inside the box [xa, xb] x [ya_, yb_] x [za, zb]?

@@ -43,6 +43,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ._jit import llvm_inlined
+
 _M0 = np.uint64(0xD2511F53)
 _M1 = np.uint64(0xCD9E8D57)
 _W0 = np.uint64(0x9E3779B9)
@@ -55,9 +57,10 @@ STREAM_VELOCITY = 1
 STREAM_POSITION = 2
 
 
-@njit(cache=True, inline="always")
+@llvm_inlined
 def _philox4x32(c0, c1, c2, c3, k0, k1):
-    """Philox4x32 with 10 rounds; all arguments uint64 holding 32-bit values."""
+    """Philox4x32 with 10 rounds; all arguments uint64 holding 32-bit values. Typed once for
+    its many call sites and inlined by LLVM (_jit.llvm_inlined)."""
     c0 = np.uint64(c0); c1 = np.uint64(c1); c2 = np.uint64(c2); c3 = np.uint64(c3)
     k0 = np.uint64(k0); k1 = np.uint64(k1)
     for r in range(10):
