@@ -8,8 +8,8 @@ up the y images of contained particles that can reach the window boxes (periodic
 EVENTS processes the events in time order, predicting again for the particles of each
 (_repredict). START and EVENTS are kernels; the small phases are inlined into
 :func:`_flight_phases` and :func:`_flight_window` into the step loop: each level of
-kernels costs LLVM another optimisation of everything it calls, and numba's front end
-takes longer for one large kernel than for its parts (docs/performance.md, "Cold start").
+kernels costs LLVM another optimisation of everything it calls (docs/performance.md,
+"Cold start").
 The phases allocate nothing (no reference counting, _jit.no_refcount): when the event
 store is full a phase returns NEED_ROOM, :func:`_flight_window` doubles the store and the
 flight goes on where ``meta`` says it stands.
