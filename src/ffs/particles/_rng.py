@@ -43,8 +43,6 @@ import math
 import numpy as np
 from numba import njit
 
-from ._jit import llvm_inlined
-
 _M0 = np.uint64(0xD2511F53)
 _M1 = np.uint64(0xCD9E8D57)
 _W0 = np.uint64(0x9E3779B9)
@@ -57,10 +55,11 @@ STREAM_VELOCITY = 1
 STREAM_POSITION = 2
 
 
-@llvm_inlined
+@njit(cache=True, inline="always")
 def _philox4x32(c0, c1, c2, c3, k0, k1):
-    """Philox4x32 with 10 rounds; all arguments uint64 holding 32-bit values. Typed once for
-    its many call sites and inlined by LLVM (_jit.llvm_inlined)."""
+    """Philox4x32 with 10 rounds; all arguments uint64 holding 32-bit values. Inlined into
+    numba's IR: compiled once and inlined by LLVM (_jit.llvm_inlined), the bare kick loop
+    took 1-2 % longer."""
     c0 = np.uint64(c0); c1 = np.uint64(c1); c2 = np.uint64(c2); c3 = np.uint64(c3)
     k0 = np.uint64(k0); k1 = np.uint64(k1)
     for r in range(10):
