@@ -9,12 +9,15 @@ cast int32 indices read from the work arrays to int64 where the callee also gets
 ``np.round`` does to a scalar, without compiling numba's general ``round_ndigits``), and
 arrays are copied in loops (``a[:] = b`` compiles a shape check with its error message).
 
-numba's front end (type inference), not LLVM, takes most of a cold compile, and an
-``inline="always"`` helper is inlined into numba's IR and typed again at every call site.
-A helper that is large or called from many places is therefore compiled once, as a
-kernel of its own that LLVM inlines wherever it is called (:func:`llvm_inlined`); the
-small ones stay ``inline="always"``. A kernel that must stay out of line (the ziggurat's
-slow path) says ``forceinline=False``: numba's callees inherit the option otherwise.
+numba itself (type inference and the lowering to LLVM IR, in Python), more than LLVM,
+takes most of a cold compile, and an ``inline="always"`` helper is inlined into numba's
+IR, typed and lowered again at every call site. A helper that is large or called from
+many places is therefore compiled once, as a kernel of its own that LLVM inlines wherever
+it is called (:func:`llvm_inlined`); the small ones stay ``inline="always"``, and so do
+the kick and Philox, whose bare loop took 1-3 % longer that way. Each level of kernels
+costs LLVM another optimisation of all it calls: a helper with one caller is inlined. A
+kernel that must stay out of line (the ziggurat's slow path) says ``forceinline=False``:
+numba's callees inherit the option otherwise.
 """
 import types
 

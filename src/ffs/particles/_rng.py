@@ -214,7 +214,7 @@ def _u53(w):
     return np.float64(np.int64(w >> _B11)) * _U53
 
 
-@njit(cache=True, forceinline=False)      # out of line, also from the kick (_jit.llvm_inlined)
+@njit(cache=True, forceinline=False)      # out of line, whoever calls it (_jit.py)
 def _zig_rejected(seed, index, step, stream, k, w):
     """Normal k after its primary word ``w`` failed the fast test: the rest of the ziggurat.
 
