@@ -17,6 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ._jit import llvm_inlined
 from ._records import Events
 
 
@@ -67,15 +68,22 @@ STORED, QUEUED, FULL = 0, 1, 2
 
 @njit(cache=True)
 def _grow_f(a):
+    """``a`` (1-d) copied into the first half of an array twice as long (loops: see _grow_i2)."""
     b = np.empty(2 * a.shape[0], dtype=a.dtype)
-    b[:a.shape[0]] = a
+    for k in range(a.shape[0]):
+        b[k] = a[k]
     return b
 
 
 @njit(cache=True)
 def _grow_i2(a):
+    """``a`` (2-d) copied into the first rows of an array with twice as many; loops, not
+    ``b[:m] = a``, whose shape check numba compiles with its error message (seconds of a
+    cold start)."""
     b = np.empty((2 * a.shape[0], a.shape[1]), dtype=a.dtype)
-    b[:a.shape[0]] = a
+    for k in range(a.shape[0]):
+        for c in range(a.shape[1]):
+            b[k, c] = a[k, c]
     return b
 
 
@@ -136,12 +144,13 @@ def _push_fixed(store, t, a, b, s, mx, mz, ca, cb, key):
     meta[QUEUED] += 1
 
 
-@njit(cache=True, inline="always")
+@llvm_inlined
 def _push_room(store, t, a, b, s, mx, mz, ca, cb, key):
     """:func:`_push_fixed` if the store (an _records.Events) has room; else the event is
     dropped and meta[FULL] set. The caller then enlarges the arrays and predicts again for
     the same particle: an event queued twice is harmless (once the first copy is processed
-    the second is stale, its counters no longer match)."""
+    the second is stale, its counters no longer match). Typed once (every integer argument
+    int64; a wall event has b = -1) and inlined by LLVM (_jit.llvm_inlined)."""
     meta = store.meta
     if meta[STORED] >= store.ev.shape[0] or meta[QUEUED] >= store.ht.shape[0]:
         meta[FULL] = 1
@@ -150,9 +159,16 @@ def _push_room(store, t, a, b, s, mx, mz, ca, cb, key):
 
 
 @njit(cache=True, inline="always")
+def _push_wall(store, t, a, ca, key):
+    """The wall event of particle a at time t (b = -1) through :func:`_push_room`."""
+    _push_room(store, t, np.int64(a), np.int64(-1), np.int64(0), np.int64(0), np.int64(0), ca, np.int64(0), key)
+
+
+@llvm_inlined
 def _rel(a, b, s, mx, mz, t, rows, box, offset0):
     """Relative position and velocity at time t of the image s of a and b shifted by (mx, mz)
-    (rows: an _records.Rows, box: an _records.Box, offset0: the Lees-Edwards offset at t = 0)."""
+    (rows: an _records.Rows, box: an _records.Box, offset0: the Lees-Edwards offset at t = 0).
+    Typed once, the integers int64 (_jit.llvm_inlined)."""
     pos = rows.pos
     vel = rows.vel
     ha = t - rows.tref[a]

@@ -1,14 +1,18 @@
 """The flight of one step within a collision window (_window.py): ballistic paths with
 exact, time-ordered pair and wall collisions.
 
-A step runs in phases, each a kernel: START lists the escaped particles and the wall
+A step runs in phases: START lists the escaped particles and the wall
 candidates (_step_flags) and queues the wall events and the listed pairs of contained
 particles; ESCAPED looks up every escaped particle in the lattice (_requery); IMAGES looks
 up the y images of contained particles that can reach the window boxes (periodic y);
 EVENTS processes the events in time order, predicting again for the particles of each
-(_repredict). The kernels allocate nothing (no reference counting, _jit.no_refcount):
-when the event store is full a phase returns NEED_ROOM, :func:`_flight_window` doubles
-the store and the flight goes on where ``meta`` says it stands.
+(_repredict). START and EVENTS are kernels; the small phases are inlined into
+:func:`_flight_phases` and :func:`_flight_window` into the step loop: each level of
+kernels costs LLVM another optimisation of everything it calls (docs/performance.md,
+"Cold start").
+The phases allocate nothing (no reference counting, _jit.no_refcount): when the event
+store is full a phase returns NEED_ROOM, :func:`_flight_window` doubles the store and the
+flight goes on where ``meta`` says it stands.
 
 Wall units. fastmath is off: the prediction relies on inf and exact comparisons.
 """
@@ -16,8 +20,9 @@ import numpy as np
 from numba import njit, prange
 
 from ._collisions import _contained, _in_window, _query, _requery, _requery_inside, _wall_time
-from ._events import FULL, QUEUED, STORED, _collide, _grow_events, _heap_pop, _key, _pair_time_t, _push_room, _rel
-from ._jit import no_refcount
+from ._events import (FULL, QUEUED, STORED, _collide, _grow_events, _heap_pop, _key, _pair_time_t, _push_room,
+                      _push_wall, _rel)
+from ._jit import llvm_inlined, no_refcount
 
 # where the flight stands, in ``meta`` of the event store after its counters (_events):
 # its phase, the next item of the phase, the number of escaped particles and of those with
@@ -29,7 +34,7 @@ NEED_ROOM = 3           # a status of the phases: the event store is full
 START, ESCAPED, IMAGES, EVENTS = range(4)
 
 
-@njit(cache=True, inline="always")
+@llvm_inlined
 def _step_flags(i, pos, vel, wbox, nw, outside, dt, box, fresh):
     """(may i meet a wall in this step, is i contained): the wall test is conservative by a
     band 1e-9 ly wide around the walls; in a fresh window the step box lies in the window
@@ -60,13 +65,13 @@ def _flag_pass_src(pos, vel, win, flags, dt, box, fresh):
     wbox = win.wbox; nw = win.nw; outside = win.outside
     wflag = flags.wflag; escaped = flags.escaped
     for i in prange(pos.shape[0]):
-        wc, inside = _step_flags(i, pos, vel, wbox, nw, outside, dt, box, fresh)
+        wc, inside = _step_flags(np.int64(i), pos, vel, wbox, nw, outside, dt, box, fresh)
         wflag[i] = wc
         escaped[i] = not inside
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _flight_window(rows, win, pairs, flags, lat, ovf, store, box, dt, offset0, e_pair, e_wall, max_events, fresh,
                    flagged):
     """Ballistic flight of all particles over dt with exact, time-ordered collisions, within
@@ -111,10 +116,10 @@ def _flight_window(rows, win, pairs, flags, lat, ovf, store, box, dt, offset0, e
 def _flight_phases(rows, win, pairs, flags, lat, ovf, store, box, dt, offset0, e_pair, e_wall, max_events, fresh,
                    flagged):
     """The phases of the flight from the one ``store.meta`` names (START, ESCAPED, IMAGES,
-    EVENTS). Returns 0 when done, 1 when the event cap is reached, NEED_ROOM when the
-    event store is full: an event was dropped (_push_room). The call after the arrays are
-    enlarged starts the phase START again, or repeats the look-up that was cut (the events
-    it had queued are then queued twice, which is harmless) and goes on."""
+    EVENTS). Returns 0 when done, 1 when the event cap is reached, NEED_ROOM when
+    the event store is full: an event was dropped (_push_room). The call after the arrays
+    are enlarged starts the phase START again, or repeats the look-up that was cut (the
+    events it had queued are then queued twice, which is harmless) and goes on."""
     meta = store.meta
     if meta[PHASE] == START and _flight_start(rows, win, pairs, flags, ovf, store, box, dt, offset0, fresh,
                                               flagged):
@@ -168,7 +173,7 @@ def _flight_start(rows, win, pairs, flags, ovf, store, box, dt, offset0, fresh, 
         i = wcand[q]
         tw = _wall_time(pos[i, 1], vel[i, 1], box.ylo, box.yhi)
         if tw <= dt:
-            _push_room(store, tw, i, -1, 0, 0, 0, cnt[i], 0, _key(ids, i, -1))
+            _push_wall(store, tw, i, cnt[i], _key(ids, i, -1))
     plist = pairs.pairs
     nw = win.nw
     for q in range(pairs.npairs):
@@ -178,9 +183,11 @@ def _flight_start(rows, win, pairs, flags, ovf, store, box, dt, offset0, fresh, 
             continue
         mx = plist[q, 2] - nw[a, 0] + nw[b, 0]
         mz = plist[q, 3] - nw[a, 1] + nw[b, 1]
-        t = _pair_time_t(_rel(a, b, 0, mx, mz, 0.0, rows, box, offset0), box.d2)
+        t = _pair_time_t(_rel(np.int64(a), np.int64(b), np.int64(0), np.int64(mx), np.int64(mz), 0.0, rows, box,
+                              offset0), box.d2)
         if t <= dt:
-            _push_room(store, t, a, b, 0, mx, mz, cnt[a], cnt[b], _key(ids, a, b))
+            _push_room(store, t, np.int64(a), np.int64(b), np.int64(0), np.int64(mx), np.int64(mz), cnt[a], cnt[b],
+                       _key(ids, a, b))
     meta = store.meta
     if meta[FULL]:
         meta[STORED] = 0
@@ -193,7 +200,7 @@ def _flight_start(rows, win, pairs, flags, ovf, store, box, dt, offset0, fresh, 
     return False
 
 
-@no_refcount
+@njit(cache=True, inline="always")
 def _flight_escaped(rows, win, flags, lat, ovf, store, box, dt, offset0):
     """Phase ESCAPED: each escaped particle looked up like a particle after a collision at
     t = 0 (the first _requery enters it as overflow nodes; its wall event is already
@@ -224,7 +231,7 @@ def _flight_escaped(rows, win, flags, lat, ovf, store, box, dt, offset0):
     return False
 
 
-@no_refcount
+@njit(cache=True, inline="always")
 def _flight_images(rows, win, flags, lat, ovf, store, box, dt, offset0):
     """Phase IMAGES: the images across y of the candidates of phase ESCAPED looked up in the
     lattice (entries j > i: each pair once). Returns whether the store is full."""
@@ -246,7 +253,7 @@ def _flight_images(rows, win, flags, lat, ovf, store, box, dt, offset0):
     return False
 
 
-@no_refcount
+@njit(cache=True, inline="always")
 def _flight_pending(rows, win, pairs, lat, ovf, store, box, dt, offset0):
     """The look-ups after the last event, cut short by a full store (tref is its time).
     Returns whether the store is full again."""
@@ -331,7 +338,7 @@ def _flight_events(rows, win, pairs, lat, ovf, store, box, dt, offset0, e_pair, 
     return status
 
 
-@no_refcount
+@njit(cache=True, inline="always")
 def _repredict(c, t, rows, win, pairs, lat, ovf, box, dt, offset0, store):
     """The predictions for particle c after its velocity changed at time t: from its listed
     partners and the overflow nodes when the rest of its path lies in its window box

@@ -20,6 +20,7 @@ Wall units; index 0 = x, 1 = y, 2 = z.
 """
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from ._flowkernel import _eval_flow
@@ -49,7 +50,11 @@ def _chol3_psd(dxx, dyy, dzz, dxy, dxz, dyz):
 @njit(cache=True, inline="always")
 def _kick_one(i, rid, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step):
     """Apply the step's kick to row i in place; random numbers keyed on (seed, rid, step),
-    rid being the particle's index in the State (rows may be reordered in space)."""
+    rid being the particle's index in the State (rows may be reordered in space).
+
+    Inlined into numba's IR of its four callers (the passes of _passes and the bare loop):
+    compiled once and inlined by LLVM instead (_jit.llvm_inlined), the bare loop took 2-3 %
+    longer (LLVM then also inlines the ziggurat's slow path into the kick)."""
     u, dxx, dyy, dzz, dxy, dxz, dyz = _eval_flow(knots, coef, lut, inv, pos[i, 1])
     l00, l10, l11, l20, l21, l22 = _chol3_psd(dxx, dyy, dzz, dxy, dxz, dyz)
     z0, z1, z2 = _gauss3(seed, rid, step, STREAM_KICK)
@@ -73,7 +78,8 @@ def _kick_steps_src(pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, ste
     n = pos.shape[0]
     for s in range(nsteps):
         for i in prange(n):
-            _kick_one(i, i, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step0 + s)
+            _kick_one(np.int64(i), np.int64(i), pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed,
+                      np.int64(step0 + s))
 
 
 # compiled as the engine's kick passes are (_serial, _parallel), so that the benchmark

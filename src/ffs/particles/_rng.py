@@ -57,7 +57,9 @@ STREAM_POSITION = 2
 
 @njit(cache=True, inline="always")
 def _philox4x32(c0, c1, c2, c3, k0, k1):
-    """Philox4x32 with 10 rounds; all arguments uint64 holding 32-bit values."""
+    """Philox4x32 with 10 rounds; all arguments uint64 holding 32-bit values. Inlined into
+    numba's IR: compiled once and inlined by LLVM (_jit.llvm_inlined), the bare kick loop
+    took 1-2 % longer."""
     c0 = np.uint64(c0); c1 = np.uint64(c1); c2 = np.uint64(c2); c3 = np.uint64(c3)
     k0 = np.uint64(k0); k1 = np.uint64(k1)
     for r in range(10):
@@ -212,7 +214,7 @@ def _u53(w):
     return np.float64(np.int64(w >> _B11)) * _U53
 
 
-@njit(cache=True)
+@njit(cache=True, forceinline=False)      # out of line, whoever calls it (_jit.py)
 def _zig_rejected(seed, index, step, stream, k, w):
     """Normal k after its primary word ``w`` failed the fast test: the rest of the ziggurat.
 
@@ -260,7 +262,7 @@ def _zig_candidate(w):
     return (-x if (w >> _B8) & _ONE else x), rabs >= _ZIG_KI[idx]
 
 
-@njit(cache=True)
+@njit(cache=True, forceinline=False)
 def _zig_redo(seed, index, step, stream, p0, p1, p2, p3, z0, z1, z2, z3, n):
     """Replace those of the first ``n`` normals z_k whose primary word p_k failed the fast
     test by the rest of the ziggurat (:func:`_zig_rejected`); out of the hot path. One call

@@ -1,10 +1,9 @@
 """The time-step loop: kick (eq. 2.9 over dt), then free flight with collisions.
 
 The loop is made by :func:`make_step_loop` from a module of passes: _serial (every pass
-serial, the loop cached) or _parallel (the per-particle passes and the window build over
-``prange``; not cached, see STYLE.md). The passes write only their own particles and
-their random numbers depend only on (seed, particle, step), so both variants give
-bit-identical results.
+serial) or _parallel (the per-particle passes and the window build over ``prange``); both
+loops are cached. The passes write only their own particles and their random numbers
+depend only on (seed, particle, step), so both variants give bit-identical results.
 
 Rows are reordered in space every ``sort_every`` steps (0: never; the engine uses
 SORT_EVERY when N >= SORT_MIN) (better use of the caches for large N); the random
@@ -21,6 +20,7 @@ from numba import njit
 from . import _parallel, _serial
 from ._cells import MAX_CELLS_PER_PARTICLE, _grid_dims
 from ._flight import META_SIZE, _flight_window
+from ._jit import threaded_copy
 from ._records import (Events, Flags, Grown, Lattice, Overflow, Pairs, Rows, Window, Workspace,
                        WORKSPACE)  # noqa: F401  (WORKSPACE: the names of the work arrays)
 
@@ -54,12 +54,17 @@ def _sort_in_space(ids, pos, vel, cstart, nx, ny, nz, lx, ly, lz):
     for i in range(n):
         order[cstart[key[i]]] = i
         cstart[key[i]] += 1
-    p2 = pos[order]
-    v2 = vel[order]
-    i2 = ids[order]
-    pos[:] = p2
-    vel[:] = v2
-    ids[:] = i2
+    # loops, not pos[:] = pos[order]: numba's array assignment compiles a shape check with
+    # its error message, 5 s of a cold start (docs/performance.md, "Cold start")
+    p2 = pos.copy()
+    v2 = vel.copy()
+    i2 = ids.copy()
+    for i in range(n):
+        o = order[i]
+        for c in range(3):
+            pos[i, c] = p2[o, c]
+            vel[i, c] = v2[o, c]
+        ids[i] = i2[o]
 
 
 @njit(cache=True)
@@ -68,8 +73,9 @@ def _unsort(ids, pos, vel):
     p2 = pos.copy()
     v2 = vel.copy()
     for i in range(pos.shape[0]):
-        pos[ids[i]] = p2[i]
-        vel[ids[i]] = v2[i]
+        for c in range(3):      # element by element: see _sort_in_space
+            pos[ids[i], c] = p2[i, c]
+            vel[ids[i], c] = v2[i, c]
     for i in range(pos.shape[0]):
         ids[i] = i
 
@@ -116,10 +122,11 @@ def new_workspace(n, collisions, lx, ly, lz, sort_every, threaded=False):
     return ws
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _records_of(pos, vel, ws):
     """The Rows (pos, vel and the rows of ``ws``), Window, Flags, Lattice, Overflow and
-    Events of the Workspace ``ws``."""
+    Events of the Workspace ``ws`` (inlined: as a kernel of its own, LLVM took a second
+    over the 40 fields of the Workspace)."""
     return (Rows(ws.ids, pos, vel, ws.tref, ws.cnt), Window(ws.wbox, ws.nw, ws.outside),
             Flags(ws.escaped, ws.wflag, ws.esc, ws.wcand), Lattice(ws.cstart, ws.ent, ws.ek, ws.grid),
             Overflow(ws.head, ws.nodes, ws.orng, ws.touched, ws.touched_count, ws.ovf_flag, ws.ovf_list,
@@ -206,4 +213,4 @@ def make_step_loop(passes):
 
 
 _run_steps_serial = njit(cache=True)(make_step_loop(_serial))
-_run_steps_parallel = njit(make_step_loop(_parallel))
+_run_steps_parallel = njit(cache=True)(threaded_copy(make_step_loop(_parallel)))   # an index file of its own

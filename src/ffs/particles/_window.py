@@ -30,12 +30,13 @@ _flight.py.
 Wall units. fastmath is off: the prediction relies on inf and exact comparisons.
 """
 import numpy as np
-from numba import get_num_threads, njit, prange
+from numba import njit, prange
+from numba.np.ufunc.parallel import _iget_num_threads
 
 from ._cells import _grid_dims
 from ._collisions import WALLS, _fold
 from ._events import _floor_div, _wrapk
-from ._jit import no_refcount
+from ._jit import llvm_inlined, no_refcount
 from ._records import Pairs
 
 SKIN = 0.05      # velocity skin of the window boxes, a fraction of max |v| per axis
@@ -74,9 +75,12 @@ def make_build_window(passes):
             passes.scan_pairs(n, rows.ids, lat.ent, lat.ek, boxes, by_entry, lat.cstart, store, counts, nx, ny, nz,
                               box.lx, box.lz)
             cap = store.shape[0] // nchunk
-            if counts.max() < cap:
+            most = 0        # counts.max() compiles numpy's reduction (a second of a cold start)
+            for j in range(nchunk):
+                most = max(most, counts[j])
+            if most < cap:
                 break
-            store = np.empty((2 * nchunk * (counts.max() + 1), 4), dtype=store.dtype)
+            store = np.empty((2 * nchunk * (most + 1), 4), dtype=store.dtype)
         npairs = _pack_pairs(store, counts, cap)
         adj = pairs.adj
         if adj.shape[0] < 2 * npairs:
@@ -253,7 +257,7 @@ def _adjacency(pairs, npairs, adj_start, adj, n):
     adj_start[n] = 2 * npairs
 
 
-@njit(cache=True, inline="always")
+@llvm_inlined
 def _scan_entry(q, need, mz, kx, ip, pbox, ids, ent, ek, boxes, by_entry, pairs, r, lx, lz):
     """Entry q against p's window box ``pbox`` = (xa, xb, ya, yb, za, zb) (p's cell kx in x;
     q's widths must hold ``need``; z image mz; q's box is row q of ``boxes`` if
@@ -325,18 +329,20 @@ def _scan_pairs_src(n, ids, ent, ek, boxes, by_entry, cstart, pairs, counts, nx,
                         for q in range(q0, cstart[col + kiz + ozhi + 1]):
                             kq = ek[q, 2]
                             below = kq == kiz - 1 and kq >= 0       # q's cell is kiz - 1
-                            found += _scan_entry(q, needy | (4 if below else 0), 1 if kq < 0 else 0, kx, ip,
-                                                 pbox, ids, ent, ek, boxes, by_entry, pairs,
-                                                 base + min(found, last), lx, lz)
+                            found += _scan_entry(np.int64(q), np.int64(needy | (4 if below else 0)),
+                                                 np.int64(1 if kq < 0 else 0), np.int64(kx), np.int64(ip), pbox,
+                                                 ids, ent, ek, boxes, by_entry, pairs,
+                                                 np.int64(base + min(found, last)), lx, lz)
                         continue
                     for oz in range(ozlo, ozhi + 1):    # the column wraps in z: cell by cell
                         kz = kiz + oz
                         q0 = p + 1 if (ox == 0 and oy == 0 and oz == 0) else cstart[col + _wrapk(kz, nz)]
                         for q in range(q0, cstart[col + _wrapk(kz, nz) + 1]):
                             dz = kz - ek[q, 2]
-                            found += _scan_entry(q, needy | (4 if oz < 0 else 0), (dz > 0) - (dz < 0), kx, ip,
-                                                 pbox, ids, ent, ek, boxes, by_entry, pairs,
-                                                 base + min(found, last), lx, lz)
+                            found += _scan_entry(np.int64(q), np.int64(needy | (4 if oz < 0 else 0)),
+                                                 np.int64((dz > 0) - (dz < 0)), np.int64(kx), np.int64(ip), pbox,
+                                                 ids, ent, ek, boxes, by_entry, pairs,
+                                                 np.int64(base + min(found, last)), lx, lz)
         counts[j] = found
 
 
@@ -345,7 +351,10 @@ def _one_chunk():
 
 
 def _chunk_per_thread():
-    return 4 * get_num_threads()
+    # the thread count as numba's parfors read it: cached, where numba.get_num_threads()
+    # in a kernel is a ctypes pointer, which keeps the kernel and its callers out of the
+    # cache (_parallel starts numba's threads at import, which declares the symbol)
+    return 4 * _iget_num_threads()
 
 
 @njit(cache=True)
