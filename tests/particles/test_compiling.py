@@ -53,3 +53,22 @@ def test_threaded_kernels_are_cached_under_names_of_their_own():
         assert not isinstance(threaded._cache, NullCache), threaded
         names |= {serial._cache._cache_file._index_name, threaded._cache._cache_file._index_name}
     assert len(names) == 2 * len(pairs)
+
+
+def test_importing_the_engine_leaves_the_thread_count_to_the_environment():
+    """A Dask worker sets NUMBA_NUM_THREADS after its imports (the nanny's ``env``); numba
+    refuses, at its next compile, a count that changed once its threads run, so importing
+    the engine must not start them, and a threaded run then uses the environment's count."""
+    import subprocess
+    import sys
+    code = ("import os, numba, ffs.particles.engine\n"
+            "from numba.np.ufunc import parallel\n"
+            "assert not parallel._is_initialized, 'threads started at import'\n"
+            "os.environ['NUMBA_NUM_THREADS'] = '1'\n"
+            "numba.config.reload_config()\n"
+            "ffs.particles.engine._threaded(2)\n"
+            "print(numba.config.NUMBA_NUM_THREADS, numba.get_num_threads())\n")
+    env = {k: v for k, v in __import__("os").environ.items() if k != "NUMBA_NUM_THREADS"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["1", "1"]

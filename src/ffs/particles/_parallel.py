@@ -6,14 +6,16 @@ scan per thread, and the containment flags computed by each thread for the rows 
 """
 import sys
 
-from numba import get_num_threads, njit
+from numba import njit
 
 from ._flight import _flag_pass_src
 from ._jit import no_refcount
 from ._passes import _finish_pass_src, _free_pass_src, _kick_pass_src
 from ._window import _box_pass_src, _chunk_per_thread, _copy_entry_boxes_src, _scan_pairs_src, make_build_window
 
-get_num_threads()     # starts numba's threads: a cached kernel of this binding may be loaded first
+# numba's threads start when the engine sets their count (engine._threaded), before a kernel
+# of this binding runs. Not at import: a Dask worker sets NUMBA_NUM_THREADS after its imports,
+# and numba refuses, at its next compile, a count that changed once its threads ran.
 box_pass = no_refcount(_box_pass_src, parallel=True)
 scan_pairs = no_refcount(_scan_pairs_src, parallel=True)
 scan_chunks = njit(cache=True)(_chunk_per_thread)

@@ -76,6 +76,7 @@ def _threaded(threads):
     """Whether a call with ``threads`` runs the parallel binding; if so, numba's thread count
     is set for it (at most what numba was started with)."""
     if threads > 1:
+        numba.config.reload_config()   # the environment's NUMBA_NUM_THREADS, before the threads start
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     return threads > 1
 
