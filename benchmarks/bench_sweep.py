@@ -2,7 +2,7 @@
 projected wall time of all of Table 1 with 20 members per case.
 
 Run:  python benchmarks/bench_sweep.py [--cases table1:1 table1:6 table1:13] [--ensembles 4]
-      [--warmup-tau 1] [--sample-tau 1] [--workers 1 2] [--overhead-tasks 8]
+      [--warmup-tau 4] [--sample-tau 4] [--workers 1 2] [--overhead-tasks 8]
 
 For each worker count, a LocalCluster of that many single-threaded workers is started (its
 start and the first task of each worker, which loads the numba cache, are timed apart), then
@@ -120,8 +120,8 @@ def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--cases", nargs="+", default=["table1:1", "table1:6", "table1:13"])
     p.add_argument("--ensembles", type=int, default=4)
-    p.add_argument("--warmup-tau", type=float, default=1.0)
-    p.add_argument("--sample-tau", type=float, default=1.0)
+    p.add_argument("--warmup-tau", type=float, default=4.0)
+    p.add_argument("--sample-tau", type=float, default=4.0)
     p.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     p.add_argument("--overhead-tasks", type=int, default=8)
     args = p.parse_args()
