@@ -1,12 +1,13 @@
 """kill -9 of ``ffs run --ensembles 3`` at random moments, then a rerun: the same files as a run
-never interrupted, and no temporary file left.
+never interrupted, and no temporary file left. The members run in the process that is killed
+(``--workers 0``); killed Dask workers and a killed Dask client are in test_distributed.py.
 
 The reference is an uninterrupted run in its own folder. The interrupted folder gets a run
 killed (SIGKILL) at a random moment, several times over, each kill landing on a run that
 resumes the one before; then a run to the end. The final folder must hold the same file
 names, payloads equal to the reference's (profiles, histograms, final state, summaries;
 timing fields and dates left out) and no ``.tmp`` file. Each member is about a second of
-engine work and loading; the whole test about 40 s.
+engine work and loading; the whole test about 25 s.
 """
 import json
 import os
@@ -49,7 +50,7 @@ KILLS = 2
 def ffs_run(cfg, out):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
     return subprocess.Popen([sys.executable, "-c", "import sys; from ffs.cli import main; sys.exit(main())",
-                             "run", str(cfg), "--ensembles", "3", "--out", str(out)],
+                             "run", str(cfg), "--ensembles", "3", "--workers", "0", "--out", str(out)],
                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 

@@ -324,8 +324,9 @@ def _pairs_brute_force(wbox, outside, lx, lz):
 
 
 @pytest.mark.parametrize("ybc, n, box, k", [("walls", 900, (40.0, 20.0, 30.0), 3),
-                                            ("periodic", 1500, (40.0, 30.0, 30.0), 1),
-                                            ("walls", 1500, (300.0, 60.0, 200.0), 6),
+                                            pytest.param("periodic", 1500, (40.0, 30.0, 30.0), 1, marks=pytest.mark.slow),
+                                            pytest.param("walls", 1500, (300.0, 60.0, 200.0), 6, marks=pytest.mark.slow),
+                                            ("periodic", 600, (30.0, 30.0, 25.0), 1),
                                             ("walls", 600, (30.0, 20.0, 25.0), 4)])  # 2 cells in z
 def test_pair_list_matches_brute_force_in_any_chunks(ybc, n, box, k):
     """The half-shell scan of _build_window (branch-free per entry, in chunks) lists exactly
@@ -415,7 +416,8 @@ def test_flight_goes_on_when_the_event_store_fills(ybc):
             np.testing.assert_array_equal(a, b)
 
 
-@pytest.mark.parametrize("ybc, boost", [("walls", 1.0), ("periodic", 1.0), ("walls", 3.0), ("periodic", 3.0)])
+@pytest.mark.parametrize("ybc, boost", [("walls", 1.0), ("periodic", 1.0), ("walls", 3.0),
+                                        pytest.param("periodic", 3.0, marks=pytest.mark.slow)])
 def test_flight_cut_at_any_event_gives_the_same_step(ybc, boost):
     """One step of the flight in a very dense box, with event stores of r rows for about 450
     lengths r up to the number the step stores: each cut (in every phase of
