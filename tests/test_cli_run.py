@@ -158,7 +158,7 @@ def test_run_output_is_reportable_with_json_and_set(tmp_path, capsys):
     assert main(["report", str(tmp_path / "cut.nc"), "--out", str(tmp_path / "rep2")]) == 3
     assert "truncated" in capsys.readouterr().err
     ens = tmp_path / "e2"
-    assert main(["run", "table1:13", "--out", str(ens), "--ensembles", "2"] + sets) == 0
+    assert main(["run", "table1:13", "--out", str(ens), "--ensembles", "2", "--workers", "0"] + sets) == 0
     assert any(p.endswith("_ensemble.nc") for p in os.listdir(ens))
     assert main(["report", str(ens), "--out", str(tmp_path / "rep3")]) == 0
     assert "| table1:13 | 30 | 2.682 | 1018.5 | 20 | 30 | 1.0 | 2 |" in (tmp_path / "rep3" / "report.md").read_text()
