@@ -14,50 +14,18 @@ import os
 import random
 import signal
 import subprocess
-import sys
 import time
 
-import numpy as np
 import xarray as xr
 
-from ffs.particles import SimulationResult
+from killed_runs import assert_same_result, ffs, small_run, without_timing
 
-CONFIG = """
-[box]
-lx = 20.0
-ly = 12.0
-lz = 20.0
-[particles]
-n = 300
-diameter = 1.0
-[fluid]
-tau_v = 2.0
-shear_rate = 0.1
-D = { xx = 0.2, yy = 0.1, zz = 0.1 }
-[run]
-dt = 0.05
-warmup = 5.0
-sample = 10.0
-seed = 11
-[output]
-bins = 6
-"""
-#: Summary entries that measure time, not the physics (they differ between any two runs).
-TIMING = ("wall_seconds", "step_seconds", "particle_steps_per_second")
+CONFIG = small_run(10.0)
 KILLS = 2
 
 
 def ffs_run(cfg, out):
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
-    return subprocess.Popen([sys.executable, "-c", "import sys; from ffs.cli import main; sys.exit(main())",
-                             "run", str(cfg), "--ensembles", "3", "--workers", "0", "--out", str(out)],
-                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-
-
-def without_timing(d):
-    if isinstance(d, dict):
-        return {k: without_timing(v) for k, v in d.items() if not any(t in k for t in TIMING)}
-    return d
+    return ffs("run", cfg, "--ensembles", "3", "--workers", "0", "--out", out)
 
 
 def assert_same_payload(a, b):
@@ -67,11 +35,7 @@ def assert_same_payload(a, b):
                     xr.open_dataset(b, engine="h5netcdf", group=group) as y:
                 assert x.load().drop_attrs().equals(y.load().drop_attrs()), (a, group)
     elif a.endswith(".nc"):
-        x, y = SimulationResult.from_netcdf(a), SimulationResult.from_netcdf(b)
-        assert x.config == y.config and without_timing(x.summary()) == without_timing(y.summary())
-        assert x.profiles.equals(y.profiles) and x.histograms.equals(y.histograms)
-        np.testing.assert_array_equal(x.final_state.pos, y.final_state.pos)
-        np.testing.assert_array_equal(x.final_state.vel, y.final_state.vel)
+        assert_same_result(a, b)
     else:
         assert without_timing(json.load(open(a))) == without_timing(json.load(open(b))), a
 

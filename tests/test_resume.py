@@ -11,65 +11,20 @@ it, and ``--force --resume`` is a usage error.
 """
 import os
 import signal
-import subprocess
-import sys
 import time
 
-import numpy as np
 import pytest
 
 from ffs.cli import main
 from ffs.particles import SimulationResult, checkpoint
 from ffs.runs import run_config
+from killed_runs import assert_same_result, ffs, small_run
 
-CONFIG = """
-[box]
-lx = 20.0
-ly = 12.0
-lz = 20.0
-[particles]
-n = 300
-diameter = 1.0
-[fluid]
-tau_v = 2.0
-shear_rate = 0.1
-D = { xx = 0.2, yy = 0.1, zz = 0.1 }
-[run]
-dt = 0.05
-warmup = 5.0
-sample = 40.0
-seed = 11
-checkpoint_every = 20
-[output]
-bins = 6
-"""
-#: Summary entries that measure time, not the physics.
-TIMING = ("wall_seconds", "step_seconds", "particle_steps_per_second")
+CONFIG = small_run(40.0, "checkpoint_every = 20")
 
 
 def ffs_run(cfg, out, *extra):
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
-    return subprocess.Popen([sys.executable, "-c", "import sys; from ffs.cli import main; sys.exit(main())",
-                             "run", str(cfg), "--out", str(out), "--no-progress", *extra],
-                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-
-
-def without_timing(d):
-    if isinstance(d, dict):
-        return {k: without_timing(v) for k, v in d.items() if k not in TIMING}
-    return d
-
-
-def assert_same_payload(a, b):
-    x, y = SimulationResult.from_netcdf(a), SimulationResult.from_netcdf(b)
-    assert x.config == y.config and without_timing(x.summary()) == without_timing(y.summary())
-    for ds_x, ds_y in ((x.profiles, y.profiles), (x.histograms, y.histograms)):
-        assert sorted(ds_x.variables) == sorted(ds_y.variables)
-        for name in ds_x.variables:
-            u, v = ds_x[name].values, ds_y[name].values
-            assert np.array_equal(u, v, equal_nan=u.dtype.kind == "f"), name
-    for name in ("pos", "vel", "step", "le_offset"):
-        assert np.array_equal(getattr(x.final_state, name), getattr(y.final_state, name)), name
+    return ffs("run", cfg, "--out", out, "--no-progress", *extra)
 
 
 def test_kill_9_between_checkpoints_then_resume(tmp_path):
@@ -88,7 +43,7 @@ def test_kill_9_between_checkpoints_then_resume(tmp_path):
     proc = ffs_run(cfg, out, "--resume")
     assert proc.wait(timeout=300) == 0, proc.stderr.read().decode()
     assert SimulationResult.from_netcdf(str(result)).metadata["checkpoint_resumes"] == 1
-    assert_same_payload(str(ref / "resume_member0.nc"), str(result))
+    assert_same_result(str(ref / "resume_member0.nc"), str(result))
     names = sorted(os.listdir(out))
     assert names == [".ffs.lock", "resume_member0.nc", "resume_member0.summary.json"], names   # no .tmp, no checkpoint
 
