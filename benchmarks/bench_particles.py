@@ -6,7 +6,8 @@ Run:  python benchmarks/bench_particles.py [--steps 2000] [--full] [--threads 1 
 
 --report prints, in one run: the cold-compile seconds (benchmarks/cold_start.py, from a fresh
 numba cache directory it makes itself), the ns per particle-step at N = 1e3, 1e5, 1e6 and 8e6
-(run 13's phi, the box grown in x and z, one thread) with the ratio to 1e3, the bytes per
+(run 13's phi, the box grown in x and z, one thread; the same steps of the relaxation from the
+initial state at every N, with the bare kick loop beside them) with the ratio to 1e3, the bytes per
 particle that a Stepper allocates, and the rate at 8e6 on two threads with its projected wall
 time for 8 tau_v (the case table1:13:x1000).
 
@@ -110,7 +111,8 @@ def main():
     ap.add_argument("--report", action="store_true",
                     help="cold compile, cost against N up to 8e6, memory and the 8e6 rate on 2 threads")
     ap.add_argument("--report-steps", type=int, default=20,
-                    help="timed steps per N of --report (at least 4e6 / N)")
+                    help="timed steps of --report, the same at every N (repeated to about 4e6 "
+                         "particle-steps; the median is shown)")
     ap.add_argument("--report-warmup", type=int, default=30, help="steps before the timings of --report")
     a = ap.parse_args()
     if a.report:

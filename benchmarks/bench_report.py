@@ -3,24 +3,27 @@ import dataclasses
 import gc
 import math
 import platform
+import statistics
 import time
+from functools import partial
 
 import numba
 from cold_start import cold_start
-from ffs.particles.engine import Stepper
+from ffs.particles.engine import Stepper, kick_steps
 
 REPORT_N = (1000, 100_000, 1_000_000, 8_000_000)
+THREADED_N = 1_000_000     # N from which --report times two threads too
 TAU_RUN = 8.0       # the length of the projected run, in tau_v (warm-up and sampling of section 4)
 
 
-def timed(stepper, state, steps, repeat):
-    """Best wall time of ``steps`` steps from ``state`` over ``repeat`` tries."""
-    best = math.inf
+def timed(fn, repeat):
+    """Median wall time of ``fn()`` over ``repeat`` tries."""
+    times = []
     for _ in range(repeat):
         t = time.perf_counter()
-        stepper.advance(state, steps)
-        best = min(best, time.perf_counter() - t)
-    return best
+        fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
 
 
 def report(a, setup):
@@ -32,30 +35,38 @@ def report(a, setup):
           f"{compile_s:.1f} s of a first run of {cold['run_s']:.1f} s; warm: import {warm['import_s']:.2f} s "
           f"+ first run {warm['run_s']:.2f} s (benchmarks/cold_start.py lists the kernels)")
     ns = {}
-    big = None
+    steps = a.report_steps
     for n in REPORT_N:
         p, tables, s0, _ = setup("run13", 1, n=n)
         stepper = Stepper(p, tables)
         s1, _ = stepper.advance(s0, a.report_warmup)
-        steps = max(a.report_steps, int(4e6 / n))
-        t = timed(stepper, s1, steps, 1 if n >= 1_000_000 else 3)
+        # the same stretch of the relaxation at every N (its cost falls as the suspension
+        # relaxes), repeated from s1 until about 4e6 particle-steps are timed
+        repeat = max(1, math.ceil(4e6 / (n * steps)))
+        t = timed(partial(stepper.advance, s1, steps), repeat)
         kept = stepper.work_nbytes      # after the timed steps: with the arrays grown in them
+        del stepper
+        pos, vel = s1.pos.copy(), s1.vel.copy()
+        kick_steps(pos, vel, p, tables, 1)
+        t_kick = timed(partial(kick_steps, pos, vel, p, tables, steps), repeat)
         ns[n] = t / (n * steps) * 1e9
         print(f"N={n:>9}: {ns[n]:6.1f} ns per particle-step (ratio to 1e3: {ns[n] / ns[REPORT_N[0]]:.2f}; "
-              f"{steps} steps after {a.report_warmup}); work arrays {kept / n:.0f} B per particle "
-              f"(+ 48 for the State)")
-        if n == REPORT_N[-1]:
-            big = (p, tables, s1)
-        del stepper, s0, s1
+              f"steps {a.report_warmup + 1}-{a.report_warmup + steps}, median of {repeat}; bare kicks "
+              f"{t_kick / (n * steps) * 1e9:.1f}); work arrays {kept / n:.0f} B per particle (+ 48 for the State)")
+        if n >= THREADED_N:
+            # two threads on the same steps (the threaded binding compiles in the first call)
+            stepper2 = Stepper(dataclasses.replace(p, threads=2), tables)
+            stepper2.advance(s1, 1)
+            t2 = timed(partial(stepper2.advance, s1, steps), repeat)
+            rate = n * steps / t2
+            print(f"N={n:>9} on 2 threads: {rate:.3e} particle-steps/s ({rate / 2:.3e} per core, "
+                  f"{t2 / (n * steps) * 1e9:.1f} ns per particle-step; per-core efficiency {t / (2 * t2):.2f}); "
+                  f"work arrays {stepper2.work_nbytes / n:.0f} B per particle")
+            if n == REPORT_N[-1]:
+                steps_run = int(round(TAU_RUN * p.tau_v / p.dt))
+                print(f"  {TAU_RUN:g} tau_v = {steps_run} steps of N = {n} on 2 threads projected at "
+                      f"{steps_run * n / rate / 3600:.2f} h at this rate (from the initial state's relaxation)")
+            del stepper2
+        del s0, s1, pos, vel
         gc.collect()
-    p, tables, s1 = big
-    p2 = dataclasses.replace(p, threads=2)
-    stepper = Stepper(p2, tables)
-    s2, _ = stepper.advance(s1, 2)          # compiles the threaded binding
-    t = timed(stepper, s2, a.report_steps, 1)
-    rate = s1.n * a.report_steps / t
-    steps_run = int(round(TAU_RUN * p.tau_v / p.dt))
-    print(f"N={s1.n} on 2 threads: {rate:.3e} particle-steps/s ({rate / 2:.3e} per core, "
-          f"{1e9 / rate:.1f} ns per particle-step, work arrays {stepper.work_nbytes / s1.n:.0f} B per particle); {TAU_RUN:g} tau_v = {steps_run} steps projected at "
-          f"{steps_run * s1.n / rate / 3600:.2f} h")
     return ns

@@ -266,6 +266,28 @@ def test_results_do_not_depend_on_thread_count():
     np.testing.assert_array_equal(ca, cb)
 
 
+@pytest.mark.parametrize("threaded", [False, True])
+def test_work_arrays_take_at_most_300_bytes_per_particle(threaded):
+    """The work arrays of 20000 particles (rows sorted in space), counted by what numpy
+    allocates (tracemalloc), against the count of Stepper.work_nbytes and the bound of
+    docs/performance.md ("Memory"); with threads, klo and khi share the memory of ebox."""
+    import tracemalloc
+    from ffs.particles._stepper import SORT_EVERY, SORT_MIN, new_workspace, workspace_nbytes
+    n = SORT_MIN
+    new_workspace(1000, True, 2000.0, 105.4, 800.0, SORT_EVERY, threaded)   # loads the kernels it calls
+    tracemalloc.start()
+    try:
+        ws = new_workspace(n, True, 2000.0, 105.4, 800.0, SORT_EVERY, threaded)
+        allocated = tracemalloc.get_traced_memory()[0]
+    finally:
+        tracemalloc.stop()
+    assert workspace_nbytes(ws) <= allocated <= workspace_nbytes(ws) + 20_000    # + the Python objects
+    assert allocated / n <= 300
+    if threaded:
+        assert np.shares_memory(ws.klo, ws.ebox) and np.shares_memory(ws.khi, ws.ebox)
+        assert not np.shares_memory(ws.klo, ws.khi)
+
+
 def _run_raw(p, tab, s0, nsteps, sort_every, window_steps, event_rows=None):
     """The step loop called directly, with a chosen row sorting and collision window, and
     optionally an event store (ev, evt, ht, hi) of ``event_rows`` rows to begin with.

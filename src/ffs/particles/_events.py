@@ -211,9 +211,10 @@ def _wrapk(k, n):
     return k
 
 
-@njit(cache=True, inline="always")
+@llvm_inlined
 def _floor_div(x, inv_c):
-    """Cell index floor(x / c), computed as floor(x * (1/c)) (the same map everywhere)."""
+    """Cell index floor(x / c), computed as floor(x * (1/c)) (the same map everywhere).
+    Compiled once for its 24 call sites (_jit.llvm_inlined); the arguments are floats."""
     return int(math.floor(x * inv_c))
 
 

@@ -1,5 +1,5 @@
 """The per-particle passes of the step loop, as sources: the kick (eq. 2.9 over dt), the
-kick and flight without pair collisions, and the end-of-step move.
+flight without pair collisions, and the end-of-step move.
 
 Each is a loop over ``prange`` in which every iteration writes only its own particle, and
 whose random numbers depend only on (seed, particle, step): compiled serially (_serial)
@@ -23,13 +23,13 @@ def _kick_pass_src(ids, pos, vel, kick, step):
         _kick_one(np.int64(i), ids[i], pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step)
 
 
-def _free_pass_src(ids, pos, vel, kick, step, dt, box, e_wall, offset_end, wall_hits):
-    """Kick and flight of particles that do not collide with each other (walls only)."""
-    knots = kick.knots; coef = kick.coef; lut = kick.lut; inv = kick.inv
-    c_decay = kick.c_decay; c_noise = kick.c_noise; seed = kick.seed
+def _free_pass_src(pos, vel, dt, box, e_wall, offset_end, wall_hits):
+    """Flight over the step of particles that do not collide with each other (walls only),
+    after the kick pass. A pass of its own rather than the kick's loop: every pass that
+    inlines the kick costs seconds of a cold compile, and the step loop compiles this one
+    even when particles collide (docs/performance.md, "Cold start")."""
     ylo = box.ylo; yhi = box.yhi; ybc = box.ybc
     for i in prange(pos.shape[0]):
-        _kick_one(np.int64(i), ids[i], pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step)
         wall_hits[i] += _fly_alone(i, pos, vel, dt, ylo, yhi, ybc, e_wall)
         pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0] = _finish_xyz(pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], box,
                                                                  offset_end)

@@ -192,9 +192,11 @@ The fields of :class:`Rows`, :class:`Window`, :class:`Pairs`, :class:`Flags`,
 :class:`Events` (``ev_meta``), and:
 
 wall_hits : (N,) int64
-    Wall collisions of each particle without collisions between particles.
+    Wall collisions of each particle without collisions between particles (one row
+    otherwise).
 klo, khi : (N, 3) int32
-    Lower and upper cells of each window box.
+    Lower and upper cells of each window box (with threads, views of the memory of
+    ``ebox``: they are read before ``ebox`` is written).
 ebox : (N, 6) float64
     The window boxes in entry order (for the parallel scan).
 window : (2,) int64

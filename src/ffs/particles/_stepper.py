@@ -81,9 +81,12 @@ def _unsort(ids, pos, vel):
 
 
 def new_workspace(n, collisions, lx, ly, lz, sort_every, threaded=False):
-    """The work arrays of the step loop for n particles, an _records.Workspace: about 275 B
-    per particle with collisions on one thread, 325 with threads (``ebox`` and ``wflag``
-    have one row otherwise). The event store starts at n / 8 events, the pair list at n / 4
+    """The work arrays of the step loop for n particles, an _records.Workspace: about 267 B
+    per particle with collisions on one thread, 292 with threads (``ebox`` and ``wflag``
+    have one row otherwise; with threads ``klo`` and ``khi``, which only the box pass and
+    the lattice fill use, are views of the memory of ``ebox``, which is written after
+    them). ``wall_hits`` has n rows only without collisions between particles, the only
+    case that uses it. The event store starts at n / 8 events, the pair list at n / 4
     pairs and its adjacency at n / 2 rows; the step loop doubles them when full and returns
     them (a cut flight goes on where it stood: the same bits). The overflow nodes (and the
     cells they touch) are 2 n: a particle that finds them full joins the linear overflow
@@ -106,11 +109,17 @@ def new_workspace(n, collisions, lx, ly, lz, sort_every, threaded=False):
     if sort_every > 0 and n > 1:
         side = (lx * ly * lz / n) ** (1.0 / 3.0)
         nx, ny, nz = _grid_dims(lx, ly, lz, side, side, side, n, 1, 1)
+    ebox = np.zeros((mt, 6))
+    if threaded and m > 1:
+        cells = ebox.reshape(-1).view(i4)       # 12 int32 per row: klo, khi, then unused
+        klo, khi = cells[:3 * m].reshape(m, 3), cells[3 * m:6 * m].reshape(m, 3)
+    else:
+        klo, khi = np.zeros((m, 3), i4), np.zeros((m, 3), i4)
     ws = Workspace(
-        ids=np.arange(n), wall_hits=np.zeros(n, i8), tref=np.zeros(m), cnt=np.zeros(m, i8),
-        klo=np.zeros((m, 3), i4), khi=np.zeros((m, 3), i4), cstart=np.zeros(ncell, i4), ent=np.zeros(m, i4),
+        ids=np.arange(n), wall_hits=np.zeros(n if m == 1 else 1, i8), tref=np.zeros(m), cnt=np.zeros(m, i8),
+        klo=klo, khi=khi, cstart=np.zeros(ncell, i4), ent=np.zeros(m, i4),
         ek=np.zeros((m, 4), i4), ovf_flag=np.zeros(m, np.bool_), ovf_list=np.zeros(m, i4), ovf_meta=np.zeros(3, i8),
-        wbox=np.zeros((m, 6)), ebox=np.zeros((mt, 6)), nw=np.zeros((m, 2), i4), outside=np.zeros(m, np.bool_),
+        wbox=np.zeros((m, 6)), ebox=ebox, nw=np.zeros((m, 2), i4), outside=np.zeros(m, np.bool_),
         escaped=np.zeros(m, np.bool_), wflag=np.zeros(mt, np.bool_), esc=np.zeros(m, i4), wcand=np.zeros(m, i4),
         adj_start=np.zeros(m + 1, i4), grid=np.zeros(9), window=np.zeros(2, i8), head=-np.ones(ncell, i4),
         nodes=np.zeros((2 * m + 64, 4), i4), orng=np.zeros((m, 6), i4), touched=np.zeros(2 * m + 64, i4),
@@ -120,6 +129,12 @@ def new_workspace(n, collisions, lx, ly, lz, sort_every, threaded=False):
         hi=np.zeros(nev, i4))
     ws.orng[:, 1] = -1      # overflow cell ranges: none (upper < lower)
     return ws
+
+
+def workspace_nbytes(ws):
+    """Bytes of memory behind the arrays of the Workspace ``ws`` (views counted once)."""
+    owners = {id(a.base if a.base is not None else a): a.base if a.base is not None else a for a in ws}
+    return sum(a.nbytes for a in owners.values())
 
 
 @njit(cache=True, inline="always")
@@ -197,11 +212,12 @@ def make_step_loop(passes):
                 kicked = s + 1 < nsteps and not (sorting and (step + 1) % sort_every == 0)
                 passes.finish_pass(ids, pos, vel, ws.tref, win, dt, box, offset_end, kicked, kick, step + 1)
             else:
-                passes.free_pass(ids, pos, vel, kick, step, dt, box, run.e_wall, offset_end, wall_hits)
+                passes.kick_pass(ids, pos, vel, kick, step)
+                passes.free_pass(pos, vel, dt, box, run.e_wall, offset_end, wall_hits)
             offset = offset_end - np.floor(offset_end / box.lx) * box.lx
             if offset >= box.lx:
                 offset = 0.0
-        for i in range(n):
+        for i in range(wall_hits.shape[0]):
             counts[1] += wall_hits[i]
         window[0] = pairs.npairs
         window[1] = window_left

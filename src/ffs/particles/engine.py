@@ -55,7 +55,7 @@ from ._kicks import _chol3_psd, _kick_steps_parallel, _kick_steps_serial, scheme
 from ._records import LEES_EDWARDS, Kick, Stepping, make_box
 from ._rng import STREAM_VELOCITY, _gauss_block
 from ._stepper import (GROWN, SORT_EVERY, SORT_MIN, WINDOW_STEPS, _run_steps_parallel, _run_steps_serial,
-                       new_workspace)
+                       new_workspace, workspace_nbytes)
 from ._tuning import WindowTuner
 from .errors import EngineError, ParameterError
 from .flow import Flow, as_flow
@@ -132,7 +132,7 @@ class Stepper:
     """:func:`advance` for many calls with the same parameters, keeping what can be kept.
 
     It validates the parameters and tables once, keeps the work arrays of the collision
-    engine (about 275 B per particle, 325 with threads: :attr:`work_nbytes`) between calls, so that fresh
+    engine (about 267 B per particle, 292 with threads: :attr:`work_nbytes`) between calls, so that fresh
     memory is not paged in on every call (2 ms for 8000 particles, 2-3 time steps of run
     13), and times the steps to choose the length of the collision window
     (``_tuning.WindowTuner``). The results are those of :func:`advance`, bit for bit:
@@ -195,7 +195,7 @@ class Stepper:
     def work_nbytes(self):
         """Bytes of the work arrays this Stepper holds (0 before its first call); the State
         a call returns (pos and vel, 48 B per particle) comes on top."""
-        return 0 if self._ws is None else sum(a.nbytes for a in self._ws[2])
+        return 0 if self._ws is None else workspace_nbytes(self._ws[2])
 
     def _workspace(self, n):
         p = self._params
