@@ -211,10 +211,9 @@ def _wrapk(k, n):
     return k
 
 
-@llvm_inlined
+@njit(cache=True, inline="always")
 def _floor_div(x, inv_c):
-    """Cell index floor(x / c), computed as floor(x * (1/c)) (the same map everywhere).
-    Compiled once for its 24 call sites (_jit.llvm_inlined); the arguments are floats."""
+    """Cell index floor(x / c), computed as floor(x * (1/c)) (the same map everywhere)."""
     return int(math.floor(x * inv_c))
 
 

@@ -11,8 +11,6 @@ Wall units.
 import numpy as np
 from numba import njit
 
-from ._jit import llvm_inlined
-
 
 def make_lut(knots):
     """Look-up table for the interval search: (lut, inv_width).
@@ -49,10 +47,9 @@ def _eval_component(coef, i, c, s):
     return ((coef[i, c, 3] * s + coef[i, c, 2]) * s + coef[i, c, 1]) * s + coef[i, c, 0]
 
 
-@llvm_inlined
+@njit(cache=True, inline="always")
 def _eval_flow(knots, coef, lut, inv, y):
-    """(U, D_xx, D_yy, D_zz, D_xy, D_xz, D_yz) at the wall-normal position y (Horner).
-    Compiled once (_jit.llvm_inlined) for the kick's callers and the table look-ups."""
+    """(U, D_xx, D_yy, D_zz, D_xy, D_xz, D_yz) at the wall-normal position y (Horner)."""
     i = _find_interval_lut(knots, lut, inv, y)
     s = y - knots[i]
     return (_eval_component(coef, i, 0, s), _eval_component(coef, i, 1, s),

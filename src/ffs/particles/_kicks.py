@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit, prange
 
 from ._flowkernel import _eval_flow
-from ._jit import llvm_inlined, no_refcount
+from ._jit import no_refcount
 from ._rng import STREAM_KICK, _gauss3
 
 
@@ -47,13 +47,15 @@ def _chol3_psd(dxx, dyy, dzz, dxy, dxz, dyz):
     return l00, l10, l11, l20, l21, l22
 
 
-@llvm_inlined
+@njit(cache=True, inline="always")
 def _kick_one(i, rid, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step):
     """Apply the step's kick to row i in place; random numbers keyed on (seed, rid, step),
     rid being the particle's index in the State (rows may be reordered in space).
 
-    Compiled once for its three callers (the kick and end-of-step passes and the bare
-    loop) and inlined by LLVM (_jit.llvm_inlined)."""
+    Inlined into numba's IR of its three callers (the kick and end-of-step passes and the
+    bare loop): compiled once and inlined by LLVM instead (_jit.llvm_inlined), it saves 3 s
+    of a cold compile, but the bare loop took 2-3 % longer in one measurement and the
+    steady state of run 13 4-5 % in another (docs/performance.md, "Cold start")."""
     u, dxx, dyy, dzz, dxy, dxz, dyz = _eval_flow(knots, coef, lut, inv, pos[i, 1])
     l00, l10, l11, l20, l21, l22 = _chol3_psd(dxx, dyy, dzz, dxy, dxz, dyz)
     z0, z1, z2 = _gauss3(seed, rid, step, STREAM_KICK)
