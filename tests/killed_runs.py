@@ -1,5 +1,6 @@
-"""What the kill -9 tests share: ``ffs`` started as a subprocess, and result files compared
-on their payload (every array and the summary, timing fields aside)."""
+"""What the checkpoint and kill -9 tests share: ``ffs`` started as a subprocess, and results
+compared on their payload (every array and the summary, timing fields aside). On pytest's
+``pythonpath`` (pyproject.toml), so that tests in every folder can import it."""
 import os
 import subprocess
 import sys
@@ -27,7 +28,11 @@ def without_timing(d):
 
 def assert_same_result(a, b):
     """Two result files with the same configuration, summary, profiles, histograms and final state."""
-    x, y = SimulationResult.from_netcdf(a), SimulationResult.from_netcdf(b)
+    assert_same_run(SimulationResult.from_netcdf(a), SimulationResult.from_netcdf(b))
+
+
+def assert_same_run(x, y):
+    """Two SimulationResults with the same configuration, summary, profiles, histograms and final state."""
     assert x.config == y.config and without_timing(x.summary()) == without_timing(y.summary())
     for ds_x, ds_y in ((x.profiles, y.profiles), (x.histograms, y.histograms)):
         assert sorted(ds_x.variables) == sorted(ds_y.variables)
@@ -38,7 +43,7 @@ def assert_same_result(a, b):
         assert np.array_equal(getattr(x.final_state, name), getattr(y.final_state, name)), name
 
 
-def small_run(sample, extra=""):
+def small_run(sample, extra="", seed=11):
     """The TOML text of a run of 300 spheres in uniform shear between walls, about a second of
     steps per 10 time units of ``sample``; ``extra``: more lines of its [run] table."""
     return f"""
@@ -57,7 +62,7 @@ D = {{ xx = 0.2, yy = 0.1, zz = 0.1 }}
 dt = 0.05
 warmup = 5.0
 sample = {sample}
-seed = 11
+seed = {seed}
 {extra}
 [output]
 bins = 6

@@ -48,31 +48,10 @@ def test_kill_9_between_checkpoints_then_resume(tmp_path):
     assert names == [".ffs.lock", "resume_member0.nc", "resume_member0.summary.json"], names   # no .tmp, no checkpoint
 
 
-SMALL = """
-[box]
-lx = 15.0
-ly = 12.0
-lz = 15.0
-[particles]
-n = 80
-diameter = 1.0
-[fluid]
-tau_v = 2.0
-shear_rate = 0.2
-D = { xx = 0.3, yy = 0.1, zz = 0.1 }
-[run]
-dt = 0.2
-warmup = 2.0
-sample = 4.0
-seed = SEED
-checkpoint_every = 10
-"""
-
-
 def test_resume_refuses_a_checkpoint_of_another_configuration_and_a_rerun_discards_it(tmp_path, monkeypatch, capsys):
     for seed in (1, 2):
         (tmp_path / f"s{seed}").mkdir()
-        (tmp_path / f"s{seed}" / "small.toml").write_text(SMALL.replace("SEED", str(seed)))
+        (tmp_path / f"s{seed}" / "small.toml").write_text(small_run(4.0, "checkpoint_every = 10", seed=seed))
     first, second = str(tmp_path / "s1" / "small.toml"), str(tmp_path / "s2" / "small.toml")
 
     real = checkpoint.CheckpointWriter.write

@@ -10,11 +10,9 @@ import pytest
 from ffs import particles
 from ffs.particles import checkpoint, runner
 from ffs.particles.config import ConfigError, SimulationConfig
+from killed_runs import assert_same_run
 
 sim = importlib.import_module("ffs.particles.simulate")
-
-#: Summary entries that measure time, not the physics.
-TIMING = ("wall_seconds", "step_seconds", "particle_steps_per_second")
 
 
 def _walls(**kw):
@@ -42,23 +40,6 @@ def _stopped_after(monkeypatch, k):
             raise Stop
     monkeypatch.setattr(checkpoint.CheckpointWriter, "write", write)
     return written
-
-
-def _without_timing(d):
-    if isinstance(d, dict):
-        return {k: _without_timing(v) for k, v in d.items() if k not in TIMING}
-    return d
-
-
-def assert_same_run(a, b):
-    for ds_a, ds_b in ((a.profiles, b.profiles), (a.histograms, b.histograms)):
-        assert sorted(ds_a.variables) == sorted(ds_b.variables)
-        for name in ds_a.variables:
-            x, y = ds_a[name].values, ds_b[name].values
-            assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), name
-    for name in ("pos", "vel", "step", "le_offset"):
-        assert np.array_equal(getattr(a.final_state, name), getattr(b.final_state, name)), name
-    assert _without_timing(a.summary()) == _without_timing(b.summary())
 
 
 @pytest.mark.parametrize("k", [1, 13, 20])   # in the warm-up, at its end, in sampling

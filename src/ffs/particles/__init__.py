@@ -25,8 +25,8 @@ from .runner import ensemble_configs, run_ensemble, run_members
 from .simulate import simulate
 from .state import State
 
-__all__ = ["CheckpointError", "ConfigError", "EngineError", "SimulationConfig", "Flow", "SimulationResult", "EnsembleResult",
-           "simulate", "run_ensemble", "run_members", "ensemble_configs", "default_config_path", "State"]
+__all__ = ["CheckpointError", "ConfigError", "EngineError", "SimulationConfig", "Flow", "SimulationResult",
+           "EnsembleResult", "simulate", "run_ensemble", "run_members", "ensemble_configs", "default_config_path", "State"]
 
 
 def default_config_path():

@@ -34,7 +34,7 @@ from numba import njit, prange
 from numba.np.ufunc.parallel import _iget_num_threads
 
 from ._cells import _grid_dims
-from ._collisions import WALLS, _fold
+from ._collisions import _fold
 from ._events import _floor_div, _wrapk
 from ._jit import llvm_inlined, no_refcount
 from ._records import Pairs
@@ -353,7 +353,8 @@ def _one_chunk():
 def _chunk_per_thread():
     # the thread count as numba's parfors read it: cached, where numba.get_num_threads()
     # in a kernel is a ctypes pointer, which keeps the kernel and its callers out of the
-    # cache (_parallel starts numba's threads at import, which declares the symbol)
+    # cache (engine._threaded starts numba's threads before a threaded kernel runs, which
+    # declares the symbol)
     return 4 * _iget_num_threads()
 
 

@@ -97,13 +97,9 @@ def _read_meta(path):
     return meta
 
 
-def identity_problem(path, cfg, start="placed"):
-    """Why the checkpoint at ``path`` cannot continue a run of ``cfg`` from ``start``
-    (:func:`origin`), or None when it can."""
-    try:
-        meta = _read_meta(path)
-    except CheckpointError as err:
-        return str(err)
+def _mismatch(path, meta, cfg, start):
+    """Why a checkpoint with metadata ``meta`` cannot continue a run of ``cfg`` from ``start``,
+    or None."""
     want = _identity(cfg, start)
     for key, what in (("ffs_version", "another ffs version"), ("config_sha256", "another configuration"),
                       ("origin", "another initial state")):
@@ -113,14 +109,23 @@ def identity_problem(path, cfg, start="placed"):
     return None
 
 
+def identity_problem(path, cfg, start="placed"):
+    """Why the checkpoint at ``path`` cannot continue a run of ``cfg`` from ``start``
+    (:func:`origin`), or None when it can."""
+    try:
+        return _mismatch(path, _read_meta(path), cfg, start)
+    except CheckpointError as err:
+        return str(err)
+
+
 def load(path, cfg, start="placed"):
     """The :class:`Checkpoint` at ``path`` for a run of ``cfg`` from ``start``; CheckpointError
     when it is of another configuration, version or start, or is not whole."""
     path = os.fspath(path)
-    problem = identity_problem(path, cfg, start)
+    meta = _read_meta(path)
+    problem = _mismatch(path, meta, cfg, start)
     if problem is not None:
         raise CheckpointError(problem)
-    meta = _read_meta(path)
     try:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files if k != "meta_json"}

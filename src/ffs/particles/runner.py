@@ -474,7 +474,8 @@ def run_tasks(tasks, workers=0, progress=None, force=False, keep_going=False, on
         elif todo:
             from .cluster import run_on_dask
 
-            run_on_dask(todo, functools.partial(run_on_worker, resume=resume), finish, workers=workers, scheduler=scheduler, client=client, echo=echo)
+            run_on_dask(todo, functools.partial(run_on_worker, resume=resume), finish, workers=workers,
+                        scheduler=scheduler, client=client, echo=echo)
     finally:
         bar.close()
     if failures:

@@ -28,6 +28,7 @@ import os
 import platform
 import time
 import warnings
+
 import numpy as np
 
 from . import checkpoint as checkpoint_io
@@ -38,7 +39,7 @@ from .config import SimulationConfig
 from .errors import config_error
 from .results import SimulationResult
 from . import _cf
-from .sampling import MOMENT_KEYS, BinnedMoments, CoreHistograms, TimeSeries
+from .sampling import MOMENT_KEYS, BinnedMoments, CoreHistograms, TimeSeries, _restore
 from .state import State
 
 __all__ = ["simulate", "EquilibrationWarning", "equilibration_test", "EQUILIBRATION_K"]
@@ -138,11 +139,8 @@ class _Sampler:
         """Set every sum to those of :meth:`arrays`."""
         for name, part in (("prof", self.prof), ("core", self.core), ("hist", self.hist), ("series", self.series)):
             part.restore(arrays, name + ".")
-        for name, dst in (("counts", self.counts), ("edges", self.edges)):
-            src = np.asarray(arrays[name])
-            if src.shape != dst.shape or src.dtype != dst.dtype:
-                raise ValueError(f"{name} has shape {src.shape} and dtype {src.dtype}, expected {dst.shape}")
-            dst[...] = src
+        _restore(self.counts, arrays, "counts")
+        _restore(self.edges, arrays, "edges")
 
 
 class _Run:
