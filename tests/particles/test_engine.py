@@ -309,9 +309,10 @@ def _run_raw(p, tab, s0, nsteps, sort_every, window_steps, event_rows=None):
 def _kick(p, tab):
     """The Kick record of parameters p and tables tab."""
     from ffs.particles._flowkernel import make_lut
-    from ffs.particles._kicks import scheme_constants
+    from ffs.particles._kicks import kick_words, scheme_constants
     knots, coef = tab
-    return Kick(knots, coef, *make_lut(knots), *scheme_constants(p.scheme, p.dt, p.tau_v), p.seed)
+    return Kick(knots, coef, *make_lut(knots), *scheme_constants(p.scheme, p.dt, p.tau_v), p.seed,
+                kick_words(p.threads))
 
 
 def _box(p):

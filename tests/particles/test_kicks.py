@@ -8,7 +8,7 @@ from scipy.interpolate import CubicSpline
 import naive
 from ffs import theory
 from ffs.particles._flowkernel import _eval_flow_many, make_lut
-from ffs.particles._kicks import _chol3_psd, _kick_steps_serial, scheme_constants
+from ffs.particles._kicks import _chol3_psd, _kick_steps_serial, kick_words, scheme_constants
 from ffs.particles.flow import as_flow
 
 
@@ -117,7 +117,7 @@ def _kernel_and_twin(knots, coef, scheme, n, seed):
     c_decay, c_noise = scheme_constants(scheme, 0.7, 3.0)
     want = naive.kick(pos, vel, knots, coef, c_decay, c_noise, 11, 5)
     got = vel.copy()
-    _kick_steps_serial(pos, got, knots, coef, *make_lut(knots), c_decay, c_noise, 11, 5, 1)
+    _kick_steps_serial(pos, got, knots, coef, *make_lut(knots), c_decay, c_noise, 11, 5, 1, np.arange(n), kick_words(1))
     return got, want, pos, vel, c_decay
 
 

@@ -25,7 +25,7 @@ from numba import njit, prange
 
 from ._flowkernel import _eval_flow
 from ._jit import no_refcount
-from ._rng import STREAM_KICK, _gauss3
+from ._rng import STREAM_KICK, _word_pair, _zig_candidate, _zig_redo
 
 
 @njit(cache=True, inline="always")
@@ -47,21 +47,54 @@ def _chol3_psd(dxx, dyy, dzz, dxy, dxz, dyz):
     return l00, l10, l11, l20, l21, l22
 
 
-@njit(cache=True, inline="always")
-def _kick_one(i, rid, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step):
-    """Apply the step's kick to row i in place; random numbers keyed on (seed, rid, step),
-    rid being the particle's index in the State (rows may be reordered in space).
+KICK_ROWS = 64
+"""Rows kicked together (:func:`_kick_rows`): their Philox words first, in a loop that LLVM
+vectorises across rows, then the rest row by row."""
 
-    Inlined into numba's IR of its three callers (the kick and end-of-step passes and the
-    bare loop): compiled once and inlined by LLVM instead (_jit.llvm_inlined), it saves 3 s
-    of a cold compile, but the bare loop took 2-3 % longer in one measurement and the
-    steady state of run 13 4-5 % in another (docs/performance.md, "Cold start")."""
+
+@njit(cache=True, inline="always")
+def _kick_row(i, rid, p0, p1, p2, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step):
+    """Apply the step's kick to row i in place, given the primary words p0, p1, p2 of its
+    three normals (_rng._gauss3 for the key (seed, rid, step, STREAM_KICK)); rid is the
+    particle's index in the State (rows may be reordered in space)."""
+    z0, r0 = _zig_candidate(p0)
+    z1, r1 = _zig_candidate(p1)
+    z2, r2 = _zig_candidate(p2)
+    if r0 | r1 | r2:
+        z0, z1, z2, _ = _zig_redo(seed, rid, step, np.int64(STREAM_KICK), p0, p1, p2, p0, z0, z1, z2, 0.0,
+                                  np.int64(3))
     u, dxx, dyy, dzz, dxy, dxz, dyz = _eval_flow(knots, coef, lut, inv, pos[i, 1])
     l00, l10, l11, l20, l21, l22 = _chol3_psd(dxx, dyy, dzz, dxy, dxz, dyz)
-    z0, z1, z2 = _gauss3(seed, rid, step, STREAM_KICK)
     vel[i, 0] = u + c_decay * (vel[i, 0] - u) + c_noise * (l00 * z0)
     vel[i, 1] = c_decay * vel[i, 1] + c_noise * (l10 * z0 + l11 * z1)
     vel[i, 2] = c_decay * vel[i, 2] + c_noise * (l20 * z0 + l21 * z1 + l22 * z2)
+
+
+@njit(cache=True, _nrt=False, forceinline=False)
+def _kick_rows(lo, hi, ids, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step, words):
+    """The kick of step ``step`` of rows lo..hi-1 in place, KICK_ROWS rows at a time, with
+    ``words`` ((3, KICK_ROWS) uint64) as scratch for their Philox words; the normals of row
+    i are _rng._gauss3(seed, ids[i], step, STREAM_KICK), bit for bit.
+
+    One kernel, called per block of rows by the kick and end-of-step passes and the bare
+    loop and never inlined: its code is compiled once (docs/performance.md, "Cold start").
+    Computing the words of 64 rows first makes the kick about a quarter cheaper than
+    drawing each row's normals in turn (docs/performance.md, "Random numbers")."""
+    for c0 in range(lo, hi, KICK_ROWS):
+        m = min(KICK_ROWS, hi - c0)
+        for j in range(m):
+            rid = ids[c0 + j]
+            a, b = _word_pair(seed, rid, step, STREAM_KICK, 0)
+            c, _ = _word_pair(seed, rid, step, STREAM_KICK, 1)
+            words[0, j] = a; words[1, j] = b; words[2, j] = c
+        for j in range(m):
+            _kick_row(c0 + j, ids[c0 + j], words[0, j], words[1, j], words[2, j], pos, vel, knots, coef, lut,
+                      inv, c_decay, c_noise, seed, step)
+
+
+def kick_words(threads):
+    """Scratch of :func:`_kick_rows` for a pass over ``threads`` blocks of rows (one each)."""
+    return np.empty((threads, 3, KICK_ROWS), dtype=np.uint64)
 
 
 def scheme_constants(scheme, dt, tau_v):
@@ -74,13 +107,16 @@ def scheme_constants(scheme, dt, tau_v):
     raise ValueError(f"scheme must be 'exact' or 'euler', got {scheme!r}")
 
 
-def _kick_steps_src(pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step0, nsteps):
-    """Bare loop of kicks only (positions frozen): the benchmark's reference throughput."""
+def _kick_steps_src(pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step0, nsteps, ids, words):
+    """Bare loop of kicks only (positions frozen), of the rows ``ids`` = 0..N-1 over the
+    blocks of ``words`` (kick_words), as the kick pass does: the benchmark's reference
+    throughput."""
     n = pos.shape[0]
+    nb = words.shape[0]
     for s in range(nsteps):
-        for i in prange(n):
-            _kick_one(np.int64(i), np.int64(i), pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed,
-                      np.int64(step0 + s))
+        for b in prange(nb):
+            _kick_rows(np.int64(b * n // nb), np.int64((b + 1) * n // nb), ids, pos, vel, knots, coef, lut, inv, c_decay, c_noise,
+                       seed, np.int64(step0 + s), words[b])
 
 
 # compiled as the engine's kick passes are (_serial, _parallel), so that the benchmark

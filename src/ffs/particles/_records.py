@@ -53,8 +53,8 @@ def make_box(lx, ly, lz, diameter, ybc, shear_rate):
                diameter * diameter, 0.5 * diameter * (1.0 + 1e-9), shear_rate * ly)
 
 
-Kick = namedtuple("Kick", ["knots", "coef", "lut", "inv", "c_decay", "c_noise", "seed"])
-Kick.__doc__ = """The velocity kick of a step (_kicks._kick_one).
+Kick = namedtuple("Kick", ["knots", "coef", "lut", "inv", "c_decay", "c_noise", "seed", "words"])
+Kick.__doc__ = """The velocity kick of a step (_kicks._kick_rows).
 
 knots, coef, lut, inv
     The flow tables and their look-up table (_flowkernel).
@@ -62,6 +62,9 @@ c_decay, c_noise : float
     The scheme's constants (_kicks.scheme_constants).
 seed : int
     Key of the random numbers (with the particle and the step).
+words : (B, 3, KICK_ROWS) uint64
+    Scratch of the passes that kick (_kicks.kick_words): they kick B blocks of rows, in
+    parallel with threads; the results do not depend on B.
 """
 
 Stepping = namedtuple("Stepping", ["dt", "collisions", "e_pair", "e_wall", "max_events", "sort_every",

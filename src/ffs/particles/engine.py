@@ -51,7 +51,7 @@ import numpy as np
 from . import _compiling  # noqa: F401  (a line on stderr while numba compiles the kernels)
 from ._cells import _min_dist_brute, _min_dist_cells, _place_random
 from ._flowkernel import _eval_flow_many, make_lut
-from ._kicks import _chol3_psd, _kick_steps_parallel, _kick_steps_serial, scheme_constants
+from ._kicks import _chol3_psd, _kick_steps_parallel, _kick_steps_serial, kick_words, scheme_constants
 from ._records import LEES_EDWARDS, Kick, Stepping, make_box
 from ._rng import STREAM_VELOCITY, _gauss_block
 from ._stepper import (GROWN, SORT_EVERY, SORT_MIN, WINDOW_STEPS, _run_steps_parallel, _run_steps_serial,
@@ -177,6 +177,7 @@ class Stepper:
         self._max_events = max_events_per_step
         self._tables = (knots, coef) + make_lut(knots)
         self._scheme = scheme_constants(params.scheme, params.dt, params.tau_v)
+        self._kick_words = kick_words(params.threads)
         self._ws = None
         self._last = None          # the state the last call returned
         self.tuner = WindowTuner(WINDOW_STEPS)
@@ -195,7 +196,7 @@ class Stepper:
     def work_nbytes(self):
         """Bytes of the work arrays this Stepper holds (0 before its first call); the State
         a call returns (pos and vel, 48 B per particle) comes on top."""
-        return 0 if self._ws is None else workspace_nbytes(self._ws[2])
+        return 0 if self._ws is None else workspace_nbytes(self._ws[2]) + self._kick_words.nbytes
 
     def _workspace(self, n):
         p = self._params
@@ -234,7 +235,7 @@ class Stepper:
         sort_every, ws = self._workspace(n)
         run = _run_steps_parallel if _threaded(p.threads) else _run_steps_serial
         tune = p.collisions and n > 1
-        kick = Kick(*self._tables, *self._scheme, p.seed)
+        kick = Kick(*self._tables, *self._scheme, p.seed, self._kick_words)
         box = make_box(p.lx, p.ly, p.lz, p.diameter, Y_BOUNDARIES[p.y_boundary], p.shear_rate)
         step, offset, left = state.step, state.le_offset, nsteps
         resume = state is self._last     # the collision window of the last call goes on
@@ -333,7 +334,7 @@ def kick_steps(pos, vel, params, flow, nsteps, step0=0):
     c_decay, c_noise = scheme_constants(params.scheme, params.dt, params.tau_v)
     kick = _kick_steps_parallel if _threaded(params.threads) else _kick_steps_serial
     kick(pos, vel, knots, coef, lut, inv, c_decay, c_noise, params.seed, _count(step0, "step0", 0),
-         _count(nsteps, "nsteps", 0))
+         _count(nsteps, "nsteps", 0), np.arange(pos.shape[0]), kick_words(params.threads))
 
 
 def min_gap_over_d(state, params):
