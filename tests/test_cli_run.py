@@ -44,6 +44,21 @@ def test_run_writes_result_and_summary(tmp_path):
     assert (res.metadata["case"], res.metadata["member"], res.metadata["base_seed"]) == ("case", 0, 3)
 
 
+def test_progress_in_a_log_is_whole_lines(tmp_path, capsys):
+    """--progress with stderr not a terminal (capsys: a batch log) writes the bar as lines of
+    their own, at the start and the end (the run is shorter than LOG_INTERVAL), and none of
+    tqdm's carriage returns; without it nothing."""
+    (tmp_path / "case.toml").write_text(CONFIG)
+    assert main(["run", str(tmp_path / "case.toml"), "--out", str(tmp_path / "a"), "--progress"]) == 0
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if "particle-steps" in ln]
+    assert "\r" not in err and len(lines) == 2, err
+    assert lines[0].startswith("ffs steps:   0%") and lines[1].startswith("ffs steps: 100%")
+    assert "particle-steps/s" in lines[1]
+    assert main(["run", str(tmp_path / "case.toml"), "--out", str(tmp_path / "b")]) == 0
+    assert "particle-steps" not in capsys.readouterr().err
+
+
 def test_run_ensembles(tmp_path):
     (tmp_path / "case.toml").write_text(CONFIG)
     out = tmp_path / "out"

@@ -40,7 +40,15 @@ def parse_overrides(items):
 
 
 def _progress(args):
-    return False if args.no_progress else None
+    """None (a bar on a terminal), True (--progress: also in a log) or False (--no-progress)."""
+    return True if args.progress else (False if args.no_progress else None)
+
+
+def _add_progress(p):
+    shown = p.add_mutually_exclusive_group()
+    shown.add_argument("--progress", action="store_true",
+                       help="progress even when stderr is not a terminal (a batch log: a line a minute)")
+    shown.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def _echo(args):
@@ -168,7 +176,7 @@ def _add_run(sub):
     p.add_argument("--ensembles", type=int, default=1, help="independent members (default: 1)")
     _add_where(p)
     p.add_argument("--seed", type=int, default=None, help="override [run] seed")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_progress(p)
     again = p.add_mutually_exclusive_group()
     again.add_argument("--force", action="store_true",
                        help="rerun members whose result file exists (by default a file with the same configuration "
@@ -189,7 +197,7 @@ def _add_sweep(sub):
     _add_where(p)
     p.add_argument("--ensembles", type=int, default=1, help="independent members per case (default: 1)")
     p.add_argument("--force", action="store_true", help="redo finished cases too")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_progress(p)
     _add_common(p, sets=True)
     p.set_defaults(func=_sweep)
 
@@ -214,7 +222,7 @@ def _add_reproduce(sub):
     p.add_argument("--report", default=None, help="markdown report path (default: OUT/report.md)")
     p.add_argument("--figures", default=None, help="figure folder (default: figures beside the report)")
     p.add_argument("--force", action="store_true", help="redo finished runs too")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_progress(p)
     _add_common(p, sets=True)
     p.set_defaults(func=_reproduce)
 
