@@ -13,8 +13,9 @@ numba itself (type inference and the lowering to LLVM IR, in Python), more than 
 takes most of a cold compile, and an ``inline="always"`` helper is inlined into numba's
 IR, typed and lowered again at every call site. A helper that is large or called from
 many places is therefore compiled once, as a kernel of its own that LLVM inlines wherever
-it is called (:func:`llvm_inlined`); the small ones stay ``inline="always"``, and so do
-the kick and Philox, whose bare loop took 1-3 % longer that way. Each level of kernels
+it is called (:func:`llvm_inlined`); the small ones stay ``inline="always"``, and so does
+Philox, whose bare kick loop took 1-2 % longer that way. The kick is one kernel called per
+block of rows (_kicks._kick_rows), out of line. Each level of kernels
 costs LLVM another optimisation of all it calls: a helper with one caller is inlined. A
 kernel that must stay out of line (the ziggurat's slow path) says ``forceinline=False``:
 numba's callees inherit the option otherwise.

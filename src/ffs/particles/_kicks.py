@@ -73,8 +73,8 @@ def _kick_row(i, rid, p0, p1, p2, pos, vel, knots, coef, lut, inv, c_decay, c_no
 @njit(cache=True, _nrt=False, forceinline=False)
 def _kick_rows(lo, hi, ids, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, step, words):
     """The kick of step ``step`` of rows lo..hi-1 in place, KICK_ROWS rows at a time, with
-    ``words`` ((3, KICK_ROWS) uint64) as scratch for their Philox words; the normals of row
-    i are _rng._gauss3(seed, ids[i], step, STREAM_KICK), bit for bit.
+    ``words`` ((3, >= KICK_ROWS) uint64, a block of kick_words) as scratch for their Philox
+    words; the normals of row i are _rng._gauss3(seed, ids[i], step, STREAM_KICK), bit for bit.
 
     One kernel, called per block of rows by the kick and end-of-step passes and the bare
     loop and never inlined: its code is compiled once (docs/performance.md, "Cold start").
@@ -93,8 +93,9 @@ def _kick_rows(lo, hi, ids, pos, vel, knots, coef, lut, inv, c_decay, c_noise, s
 
 
 def kick_words(threads):
-    """Scratch of :func:`_kick_rows` for a pass over ``threads`` blocks of rows (one each)."""
-    return np.empty((threads, 3, KICK_ROWS), dtype=np.uint64)
+    """Scratch of :func:`_kick_rows` for a pass over ``threads`` blocks of rows (one each),
+    each row padded by a cache line so that no two threads write to the same one."""
+    return np.empty((threads, 3, KICK_ROWS + 8), dtype=np.uint64)
 
 
 def scheme_constants(scheme, dt, tau_v):

@@ -62,7 +62,7 @@ c_decay, c_noise : float
     The scheme's constants (_kicks.scheme_constants).
 seed : int
     Key of the random numbers (with the particle and the step).
-words : (B, 3, KICK_ROWS) uint64
+words : (B, 3, KICK_ROWS + 8) uint64
     Scratch of the passes that kick (_kicks.kick_words): they kick B blocks of rows, in
     parallel with threads; the results do not depend on B.
 """

@@ -1,0 +1,77 @@
+"""Two versions of the engine timed back to back: run 13 in the steady state and the bare kick loop.
+
+Run:  python benchmarks/ab_steady.py BASE_SRC [NEW_SRC] [--rounds 3] [--threads 1] [--repeat 9]
+
+BASE_SRC and NEW_SRC are ``src`` folders of two checkouts (NEW_SRC defaults to this one's;
+a second checkout: ``git worktree add /tmp/base REV``, then ``/tmp/base/src``). Each round
+runs one child process per version, alternating, each with its own warm numba cache (the
+version's __pycache__). A child sets up run 13 as bench_particles.py does, advances 1800
+steps (the window tuner settles), and times calls of 500 steps of the engine and of the bare
+kick loop, best of --repeat. The host is shared and its speed drifts over minutes, so only
+the ratios of neighbouring children mean much: the median ratio NEW / BASE is printed.
+"""
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+
+CHILD = r"""
+import json, math, sys, time
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+import bench_particles as bp
+from ffs.particles.engine import Stepper, kick_steps
+threads, repeat = int(sys.argv[2]), int(sys.argv[3])
+p, tables, state, _ = bp.setup("run13", threads)
+stepper = Stepper(p, tables)
+state, _ = stepper.advance(state, 1800)
+n, steps = state.n, 500
+def best(fn):
+    b = math.inf
+    for _ in range(repeat):
+        t = time.perf_counter(); fn(); b = min(b, time.perf_counter() - t)
+    return b / (n * steps) * 1e9
+engine = best(lambda: stepper.advance(state, steps))
+pos, vel = np.array(state.pos), np.array(state.vel)
+kick_steps(pos, vel, p, tables, 2)
+kicks = best(lambda: kick_steps(pos, vel, p, tables, steps))
+print(json.dumps({"engine": engine, "kicks": kicks, "window": int(stepper.tuner.best)}))
+"""
+
+
+def child(src, threads, repeat):
+    env = {**os.environ, "PYTHONPATH": os.path.abspath(src)}
+    bench = os.path.dirname(os.path.abspath(__file__))
+    out = subprocess.run([sys.executable, "-c", CHILD, bench, str(threads), str(repeat)], env=env, check=True,
+                         capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def main(argv=None):
+    here = os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "src")
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("base")
+    ap.add_argument("new", nargs="?", default=here)
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--repeat", type=int, default=9)
+    a = ap.parse_args(argv)
+    for src in (a.base, a.new):         # compile or load each version's kernels once
+        child(src, a.threads, 1)
+    ratios = {"engine": [], "kicks": []}
+    print(f"run 13, steady state, {a.threads} thread(s), ns per particle-step (best of {a.repeat} x 500 steps)")
+    for r in range(a.rounds):
+        base = child(a.base, a.threads, a.repeat)
+        new = child(a.new, a.threads, a.repeat)
+        for k in ratios:
+            ratios[k].append(new[k] / base[k])
+        print(f"round {r + 1}: base engine {base['engine']:.1f} kicks {base['kicks']:.1f} (window {base['window']})"
+              f" | new engine {new['engine']:.1f} kicks {new['kicks']:.1f} (window {new['window']})")
+    print(f"median new / base: engine {statistics.median(ratios['engine']):.3f}, "
+          f"bare kicks {statistics.median(ratios['kicks']):.3f}")
+
+
+if __name__ == "__main__":
+    main()
