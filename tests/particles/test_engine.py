@@ -255,9 +255,12 @@ def test_restart_is_bit_exact(ybc, g):
     np.testing.assert_array_equal(again.vel, a.vel)
 
 
-def test_results_do_not_depend_on_thread_count():
+@pytest.mark.parametrize("threads", [2, 3])
+def test_results_do_not_depend_on_thread_count(threads):
+    """The same bits on 1, 2 and 3 threads: the kick passes split the rows into as many
+    blocks (3 blocks of 500 rows, not a multiple of the kick's 64, on at most numba's threads)."""
     p1, tab = _channel(threads=1)
-    p2, _ = _channel(threads=2)
+    p2, _ = _channel(threads=threads)
     s0 = initial_state(p1, tab, 1500)
     a, ca = advance(s0, p1, tab, 10)
     b, cb = advance(s0, p2, tab, 10)

@@ -8,7 +8,8 @@ from scipy.interpolate import CubicSpline
 import naive
 from ffs import theory
 from ffs.particles._flowkernel import _eval_flow_many, make_lut
-from ffs.particles._kicks import _chol3_psd, _kick_steps_serial, kick_words, scheme_constants
+from ffs.particles._kicks import _chol3_psd, _initial_velocities, _kick_steps_serial, kick_words, scheme_constants
+from ffs.particles._rng import STREAM_VELOCITY
 from ffs.particles.flow import as_flow
 
 
@@ -119,6 +120,21 @@ def _kernel_and_twin(knots, coef, scheme, n, seed):
     got = vel.copy()
     _kick_steps_serial(pos, got, knots, coef, *make_lut(knots), c_decay, c_noise, 11, 5, 1, np.arange(n), kick_words(1))
     return got, want, pos, vel, c_decay
+
+
+def test_initial_velocities_match_twin():
+    """U(y) e_x + sqrt(tau_v) L(y) zeta of eqs. (2.7)-(2.8), zeta the first three of the twin's
+    _gauss4 for (seed, i, step 0, stream 1), L the twin's outer-product factor of D(y)."""
+    knots, coef, _ = _tables()
+    pos = np.random.default_rng(4).uniform(0, 10, size=(30, 3))
+    tau_v, seed = 3.0, 17
+    got = _initial_velocities(pos, knots, coef, *make_lut(knots), np.sqrt(tau_v), seed)
+    vals = naive.eval_flow(knots, coef, pos[:, 1])
+    for i in range(len(pos)):
+        u, dxx, dyy, dzz, dxy, dxz, dyz = vals[i]
+        L = naive.psd_lower_factor(np.array([[dxx, dxy, dxz], [dxy, dyy, dyz], [dxz, dyz, dzz]]))
+        want = np.array([u, 0.0, 0.0]) + np.sqrt(tau_v) * (L @ np.array(naive.gauss4(seed, i, 0, STREAM_VELOCITY)[:3]))
+        np.testing.assert_allclose(got[i], want, rtol=1e-12, atol=1e-13)
 
 
 @pytest.mark.parametrize("scheme", ["exact", "euler"])

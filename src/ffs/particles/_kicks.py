@@ -25,7 +25,7 @@ from numba import njit, prange
 
 from ._flowkernel import _eval_flow
 from ._jit import no_refcount
-from ._rng import STREAM_KICK, _word_pair, _zig_candidate, _zig_redo
+from ._rng import STREAM_KICK, STREAM_VELOCITY, _gauss3, _word_pair, _zig_candidate, _zig_redo
 
 
 @njit(cache=True, inline="always")
@@ -79,7 +79,7 @@ def _kick_rows(lo, hi, ids, pos, vel, knots, coef, lut, inv, c_decay, c_noise, s
     One kernel, called per block of rows by the kick and end-of-step passes and the bare
     loop and never inlined: its code is compiled once (docs/performance.md, "Cold start").
     Computing the words of 64 rows first makes the kick about a quarter cheaper than
-    drawing each row's normals in turn (docs/performance.md, "Random numbers")."""
+    drawing each row's normals in turn (docs/performance.md, "Random numbers and the kick")."""
     for c0 in range(lo, hi, KICK_ROWS):
         m = min(KICK_ROWS, hi - c0)
         for j in range(m):
@@ -96,6 +96,23 @@ def kick_words(threads):
     """Scratch of :func:`_kick_rows` for a pass over ``threads`` blocks of rows (one each),
     each row padded by a cache line so that no two threads write to the same one."""
     return np.empty((threads, 3, KICK_ROWS + 8), dtype=np.uint64)
+
+
+@njit(cache=True)
+def _initial_velocities(pos, knots, coef, lut, inv, sq_tau, seed):
+    """Velocities of the rows ``pos`` drawn from the local Gaussian of eqs. (2.7)-(2.8),
+    N(U(y) e_x, tau_v D(y)): U + sqrt(tau_v) L z (sq_tau = sqrt(tau_v), L L^T = D(y)), with
+    z = _rng._gauss3(seed, i, 0, STREAM_VELOCITY), the first three of _rng._gauss4."""
+    n = pos.shape[0]
+    vel = np.empty((n, 3))
+    for i in range(n):
+        u, dxx, dyy, dzz, dxy, dxz, dyz = _eval_flow(knots, coef, lut, inv, pos[i, 1])
+        l00, l10, l11, l20, l21, l22 = _chol3_psd(dxx, dyy, dzz, dxy, dxz, dyz)
+        z0, z1, z2 = _gauss3(seed, np.int64(i), np.int64(0), np.int64(STREAM_VELOCITY))
+        vel[i, 0] = u + sq_tau * l00 * z0
+        vel[i, 1] = sq_tau * (l10 * z0 + l11 * z1)
+        vel[i, 2] = sq_tau * (l20 * z0 + l21 * z1 + l22 * z2)
+    return vel
 
 
 def scheme_constants(scheme, dt, tau_v):
@@ -116,8 +133,8 @@ def _kick_steps_src(pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed, ste
     nb = words.shape[0]
     for s in range(nsteps):
         for b in prange(nb):
-            _kick_rows(np.int64(b * n // nb), np.int64((b + 1) * n // nb), ids, pos, vel, knots, coef, lut, inv, c_decay, c_noise,
-                       seed, np.int64(step0 + s), words[b])
+            _kick_rows(np.int64(b * n // nb), np.int64((b + 1) * n // nb), ids, pos, vel, knots, coef, lut, inv,
+                       c_decay, c_noise, seed, np.int64(step0 + s), words[b])
 
 
 # compiled as the engine's kick passes are (_serial, _parallel), so that the benchmark

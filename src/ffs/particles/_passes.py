@@ -4,8 +4,8 @@ flight without pair collisions, and the end-of-step move.
 Each is a loop over ``prange`` (of particles, or of blocks of rows, one per block of the
 kick's scratch) in which every iteration writes only its own rows, and whose random numbers
 depend only on (seed, particle, step): compiled serially (_serial) and with threads
-(_parallel) they give the same bits, whatever the number of blocks. The records' arrays are read into
-locals before the loop (parfors lose the writes made through a record's field).
+(_parallel) they give the same bits, whatever the number of blocks. The records' arrays are
+read into locals before the loop (parfors lose the writes made through a record's field).
 
 Wall units.
 """
@@ -24,8 +24,8 @@ def _kick_pass_src(ids, pos, vel, kick, step):
     n = pos.shape[0]
     nb = words.shape[0]
     for b in prange(nb):
-        _kick_rows(np.int64(b * n // nb), np.int64((b + 1) * n // nb), ids, pos, vel, knots, coef, lut, inv, c_decay, c_noise, seed,
-                   step, words[b])
+        _kick_rows(np.int64(b * n // nb), np.int64((b + 1) * n // nb), ids, pos, vel, knots, coef, lut, inv, c_decay,
+                   c_noise, seed, step, words[b])
 
 
 def _free_pass_src(pos, vel, dt, box, e_wall, offset_end, wall_hits):

@@ -50,10 +50,9 @@ import numpy as np
 
 from . import _compiling  # noqa: F401  (a line on stderr while numba compiles the kernels)
 from ._cells import _min_dist_brute, _min_dist_cells, _place_random
-from ._flowkernel import _eval_flow_many, make_lut
-from ._kicks import _chol3_psd, _kick_steps_parallel, _kick_steps_serial, kick_words, scheme_constants
+from ._flowkernel import make_lut
+from ._kicks import _initial_velocities, _kick_steps_parallel, _kick_steps_serial, kick_words, scheme_constants
 from ._records import LEES_EDWARDS, Kick, Stepping, make_box
-from ._rng import STREAM_VELOCITY, _gauss_block
 from ._stepper import (GROWN, SORT_EVERY, SORT_MIN, WINDOW_STEPS, _run_steps_parallel, _run_steps_serial,
                        new_workspace, workspace_nbytes)
 from ._tuning import WindowTuner
@@ -107,15 +106,7 @@ def initial_state(params, flow, n):
         phi = n * math.pi * d ** 3 / 6.0 / (params.lx * params.ly * params.lz)
         raise ValueError(f"n = {n} (volume_fraction = {phi:.3g}) cannot be placed without overlap: "
                          f"only {placed} spheres fitted")
-    vals = _eval_flow_many(knots, coef, *make_lut(knots), pos[:, 1].copy())
-    z = _gauss_block(params.seed, np.arange(n, dtype=np.int64), 0, STREAM_VELOCITY)
-    vel = np.empty((n, 3))
-    sq = math.sqrt(params.tau_v)
-    for i in range(n):
-        l00, l10, l11, l20, l21, l22 = _chol3_psd(*vals[i, 1:])
-        vel[i, 0] = vals[i, 0] + sq * l00 * z[i, 0]
-        vel[i, 1] = sq * (l10 * z[i, 0] + l11 * z[i, 1])
-        vel[i, 2] = sq * (l20 * z[i, 0] + l21 * z[i, 1] + l22 * z[i, 2])
+    vel = _initial_velocities(pos, knots, coef, *make_lut(knots), math.sqrt(params.tau_v), params.seed)
     return State(pos, vel, 0, 0.0)
 
 
