@@ -201,9 +201,11 @@ def _word_pair(seed, index, step, stream, m):
     return w0 | (w1 << _S32), w2 | (w3 << _S32)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=False)
 def _extra_word(seed, index, step, stream, k, n):
-    """Word n = 0, 1, ... after the primary one of normal k: block 2 + k + 4 (n // 2)."""
+    """Word n = 0, 1, ... after the primary one of normal k: block 2 + k + 4 (n // 2). Out of
+    line, on the ziggurat's slow path: inlined, its Philox was typed and lowered at each of
+    its four call sites in :func:`_zig_rejected`."""
     a, b = _word_pair(seed, index, step, stream, 2 + k + 4 * (n // 2))
     return a if n % 2 == 0 else b
 
@@ -223,7 +225,7 @@ def _zig_rejected(seed, index, step, stream, k, w):
     ZIGGURAT_MAX_ATTEMPTS outer and ZIGGURAT_MAX_TAIL_ATTEMPTS tail attempts (then the last
     candidate is returned: finite, and reached with probability < 1e-139).
     """
-    n = 0
+    n = np.int64(0)     # not a literal 0: that would type a second _extra_word
     x = 0.0
     for attempt in range(ZIGGURAT_MAX_ATTEMPTS):
         if attempt > 0:
