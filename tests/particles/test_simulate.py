@@ -87,7 +87,8 @@ def test_uniform_shear_lees_edwards_matches_shear_temperature():
 
 @pytest.fixture(scope="module")
 def couette_walls():
-    cfg = SimulationConfig(n=3000, diameter=2.682, tau_v=223.2, profile="couette", collisions=True, warmup=400.0,
+    # 4 tau_v of warm-up (section 4): with 1.8 the equilibration test warned (T_yy still relaxing)
+    cfg = SimulationConfig(n=3000, diameter=2.682, tau_v=223.2, profile="couette", collisions=True, warmup=900.0,
                            sample=1200.0, bins=40, seed=3)
     return particles.simulate(cfg, progress=False)
 
