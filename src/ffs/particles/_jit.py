@@ -14,9 +14,9 @@ takes most of a cold compile, and an ``inline="always"`` helper is inlined into 
 IR, typed and lowered again at every call site. A helper that is large or called from
 many places is therefore compiled once, as a kernel of its own that LLVM inlines wherever
 it is called (:func:`llvm_inlined`); the small ones stay ``inline="always"``, and so does
-Philox, whose bare kick loop took 1-2 % longer that way. The kick is one kernel called per
-block of rows (_kicks._kick_rows), out of line. Each level of kernels
-costs LLVM another optimisation of all it calls: a helper with one caller is inlined. A
+Philox, whose bare kick loop took 1-2 % longer that way. The kick is one kernel, out of
+line, called per block of rows (_kicks._kick_rows). Each level of kernels costs LLVM
+another optimisation of all it calls: a helper with one caller is inlined. A
 kernel that must stay out of line (the ziggurat's slow path) says ``forceinline=False``:
 numba's callees inherit the option otherwise.
 """
