@@ -8,8 +8,8 @@ Run:  python benchmarks/bench_particles.py [--steps 2000] [--full] [--threads 1 
 numba cache directory it makes itself), the ns per particle-step at N = 1e3, 1e5, 1e6 and 8e6
 (run 13's phi, the box grown in x and z, one thread; the same steps of the relaxation from the
 initial state at every N, with the bare kick loop beside them) with the ratio to 1e3, the bytes per
-particle that a Stepper allocates, and the rate at 8e6 on two threads with its projected wall
-time for 8 tau_v (the case table1:13:x1000).
+particle that a Stepper allocates, the seconds of the set-up with its initial state, and the
+rate at 8e6 on two threads with its projected wall time for 8 tau_v (the case table1:13:x1000).
 
 Cases: run 13 (N = 8000, phi = 7e-4, d = 105.4/39.3, tau_v = 1018.5) and run 1 (phi = 9.44e-5,
 d = 105.4/76.6, tau_v = 223.2) of Table 1: walls, collisions, dt = 1, box 10 pi delta x

@@ -37,7 +37,9 @@ def report(a, setup):
     ns = {}
     steps = a.report_steps
     for n in REPORT_N:
+        t_setup = time.perf_counter()
         p, tables, s0, _ = setup("run13", 1, n=n)
+        t_setup = time.perf_counter() - t_setup        # mostly initial_state: placement and velocities
         stepper = Stepper(p, tables)
         s1, _ = stepper.advance(s0, a.report_warmup)
         # the same stretch of the relaxation at every N (its cost falls as the suspension
@@ -52,7 +54,8 @@ def report(a, setup):
         ns[n] = t / (n * steps) * 1e9
         print(f"N={n:>9}: {ns[n]:6.1f} ns per particle-step (ratio to 1e3: {ns[n] / ns[REPORT_N[0]]:.2f}; "
               f"steps {a.report_warmup + 1}-{a.report_warmup + steps}, median of {repeat}; bare kicks "
-              f"{t_kick / (n * steps) * 1e9:.1f}); work arrays {kept / n:.0f} B per particle (+ 48 for the State)")
+              f"{t_kick / (n * steps) * 1e9:.1f}); work arrays {kept / n:.0f} B per particle (+ 48 for the State); "
+              f"set-up with the initial state {t_setup:.1f} s")
         if n >= THREADED_N:
             # two threads on the same steps (the threaded binding compiles in the first call)
             stepper2 = Stepper(dataclasses.replace(p, threads=2), tables)
