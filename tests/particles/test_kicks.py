@@ -1,16 +1,28 @@
 """The kick of eqs. (2.9)-(2.11) and the flow-table kernel, against NumPy twins and theory/."""
 import numpy as np
 import pytest
+from numba import njit
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.interpolate import CubicSpline
 
 import naive
 from ffs import theory
-from ffs.particles._flowkernel import _eval_flow_many, make_lut
+from ffs.particles._flowkernel import _eval_flow, make_lut
 from ffs.particles._kicks import _chol3_psd, _initial_velocities, _kick_steps_serial, kick_words, scheme_constants
 from ffs.particles._rng import STREAM_VELOCITY
 from ffs.particles.flow import as_flow
+
+
+@njit
+def _eval_flow_many(knots, coef, lut, inv, ys):
+    """(M, 7) values of the engine's flow look-up (_eval_flow) at the positions ``ys``."""
+    out = np.empty((ys.shape[0], 7))
+    for m in range(ys.shape[0]):
+        v = _eval_flow(knots, coef, lut, inv, ys[m])
+        for c in range(7):
+            out[m, c] = v[c]
+    return out
 
 
 def _lower(l):

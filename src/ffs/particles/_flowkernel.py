@@ -56,14 +56,3 @@ def _eval_flow(knots, coef, lut, inv, y):
             _eval_component(coef, i, 2, s), _eval_component(coef, i, 3, s),
             _eval_component(coef, i, 4, s), _eval_component(coef, i, 5, s),
             _eval_component(coef, i, 6, s))
-
-
-@njit(cache=True)
-def _eval_flow_many(knots, coef, lut, inv, ys):
-    """(M, 7) table values at the positions ``ys`` (M,)."""
-    out = np.empty((ys.shape[0], 7))
-    for m in range(ys.shape[0]):
-        v = _eval_flow(knots, coef, lut, inv, ys[m])
-        for c in range(7):
-            out[m, c] = v[c]
-    return out
