@@ -146,6 +146,7 @@ def test_initial_velocities_match_twin():
         u, dxx, dyy, dzz, dxy, dxz, dyz = vals[i]
         L = naive.psd_lower_factor(np.array([[dxx, dxy, dxz], [dxy, dyy, dyz], [dxz, dyz, dzz]]))
         want = np.array([u, 0.0, 0.0]) + np.sqrt(tau_v) * (L @ np.array(naive.gauss4(seed, i, 0, STREAM_VELOCITY)[:3]))
+        # the same normals; L and the products in another order: round-off of a few ulps
         np.testing.assert_allclose(got[i], want, rtol=1e-12, atol=1e-13)
 
 
