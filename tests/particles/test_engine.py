@@ -303,8 +303,8 @@ def _run_raw(p, tab, s0, nsteps, sort_every, window_steps, event_rows=None):
         ws = ws._replace(**{name: np.zeros((event_rows,) + getattr(ws, name).shape[1:],
                                            dtype=getattr(ws, name).dtype) for name in ("ev", "evt", "ht", "hi")})
     run = Stepping(p.dt, True, p.restitution, 1.0, 10 ** 6, sort_every, window_steps)
-    status, off, grown = _run_steps_serial(pos, vel, _kick(p, tab), _box(p), run, 0, nsteps, 0.0, False, counts,
-                                           ws)
+    status, off, grown = _run_steps_serial(pos, vel, _kick(p, tab), _box(p), run, 0, nsteps, 0.0, False, True, True,
+                                           counts, ws)
     assert status == 0 and counts[0] > 0
     return pos, vel, counts, off, grown._asdict()
 
@@ -536,11 +536,15 @@ def test_results_do_not_depend_on_the_collision_window(ybc, g):
 def test_stepper_calls_give_the_bits_of_one_advance(ybc, g, sort, monkeypatch):
     """A Stepper keeps its work arrays and collision window between calls and chooses the
     window length by timing: calls of uneven lengths (windows cut and resumed, lengths
-    changed at random) must give the bits of one call, with and without row sorting."""
+    changed at random) must give the bits of one call, with and without row sorting. With
+    sorting, a call runs in chunks of 3 steps that keep the sorted rows between them, and
+    each call starts from the order of the last sort."""
     import ffs.particles._tuning as tuning
     import ffs.particles.engine as engine
     if sort:
         monkeypatch.setattr(engine, "SORT_MIN", 1000)     # rows reordered every SORT_EVERY steps
+        monkeypatch.setattr(Stepper, "CHUNK_PARTICLE_STEPS", 1)
+        monkeypatch.setattr(Stepper, "CHUNK_MIN_STEPS", 3)
     p, tab = _channel(ybc=ybc, g=g)
     s0 = initial_state(p, tab, 1500)
     ref, cref = advance(s0, p, tab, 41)
@@ -556,6 +560,10 @@ def test_stepper_calls_give_the_bits_of_one_advance(ybc, g, sort, monkeypatch):
     np.testing.assert_array_equal(s.vel, ref.vel)
     np.testing.assert_array_equal(total, cref)
     assert s.le_offset == ref.le_offset
+    ids = stepper._ws[2].ids
+    if sort:    # the order of the last sort is kept for the next call
+        assert stepper._ws[2].sorted_once[0] == 1 and not np.array_equal(ids, np.arange(ids.size))
+        np.testing.assert_array_equal(np.sort(ids), np.arange(ids.size))
     # another state of the same size: the kept arrays serve it too (no window to resume)
     other = initial_state(EngineParams(**{**{f: getattr(p, f) for f in p.__dataclass_fields__}, "seed": 9}),
                           tab, 1500)

@@ -186,7 +186,7 @@ meta : (META_SIZE,) int64
 WORKSPACE = ("ids", "wall_hits", "tref", "cnt", "klo", "khi", "cstart", "ent", "ek", "ovf_flag", "ovf_list",
              "ovf_meta", "wbox", "ebox", "nw", "outside", "escaped", "wflag", "esc", "wcand", "adj_start",
              "grid", "window", "head", "nodes", "orng", "touched", "touched_count", "sort_cells", "sort_dims",
-             "ev_meta", "pairs", "adj", "ev", "evt", "ht", "hi")
+             "sorted_once", "ev_meta", "pairs", "adj", "ev", "evt", "ht", "hi")
 Workspace = namedtuple("Workspace", WORKSPACE)
 Workspace.__doc__ = """The work arrays of the step loop (_stepper.new_workspace).
 
@@ -206,6 +206,8 @@ window : (2,) int64
     (pairs listed, steps left) of the collision window between calls.
 sort_cells, sort_dims : int64
     Counting sort of the rows in space: cell counts and the lattice (nx, ny, nz).
+sorted_once : (1,) int64
+    1 once the rows were sorted: ``ids`` then holds the order of the last sort.
 
 ``pairs``, ``adj``, ``ev``, ``evt``, ``ht`` and ``hi`` are enlarged by the step loop when
 full; it returns them as :class:`Grown`.

@@ -9,7 +9,11 @@ Rows are reordered in space every ``sort_every`` steps (0: never; the engine use
 SORT_EVERY when N >= SORT_MIN) (better use of the caches for large N); the random
 numbers stay keyed on the State index, collisions are computed with the smaller index
 first and equal event times are ordered by index, so the results do not depend on the
-row order (restarts stay bit-exact). Rows are put back in State order before returning.
+row order (restarts stay bit-exact). The loop takes rows in State order or, between the
+calls of one Stepper.advance, in the order of the last sort; ``ids`` keeps that order
+from call to call, so that a call starts from the last sort's order (a gather) instead
+of sorting rows in State order again, which costs about 4 times as much
+(docs/performance.md, "Row order").
 
 Status codes returned: 0 ok, 1 too many events in a step (inelastic collapse?),
 2 box too small for the velocities (a particle could meet its own image).
@@ -69,15 +73,24 @@ def _sort_in_space(ids, pos, vel, cstart, nx, ny, nz, lx, ly, lz):
 
 @njit(cache=True)
 def _unsort(ids, pos, vel):
-    """Rows back into the order of the particle ids."""
+    """Rows back into the order of the particle ids (``ids`` keeps the order they had)."""
     p2 = pos.copy()
     v2 = vel.copy()
     for i in range(pos.shape[0]):
         for c in range(3):      # element by element: see _sort_in_space
             pos[ids[i], c] = p2[i, c]
             vel[ids[i], c] = v2[i, c]
+
+
+@njit(cache=True)
+def _resort(ids, pos, vel):
+    """Rows in the order of the particle ids into the order ``ids`` gives (_unsort undone)."""
+    p2 = pos.copy()
+    v2 = vel.copy()
     for i in range(pos.shape[0]):
-        ids[i] = i
+        for c in range(3):
+            pos[i, c] = p2[ids[i], c]
+            vel[i, c] = v2[ids[i], c]
 
 
 def new_workspace(n, collisions, lx, ly, lz, sort_every, threaded=False):
@@ -95,8 +108,9 @@ def new_workspace(n, collisions, lx, ly, lz, sort_every, threaded=False):
     They are kept between calls (engine.Stepper): fresh memory costs page faults on every
     call, 2 ms for 8000 particles, as much as 2-3 time steps. Between calls they satisfy
     what the flight expects on entry (tref 0, ``head`` -1 except the cells in ``touched``,
-    no overflow state, ids = 0..n-1), and ``window`` holds (pairs listed, steps left) of the
-    collision window; a call that fails may leave them in any state and the workspace must
+    no overflow state), ``ids`` is a permutation of 0..n-1 (the rows' order after the last
+    sort once ``sorted_once[0]`` is 1) and ``window`` holds (pairs listed, steps left) of
+    the collision window; a call that fails may leave them in any state and the workspace must
     then be dropped.
     """
     m = n if collisions and n > 1 else 1
@@ -124,7 +138,7 @@ def new_workspace(n, collisions, lx, ly, lz, sort_every, threaded=False):
         adj_start=np.zeros(m + 1, i4), grid=np.zeros(9), window=np.zeros(2, i8), head=-np.ones(ncell, i4),
         nodes=np.zeros((2 * m + 64, 4), i4), orng=np.zeros((m, 6), i4), touched=np.zeros(2 * m + 64, i4),
         touched_count=np.zeros(1, i8), sort_cells=np.zeros(nx * ny * nz + 1, i8),
-        sort_dims=np.array([nx, ny, nz], i8), ev_meta=np.zeros(META_SIZE, i8), pairs=np.zeros((m // 4 + 16, 4), i4),
+        sort_dims=np.array([nx, ny, nz], i8), sorted_once=np.zeros(1, i8), ev_meta=np.zeros(META_SIZE, i8), pairs=np.zeros((m // 4 + 16, 4), i4),
         adj=np.zeros((m // 2 + 32, 3), i4), ev=np.zeros((nev, 8), i8), evt=np.zeros(nev), ht=np.zeros(nev),
         hi=np.zeros(nev, i4))
     ws.orng[:, 1] = -1      # overflow cell ranges: none (upper < lower)
@@ -155,19 +169,23 @@ def make_step_loop(passes):
     ``passes.finish_pass`` and ``passes.free_pass`` are what runs), to be compiled by the
     caller.
 
-    The loop takes (pos, vel, kick, box, run, step0, nsteps, le_offset, resume, counts,
-    ws): the rows to advance in place, an _records.Kick, Box and Stepping, the first step
-    and the number of steps, the Lees-Edwards offset at the start, whether the collision
-    window of the last call goes on (pos and vel must be where that call left them;
-    ``ws.window`` keeps its pairs and steps left), the collision counters (added to) and
-    the Workspace. It returns (status, Lees-Edwards offset, the _records.Grown arrays).
+    The loop takes (pos, vel, kick, box, run, step0, nsteps, le_offset, resume,
+    in_state_order, to_state_order, counts, ws): the rows to advance in place, an
+    _records.Kick, Box and Stepping, the first step and the number of steps, the
+    Lees-Edwards offset at the start, whether the collision window of the last call goes
+    on (pos and vel must be where that call left them; ``ws.window`` keeps its pairs and
+    steps left), whether the rows come in State order (else in the order ``ws.ids`` gives,
+    as the last call left them) and whether they go back to it at the end, the collision
+    counters (added to) and the Workspace. It returns (status, Lees-Edwards offset, the
+    _records.Grown arrays).
 
     The factories take a module, not the pass kernels themselves: numba caches a closure
     under a hash of what it closes over, and a module pickles by its name, the same in
     every process, where a compiled kernel pickles with an id drawn anew in each (its
     closure would never be found in the cache).
     """
-    def run_steps(pos, vel, kick, box, run, step0, nsteps, le_offset, resume, counts, ws):
+    def run_steps(pos, vel, kick, box, run, step0, nsteps, le_offset, resume, in_state_order, to_state_order,
+                  counts, ws):
         n = pos.shape[0]
         dt = run.dt
         ids = ws.ids
@@ -180,14 +198,18 @@ def make_step_loop(passes):
         events = run.collisions and n > 1
         sort_every = run.sort_every
         sorting = sort_every > 0 and n > 1
+        sorted_once = ws.sorted_once
+        if sorting and in_state_order and sorted_once[0]:
+            _resort(ids, pos, vel)      # the order of the last sort: nearly sorted still
         offset = le_offset
         kicked = False      # the kick of this step was done by the last step's finish pass
         for s in range(nsteps):
             step = step0 + s
             offset_end = offset + box.jump * dt
-            if sorting and step % sort_every == 0:
+            if sorting and (step % sort_every == 0 or not sorted_once[0]):
                 _sort_in_space(ids, pos, vel, ws.sort_cells, ws.sort_dims[0], ws.sort_dims[1], ws.sort_dims[2],
                                box.lx, box.ly, box.lz)
+                sorted_once[0] = 1
                 window_left = 0     # the rows moved: a new window
             if events:
                 if not kicked:
@@ -221,7 +243,7 @@ def make_step_loop(passes):
             counts[1] += wall_hits[i]
         window[0] = pairs.npairs
         window[1] = window_left
-        if sorting:
+        if sorting and to_state_order:
             _unsort(ids, pos, vel)
             window[1] = 0       # the window's rows were those of the sorted order
         return 0, offset, Grown(pairs.pairs, pairs.adj, store.ev, store.evt, store.ht, store.hi)

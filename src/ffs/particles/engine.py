@@ -231,19 +231,22 @@ class Stepper:
         step, offset, left = state.step, state.le_offset, nsteps
         resume = state is self._last     # the collision window of the last call goes on
         self._last = None                # re-armed only by a call that completes
+        first = True                     # rows in State order; the chunks between keep the sorted order
         while True:
             k = min(left, max(self.CHUNK_MIN_STEPS, -(-self.CHUNK_PARTICLE_STEPS // n))) if tune else left
             window = self.tuner.next_k()
             t0 = time.perf_counter()
             stepping = Stepping(p.dt, p.collisions, p.restitution, p.wall_restitution, max_events, sort_every,
                                 window)
-            status, offset, grown = run(pos, vel, kick, box, stepping, step, k, offset, resume, counts, ws)
+            status, offset, grown = run(pos, vel, kick, box, stepping, step, k, offset, resume, first, k == left,
+                                        counts, ws)
             if status != 0:
                 self._ws = None      # the work arrays may be left in any state
                 raise EngineError(_STATUS.get(status, f"engine status {status}"))
             ws = ws._replace(**dict(zip(GROWN, grown)))
             self._ws = (n, sort_every, ws)
             resume = True
+            first = False
             if tune and k > 0:
                 self.tuner.record(window, (time.perf_counter() - t0) / (n * k))
             step += k
