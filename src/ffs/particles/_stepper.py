@@ -72,25 +72,21 @@ def _sort_in_space(ids, pos, vel, cstart, nx, ny, nz, lx, ly, lz):
 
 
 @njit(cache=True)
-def _unsort(ids, pos, vel):
-    """Rows back into the order of the particle ids (``ids`` keeps the order they had)."""
+def _permute_rows(ids, pos, vel, to_state_order):
+    """Rows (pos, vel) from the order ``ids`` gives into the order of the particle ids
+    (``to_state_order``), or back; ``ids`` keeps the order it gives. One kernel for both:
+    each costs a compile."""
     p2 = pos.copy()
     v2 = vel.copy()
     for i in range(pos.shape[0]):
+        j = ids[i]
         for c in range(3):      # element by element: see _sort_in_space
-            pos[ids[i], c] = p2[i, c]
-            vel[ids[i], c] = v2[i, c]
-
-
-@njit(cache=True)
-def _resort(ids, pos, vel):
-    """Rows in the order of the particle ids into the order ``ids`` gives (_unsort undone)."""
-    p2 = pos.copy()
-    v2 = vel.copy()
-    for i in range(pos.shape[0]):
-        for c in range(3):
-            pos[i, c] = p2[ids[i], c]
-            vel[i, c] = v2[ids[i], c]
+            if to_state_order:
+                pos[j, c] = p2[i, c]
+                vel[j, c] = v2[i, c]
+            else:
+                pos[i, c] = p2[j, c]
+                vel[i, c] = v2[j, c]
 
 
 def new_workspace(n, collisions, lx, ly, lz, sort_every, threaded=False):
@@ -200,7 +196,7 @@ def make_step_loop(passes):
         sorting = sort_every > 0 and n > 1
         sorted_once = ws.sorted_once
         if sorting and in_state_order and sorted_once[0]:
-            _resort(ids, pos, vel)      # the order of the last sort: nearly sorted still
+            _permute_rows(ids, pos, vel, np.bool_(False))     # the order of the last sort: nearly sorted still
         offset = le_offset
         kicked = False      # the kick of this step was done by the last step's finish pass
         for s in range(nsteps):
@@ -227,7 +223,7 @@ def make_step_loop(passes):
                     window_left -= 1
                 if status != 0:
                     if sorting:
-                        _unsort(ids, pos, vel)
+                        _permute_rows(ids, pos, vel, np.bool_(True))
                     return status, offset, Grown(pairs.pairs, pairs.adj, store.ev, store.evt, store.ht, store.hi)
                 counts[0] += npp
                 counts[1] += nwall
@@ -244,7 +240,7 @@ def make_step_loop(passes):
         window[0] = pairs.npairs
         window[1] = window_left
         if sorting and to_state_order:
-            _unsort(ids, pos, vel)
+            _permute_rows(ids, pos, vel, np.bool_(True))
             window[1] = 0       # the window's rows were those of the sorted order
         return 0, offset, Grown(pairs.pairs, pairs.adj, store.ev, store.evt, store.ht, store.hi)
     return run_steps
