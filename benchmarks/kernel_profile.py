@@ -8,9 +8,11 @@ kernel's LLVM module is at hand: about a minute), sets up run 13 as bench_partic
 samples only the ``--steps`` steps after them (the child switches it on and off through
 perf's control fifo). At exit the child writes ``/tmp/perf-PID.map``, the address of every
 function numba compiled, so that perf can name the machine code. Printed: each kernel's
-share of the samples and of the ns per particle-step. A kernel that LLVM inlined into its
-caller counts as the caller (the step loop holds the window build's passes and the
-flight's small phases). Needs ``perf`` on the PATH and permission to sample one's own
+share of the samples and its CPU ns per particle-step (with threads, the samples of every
+thread: one that waits for the others spins in the OpenMP runtime). A kernel that LLVM
+inlined into its caller counts as the caller (the step loop holds the window build's
+serial passes and the flight's small phases), the ``prange`` loops of a kernel as that
+kernel. Needs ``perf`` on the PATH and permission to sample one's own
 processes (``kernel.perf_event_paranoid`` <= 2).
 """
 import argparse
@@ -31,16 +33,19 @@ from numba.core.registry import CPUDispatcher
 from ffs.particles.engine import Stepper
 
 def write_map():
+    # each function under its own name, and a parfor's loop body under its kernel's
     addrs = {}
     for name, mod in list(sys.modules.items()):
         if name.startswith("ffs"):
             for obj in list(vars(mod).values()):
                 if isinstance(obj, CPUDispatcher):
+                    owner = obj.py_func.__module__ + "." + obj.py_func.__qualname__
                     for cres in obj.overloads.values():
                         lib = cres.library
                         for fn in lib.get_defined_functions():
                             if not fn.is_declaration:
-                                addrs.setdefault(lib.get_pointer_to_function(fn.name), fn.name)
+                                label = fn.name if "ffs9particles" in fn.name else "parfor of " + owner
+                                addrs.setdefault(lib.get_pointer_to_function(fn.name), label)
     items = sorted((a, f) for a, f in addrs.items() if a)
     with open(f"/tmp/perf-{os.getpid()}.map", "w") as fh:
         for (a, f), (b, _) in zip(items, items[1:] + [(items[-1][0] + 4096, None)]):
@@ -67,7 +72,10 @@ print(json.dumps({"ns": wall / (n * steps) * 1e9, "k": int(stepper.tuner.best)})
 
 
 def kernel_name(symbol):
-    """'module.function' of a numba symbol (_ZN3ffs9particles<len>module<len>function...)."""
+    """'module.function' of a numba symbol (_ZN3ffs9particles<len>module<len>function...),
+    or of the kernel whose parallel loop it is."""
+    if symbol.startswith("parfor of ffs.particles."):
+        return symbol[len("parfor of ffs.particles."):].replace("<locals>.", "") + " (its prange loops)"
     i = symbol.find("ffs9particles")
     if i < 0:
         return None
@@ -99,21 +107,24 @@ def main(argv=None):
                               f"fifo:{ctl}", "--", sys.executable, "-c", CHILD, bench, ctl, str(a.n), str(a.warmup),
                               str(a.steps), str(a.threads)], env=env, check=True, capture_output=True, text=True)
         timed = json.loads(out.stdout.strip().splitlines()[-1])
-        report = subprocess.run(["perf", "report", "-i", data, "--no-children", "--sort", "sym", "--stdio"],
-                                check=True, capture_output=True, text=True).stdout
+        report = subprocess.run(["perf", "report", "-i", data, "--no-children", "--sort", "dso,sym", "--stdio",
+                                 "--field-separator", "\t"], check=True, capture_output=True, text=True).stdout
     shares = collections.Counter()
     for line in report.splitlines():
-        m = re.match(r"\s+([\d.]+)%\s+\[(.)\]\s+(\S+)", line)
-        if m:
-            shares[kernel_name(m.group(3)) or ("(kernel)" if m.group(2) == "k" else "(other: Python, numpy, libc)")] \
-                += float(m.group(1))
+        fields = line.split("\t")
+        if len(fields) < 3 or not fields[0].strip().endswith("%"):
+            continue
+        share, dso, sym = float(fields[0].strip()[:-1]), fields[1].strip(), fields[2].split("] ", 1)[-1].strip()
+        shares[kernel_name(sym) or ("(threads waiting: the OpenMP runtime)" if "omp" in dso else
+                                    "(the OS kernel)" if "kernel" in dso else "(other: Python, numpy, libc)")] += share
     total = sum(shares.values())
     print(f"run 13's phi, N = {a.n}, {a.threads} thread(s), steps {a.warmup + 1}-{a.warmup + a.steps}: "
           f"{timed['ns']:.1f} ns per particle-step (window of {timed['k']} steps)")
-    print(f"{'share':>6}  {'ns':>6}  kernel")
+    # every thread is sampled, the waiting ones too: CPU ns = share x wall ns x threads
+    print(f"{'share':>6}  {'CPU ns':>6}  kernel")
     for name, share in shares.most_common():
         if share / total >= 0.002:
-            print(f"{100 * share / total:5.1f}%  {timed['ns'] * share / total:6.1f}  {name}")
+            print(f"{100 * share / total:5.1f}%  {timed['ns'] * a.threads * share / total:6.1f}  {name}")
 
 if __name__ == "__main__":
     main()
