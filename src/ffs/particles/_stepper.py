@@ -10,10 +10,10 @@ SORT_EVERY when N >= SORT_MIN) (better use of the caches for large N); the rando
 numbers stay keyed on the State index, collisions are computed with the smaller index
 first and equal event times are ordered by index, so the results do not depend on the
 row order (restarts stay bit-exact). The loop takes rows in State order or, between the
-calls of one Stepper.advance, in the order of the last sort; ``ids`` keeps that order
+chunks of one Stepper.advance, in the order of the last sort; ``ids`` keeps that order
 from call to call, so that a call starts from the last sort's order (a gather) instead
 of sorting rows in State order again, which costs about 4 times as much
-(docs/performance.md, "Row order").
+(docs/performance.md, "Row order between calls").
 
 Status codes returned: 0 ok, 1 too many events in a step (inelastic collapse?),
 2 box too small for the velocities (a particle could meet its own image).
@@ -134,7 +134,8 @@ def new_workspace(n, collisions, lx, ly, lz, sort_every, threaded=False):
         adj_start=np.zeros(m + 1, i4), grid=np.zeros(9), window=np.zeros(2, i8), head=-np.ones(ncell, i4),
         nodes=np.zeros((2 * m + 64, 4), i4), orng=np.zeros((m, 6), i4), touched=np.zeros(2 * m + 64, i4),
         touched_count=np.zeros(1, i8), sort_cells=np.zeros(nx * ny * nz + 1, i8),
-        sort_dims=np.array([nx, ny, nz], i8), sorted_once=np.zeros(1, i8), ev_meta=np.zeros(META_SIZE, i8), pairs=np.zeros((m // 4 + 16, 4), i4),
+        sort_dims=np.array([nx, ny, nz], i8), sorted_once=np.zeros(1, i8), ev_meta=np.zeros(META_SIZE, i8),
+        pairs=np.zeros((m // 4 + 16, 4), i4),
         adj=np.zeros((m // 2 + 32, 3), i4), ev=np.zeros((nev, 8), i8), evt=np.zeros(nev), ht=np.zeros(nev),
         hi=np.zeros(nev, i4))
     ws.orng[:, 1] = -1      # overflow cell ranges: none (upper < lower)
@@ -182,9 +183,7 @@ def make_step_loop(passes):
     """
     def run_steps(pos, vel, kick, box, run, step0, nsteps, le_offset, resume, in_state_order, to_state_order,
                   counts, ws):
-        n = pos.shape[0]
-        dt = run.dt
-        ids = ws.ids
+        n, dt, ids = pos.shape[0], run.dt, ws.ids
         rows, win, flags, lat, ovf, store = _records_of(pos, vel, ws)
         window = ws.window
         pairs = Pairs(ws.pairs, window[0] if resume else 0, ws.adj_start, ws.adj)
@@ -194,18 +193,16 @@ def make_step_loop(passes):
         events = run.collisions and n > 1
         sort_every = run.sort_every
         sorting = sort_every > 0 and n > 1
-        sorted_once = ws.sorted_once
-        if sorting and in_state_order and sorted_once[0]:
+        if sorting and in_state_order and ws.sorted_once[0]:
             _permute_rows(ids, pos, vel, np.bool_(False))     # the order of the last sort: nearly sorted still
-        offset = le_offset
-        kicked = False      # the kick of this step was done by the last step's finish pass
+        offset, kicked = le_offset, False      # kicked: the last step's finish pass did this step's kick
         for s in range(nsteps):
             step = step0 + s
             offset_end = offset + box.jump * dt
-            if sorting and (step % sort_every == 0 or not sorted_once[0]):
+            if sorting and (step % sort_every == 0 or not ws.sorted_once[0]):
                 _sort_in_space(ids, pos, vel, ws.sort_cells, ws.sort_dims[0], ws.sort_dims[1], ws.sort_dims[2],
                                box.lx, box.ly, box.lz)
-                sorted_once[0] = 1
+                ws.sorted_once[0] = 1
                 window_left = 0     # the rows moved: a new window
             if events:
                 if not kicked:
