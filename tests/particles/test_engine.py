@@ -538,16 +538,17 @@ def test_stepper_calls_give_the_bits_of_one_advance(ybc, g, sort, monkeypatch):
     window length by timing: calls of uneven lengths (windows cut and resumed, lengths
     changed at random) must give the bits of one call, with and without row sorting. With
     sorting, a call runs in chunks of 3 steps that keep the sorted rows between them, and
-    each call starts from the order of the last sort."""
+    each call starts from the order of the last sort; the reference is one call, one chunk,
+    rows unsorted."""
     import ffs.particles._tuning as tuning
     import ffs.particles.engine as engine
+    p, tab = _channel(ybc=ybc, g=g)
+    s0 = initial_state(p, tab, 1500)
+    ref, cref = advance(s0, p, tab, 41)
     if sort:
         monkeypatch.setattr(engine, "SORT_MIN", 1000)     # rows reordered every SORT_EVERY steps
         monkeypatch.setattr(Stepper, "CHUNK_PARTICLE_STEPS", 1)
         monkeypatch.setattr(Stepper, "CHUNK_MIN_STEPS", 3)
-    p, tab = _channel(ybc=ybc, g=g)
-    s0 = initial_state(p, tab, 1500)
-    ref, cref = advance(s0, p, tab, 41)
     stepper = Stepper(p, tab)
     rng = np.random.default_rng(5)
     monkeypatch.setattr(stepper.tuner, "next_k", lambda: int(rng.integers(tuning.K_MIN, tuning.K_MAX + 1)))
