@@ -67,7 +67,7 @@ t = time.perf_counter()
 state, counts = stepper.advance(state, steps)
 wall = time.perf_counter() - t
 control("disable")
-print(json.dumps({"ns": wall / (n * steps) * 1e9, "k": int(stepper.tuner.best)}))
+print(json.dumps({"ns": wall / (n * steps) * 1e9, "k": int(stepper.tuner.best), "pid": os.getpid()}))
 """
 
 
@@ -95,6 +95,8 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--threads", type=int, default=1)
     a = ap.parse_args(argv)
+    if a.n < 2 or a.steps < 1 or a.warmup < 0 or a.threads < 1:
+        ap.error("--n must be >= 2, --steps >= 1, --warmup >= 0 and --threads >= 1")
     if shutil.which("perf") is None:
         sys.exit("kernel_profile.py needs Linux perf on the PATH")
     bench = os.path.dirname(os.path.abspath(__file__))
@@ -105,10 +107,13 @@ def main(argv=None):
         # perf starts with its events off and the child switches them on for the timed steps
         out = subprocess.run(["perf", "record", "-q", "-F", "999", "-o", data, "--delay=-1", "--control",
                               f"fifo:{ctl}", "--", sys.executable, "-c", CHILD, bench, ctl, str(a.n), str(a.warmup),
-                              str(a.steps), str(a.threads)], env=env, check=True, capture_output=True, text=True)
+                              str(a.steps), str(a.threads)], env=env, capture_output=True, text=True)
+        if out.returncode != 0:
+            sys.exit(f"perf record failed (exit {out.returncode}):\n{out.stderr[-3000:]}")
         timed = json.loads(out.stdout.strip().splitlines()[-1])
         report = subprocess.run(["perf", "report", "-i", data, "--no-children", "--sort", "dso,sym", "--stdio",
                                  "--field-separator", "\t"], check=True, capture_output=True, text=True).stdout
+        os.remove(f"/tmp/perf-{timed['pid']}.map")
     shares = collections.Counter()
     for line in report.splitlines():
         fields = line.split("\t")
@@ -125,6 +130,7 @@ def main(argv=None):
     for name, share in shares.most_common():
         if share / total >= 0.002:
             print(f"{100 * share / total:5.1f}%  {timed['ns'] * a.threads * share / total:6.1f}  {name}")
+
 
 if __name__ == "__main__":
     main()
