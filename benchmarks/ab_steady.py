@@ -1,14 +1,19 @@
 """Two versions of the engine timed back to back: run 13 in the steady state and the bare kick loop.
 
 Run:  python benchmarks/ab_steady.py BASE_SRC [NEW_SRC] [--rounds 3] [--threads 1] [--repeat 9]
+      [--n N --warmup 30 --steps 20 [--shuffle]]
 
 BASE_SRC and NEW_SRC are ``src`` folders of two checkouts (NEW_SRC defaults to this one's;
 a second checkout: ``git worktree add /tmp/base REV``, then ``/tmp/base/src``). Each round
 runs one child process per version, alternating, each with its own warm numba cache (the
 version's __pycache__). A child sets up run 13 as bench_particles.py does, advances 1800
 steps (the window tuner settles), and times calls of 500 steps of the engine and of the bare
-kick loop, best of --repeat. The host is shared and its speed drifts over minutes, so only
-the ratios of neighbouring children mean much: the median ratio NEW / BASE is printed.
+kick loop, best of --repeat. With ``--n`` the box grows in x and z to N particles at run
+13's phi (as bench_particles.py --scaling does), and ``--warmup`` and ``--steps`` set the
+steps before and in each timed call; ``--shuffle`` permutes the particles first, as a long
+run mixes them in space (the rows of an initial state are in the order they were placed).
+The host is shared and its speed drifts over minutes, so only the ratios of neighbouring
+children mean much: the median ratio NEW / BASE is printed.
 """
 import argparse
 import json
@@ -24,10 +29,14 @@ sys.path.insert(0, sys.argv[1])
 import bench_particles as bp
 from ffs.particles.engine import Stepper, kick_steps
 threads, repeat = int(sys.argv[2]), int(sys.argv[3])
-p, tables, state, _ = bp.setup("run13", threads)
+size, warmup, steps, shuffle = json.loads(sys.argv[4])
+p, tables, state, _ = bp.setup("run13", threads, n=size)
+if shuffle:
+    perm = np.random.default_rng(0).permutation(state.n)
+    state = type(state)(np.ascontiguousarray(state.pos[perm]), np.ascontiguousarray(state.vel[perm]))
 stepper = Stepper(p, tables)
-state, _ = stepper.advance(state, 1800)
-n, steps = state.n, 500
+state, _ = stepper.advance(state, warmup)
+n = state.n
 def best(fn):
     b = math.inf
     for _ in range(repeat):
@@ -41,11 +50,11 @@ print(json.dumps({"engine": engine, "kicks": kicks, "window": int(stepper.tuner.
 """
 
 
-def child(src, threads, repeat):
+def child(src, threads, repeat, run):
     env = {**os.environ, "PYTHONPATH": os.path.abspath(src)}
     bench = os.path.dirname(os.path.abspath(__file__))
-    out = subprocess.run([sys.executable, "-c", CHILD, bench, str(threads), str(repeat)], env=env, check=True,
-                         capture_output=True, text=True).stdout
+    out = subprocess.run([sys.executable, "-c", CHILD, bench, str(threads), str(repeat), json.dumps(run)], env=env,
+                         check=True, capture_output=True, text=True).stdout
     return json.loads(out.strip().splitlines()[-1])
 
 
@@ -57,14 +66,24 @@ def main(argv=None):
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--repeat", type=int, default=9)
+    ap.add_argument("--n", type=int, default=None, help="particles (default: run 13's 8009)")
+    ap.add_argument("--warmup", type=int, default=None, help="steps before timing (default 1800, with --n 30)")
+    ap.add_argument("--steps", type=int, default=None, help="steps per timed call (default 500, with --n 20)")
+    ap.add_argument("--shuffle", action="store_true", help="permute the particles of the initial state")
     a = ap.parse_args(argv)
+    warmup = a.warmup if a.warmup is not None else 1800 if a.n is None else 30
+    steps = a.steps if a.steps is not None else 500 if a.n is None else 20
+    if (a.n is not None and a.n < 2) or warmup < 0 or steps < 1 or a.rounds < 1 or a.repeat < 1:
+        ap.error("--n must be >= 2, --warmup >= 0, and --steps, --rounds and --repeat >= 1")
+    run = [a.n, warmup, steps, a.shuffle]
     for src in (a.base, a.new):         # compile or load each version's kernels once
-        child(src, a.threads, 1)
+        child(src, a.threads, 1, [a.n, 0, 1, False])
     ratios = {"engine": [], "kicks": []}
-    print(f"run 13, steady state, {a.threads} thread(s), ns per particle-step (best of {a.repeat} x 500 steps)")
+    print(f"run 13's phi, N = {a.n or 8009}{', shuffled' if a.shuffle else ''}, after {warmup} steps, "
+          f"{a.threads} thread(s), ns per particle-step (best of {a.repeat} x {steps} steps)")
     for r in range(a.rounds):
-        base = child(a.base, a.threads, a.repeat)
-        new = child(a.new, a.threads, a.repeat)
+        base = child(a.base, a.threads, a.repeat, run)
+        new = child(a.new, a.threads, a.repeat, run)
         for k in ratios:
             ratios[k].append(new[k] / base[k])
         print(f"round {r + 1}: base engine {base['engine']:.1f} kicks {base['kicks']:.1f} (window {base['window']})"
