@@ -561,8 +561,8 @@ def test_stepper_calls_give_the_bits_of_one_advance(ybc, g, sort, monkeypatch):
     np.testing.assert_array_equal(s.vel, ref.vel)
     np.testing.assert_array_equal(total, cref)
     assert s.le_offset == ref.le_offset
-    ids = stepper._ws[2].ids
     if sort:    # the order of the last sort is kept for the next call
+        ids = stepper._ws[2].ids
         assert stepper._ws[2].sorted_once[0] == 1 and not np.array_equal(ids, np.arange(ids.size))
         np.testing.assert_array_equal(np.sort(ids), np.arange(ids.size))
     # another state of the same size: the kept arrays serve it too (no window to resume)

@@ -78,15 +78,16 @@ def _permute_rows(ids, pos, vel, to_state_order):
     each costs a compile."""
     p2 = pos.copy()
     v2 = vel.copy()
-    for i in range(pos.shape[0]):
-        j = ids[i]
-        for c in range(3):      # element by element: see _sort_in_space
-            if to_state_order:
-                pos[j, c] = p2[i, c]
-                vel[j, c] = v2[i, c]
-            else:
-                pos[i, c] = p2[j, c]
-                vel[i, c] = v2[j, c]
+    if to_state_order:
+        for i in range(pos.shape[0]):
+            for c in range(3):      # element by element: see _sort_in_space
+                pos[ids[i], c] = p2[i, c]
+                vel[ids[i], c] = v2[i, c]
+    else:
+        for i in range(pos.shape[0]):
+            for c in range(3):
+                pos[i, c] = p2[ids[i], c]
+                vel[i, c] = v2[ids[i], c]
 
 
 def new_workspace(n, collisions, lx, ly, lz, sort_every, threaded=False):
