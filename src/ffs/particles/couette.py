@@ -38,7 +38,6 @@ from dataclasses import asdict, dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..theory import RE_TAU, paper_box
 
@@ -168,6 +167,19 @@ def _w_shape(e, ell):
     return x / (1.0 + x)
 
 
+def _bisect(f, lo, hi):
+    """A root of f in [lo, hi], where f(lo) >= 0 >= f(hi), to the last bit of the float
+    (about 55 halvings; NumPy only, so that a run need not import scipy.optimize)."""
+    while True:
+        mid = 0.5 * (lo + hi)
+        if not lo < mid < hi:
+            return mid
+        if f(mid) > 0:
+            lo = mid
+        else:
+            hi = mid
+
+
 @lru_cache(maxsize=16)
 def _calibration(m):
     """Solve the closure constant B and the centre amplitudes; check positive semi-definiteness."""
@@ -181,7 +193,7 @@ def _calibration(m):
         hi *= 2.0
         if hi > 1e6:
             raise ValueError("CouetteModel: no core amplification B fits U(0) = -wall_speed")
-    B = brentq(half, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+    B = _bisect(half, lo, hi)
     e_c = 0.5 * m.delta
     nu_c = float(_nu_t(m.delta, m, B))
     uv_c = -nu_c / (1.0 + nu_c)

@@ -3,10 +3,11 @@
 A :class:`Flow` is a set of piecewise cubic polynomials in the wall-normal coordinate y,
 for the seven components of :data:`COMPONENTS`, U then D_ij (U the mean fluid
 streamwise velocity of eq. 2.9, D the velocity-space diffusion tensor of eqs. 2.4 and 2.6).
-Profiles are interpolated by cubic splines in y as in section 3 (``scipy.interpolate.
-CubicSpline``, not-a-knot ends); a uniform flow is one interval with U linear
-(U = shear_rate (y - ly/2)) and D constant. :meth:`Flow.tables` gives the ``(knots, coef)``
-arrays the numba engine evaluates (layout in docs/configuration.md and the engine contract).
+Profiles are interpolated by cubic splines in y as in section 3 (not-a-knot ends, the
+spline of ``scipy.interpolate.CubicSpline``, computed by :mod:`._spline`); a uniform flow is
+one interval with U linear (U = shear_rate (y - ly/2)) and D constant. :meth:`Flow.tables`
+gives the ``(knots, coef)`` arrays the numba engine evaluates (layout in
+docs/configuration.md and the engine contract).
 
 Every Flow is checked when built: knots strictly increasing and covering [0, ly], values
 finite, and D symmetric positive semi-definite everywhere in y: at every knot, on a grid of 16
@@ -26,8 +27,7 @@ import csv
 import os
 
 import numpy as np
-from scipy.interpolate import CubicSpline
-
+from ._spline import spline_coefficients
 from ._tensor import KEYS, from_matrix, to_matrix
 from .couette import couette_profile
 from .errors import config_error
@@ -160,9 +160,7 @@ class Flow:
         _check_increasing(y, source)
         # D at the knots first: the error names the row of the user's data
         _check_psd_at(y, vals[:, 1:], np.arange(1, y.size + 1), source, between=False)
-        spline = CubicSpline(y, vals, axis=0, bc_type="not-a-knot" if y.size > 2 else "natural")
-        coef = np.ascontiguousarray(np.transpose(spline.c[::-1], (1, 2, 0)))  # (K-1, 7, 4), ascending powers
-        return cls(y, coef, ly, source=source)
+        return cls(y, spline_coefficients(y, vals), ly, source=source)   # (K-1, 7, 4), ascending powers
 
     @classmethod
     def from_file(cls, path, *, ly):

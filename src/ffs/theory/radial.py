@@ -26,10 +26,10 @@ Gauss-Legendre quadrature: in log x on [a, 1] (where the integrand is analytic i
 and the log and power singularities at x = 0 are harmless), in x on [max(a, 1), max(a, 1) + 20]
 (the rest is below e^-40 relative). The relative error is ~1e-14 for v_r from 1e-6
 to 10 sqrt(T_xx) and eps <= 30, 2e-12 at eps = 50 (tests/theory/test_radial.py compares
-with scipy.integrate.quad).
+with scipy.integrate.quad). scipy.special is imported in the functions that use it, so
+that ffs.particles, which imports this package, runs without importing scipy.
 """
 import numpy as np
-from scipy.special import gammaln, k0e, zeta
 
 from .validation import finite, nonnegative, number_density_of_spheres, positive
 
@@ -44,6 +44,7 @@ EPS_MAX = 50.0  # largest eps radial_pdf accepts (relative error 2e-12 there, 1e
 
 def _kernel(x):
     """exp(-x) K0(x), overflow-free via k0e."""
+    from scipy.special import k0e
     return k0e(x) * np.exp(-2.0 * x)
 
 
@@ -58,6 +59,7 @@ def _scaled_tail(a, eps):
     The integrand (a + t)^(-eps/2) k0e(a + t) e^(-2t) is analytic at distance >= a >= 1
     from [0, 20]: unit panels of 16 Gauss points give ~1e-16.
     """
+    from scipy.special import k0e
     mid = np.arange(_TAIL) + 0.5
     t = (mid[:, None] + 0.5 * _NODES[None, :]).ravel()
     w = np.tile(0.5 * _WEIGHTS, mid.size)
@@ -336,6 +338,7 @@ def radial_mean_square_small_eps(T_xx, eps):
 
 def _gammaln1p(s):
     """log Gamma(1 + s), accurate also for tiny |s| (where 1 + s would round)."""
+    from scipy.special import gammaln, zeta
     s = np.asarray(s, dtype=float)
     out = gammaln(1.0 + s)
     small = np.abs(s) < 0.2
@@ -428,6 +431,7 @@ def radial_pdf_small_v(v_r, T_xx, eps):
     >>> round(float(radial_pdf_small_v(1e-3, 1.0, 0.2) / radial_pdf(1e-3, 1.0, 0.2)), 9)
     1.0
     """
+    from scipy.special import gammaln
     v = positive(v_r, "v_r")
     T = positive(T_xx, "T_xx")
     e = _check_eps(eps, upper=2.0)
