@@ -572,6 +572,24 @@ def test_stepper_calls_give_the_bits_of_one_advance(ybc, g, sort, monkeypatch):
     np.testing.assert_array_equal(a.vel, advance(other, p, tab, 12)[0].vel)
 
 
+def test_sorted_rows_without_collisions_give_the_same_bits(monkeypatch):
+    """Rows are sorted without collisions too (N >= SORT_MIN): the sort's scratch rows exist
+    then as well, and the wall bounces and kicks of each particle are those of unsorted rows."""
+    import ffs.particles.engine as engine
+    p, tab = _channel()
+    p = EngineParams(**{**{f: getattr(p, f) for f in p.__dataclass_fields__}, "collisions": False})
+    s0 = initial_state(p, tab, 1500)
+    ref, cref = advance(s0, p, tab, 40)
+    monkeypatch.setattr(engine, "SORT_MIN", 1000)
+    stepper = Stepper(p, tab)
+    s, c1 = stepper.advance(s0, 23)
+    s, c2 = stepper.advance(s, 17)
+    assert stepper._ws[2].sorted_once[0] == 1 and cref[1] > 0
+    np.testing.assert_array_equal(s.pos, ref.pos)
+    np.testing.assert_array_equal(s.vel, ref.vel)
+    np.testing.assert_array_equal(c1 + c2, cref)
+
+
 def test_stepper_shared_by_threads():
     """Two threads calling one Stepper (its work arrays shared, the calls serialised by a
     lock) must each get the result of advance."""

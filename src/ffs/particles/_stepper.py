@@ -34,60 +34,67 @@ WINDOW_STEPS = 2    # steps served by one collision lattice and pair list (_wind
 GROWN = Grown._fields   # the work arrays that the step loop enlarges and returns
 
 
+@njit(cache=True, inline="always")
+def _cell_key(pos, i, fx, fy, fz, nx, ny, nz):
+    ix = min(max(int(pos[i, 0] * fx), 0), nx - 1)
+    iy = min(max(int(pos[i, 1] * fy), 0), ny - 1)
+    iz = min(max(int(pos[i, 2] * fz), 0), nz - 1)
+    return (ix * ny + iy) * nz + iz
+
+
 @njit(cache=True)
-def _sort_in_space(ids, pos, vel, cstart, nx, ny, nz, lx, ly, lz):
+def _sort_in_space(ids, pos, vel, cstart, nx, ny, nz, lx, ly, lz, rows, row_ids):
     """Reorder the rows (pos, vel, ids) by cell of a lattice of about one particle per cell,
-    so that particles close in space are close in memory (counting sort, stable)."""
+    so that particles close in space are close in memory (counting sort, stable). ``rows``
+    (n, 6) and ``row_ids`` (n,) are scratch: the window's boxes and entries, which the next
+    window build writes anew (fresh memory would cost a page fault per 4 KB, docs/performance.md
+    "Row order between calls")."""
     n = pos.shape[0]
-    ncell = nx * ny * nz
-    key = np.empty(n, dtype=np.int64)
-    for c in range(ncell + 1):
+    for c in range(nx * ny * nz + 1):
         cstart[c] = 0
     fx = nx / lx
     fy = ny / ly
     fz = nz / lz
     for i in range(n):
-        ix = min(max(int(pos[i, 0] * fx), 0), nx - 1)
-        iy = min(max(int(pos[i, 1] * fy), 0), ny - 1)
-        iz = min(max(int(pos[i, 2] * fz), 0), nz - 1)
-        key[i] = (ix * ny + iy) * nz + iz
-        cstart[key[i] + 1] += 1
-    for c in range(ncell):
+        cstart[_cell_key(pos, i, fx, fy, fz, nx, ny, nz) + 1] += 1
+    for c in range(nx * ny * nz):
         cstart[c + 1] += cstart[c]
-    order = np.empty(n, dtype=np.int64)
+    for i in range(n):      # row i to the next place of its cell: in cell order, stable
+        k = _cell_key(pos, i, fx, fy, fz, nx, ny, nz)
+        d = cstart[k]
+        cstart[k] += 1
+        for c in range(3):  # element by element, not rows[d, :3] = pos[i]: see _permute_rows
+            rows[d, c] = pos[i, c]
+            rows[d, 3 + c] = vel[i, c]
+        row_ids[d] = ids[i]
     for i in range(n):
-        order[cstart[key[i]]] = i
-        cstart[key[i]] += 1
-    # loops, not pos[:] = pos[order]: numba's array assignment compiles a shape check with
-    # its error message, 5 s of a cold start (docs/performance.md, "Cold start")
-    p2 = pos.copy()
-    v2 = vel.copy()
-    i2 = ids.copy()
-    for i in range(n):
-        o = order[i]
         for c in range(3):
-            pos[i, c] = p2[o, c]
-            vel[i, c] = v2[o, c]
-        ids[i] = i2[o]
+            pos[i, c] = rows[i, c]
+            vel[i, c] = rows[i, 3 + c]
+        ids[i] = row_ids[i]
 
 
 @njit(cache=True)
-def _permute_rows(ids, pos, vel, to_state_order):
+def _permute_rows(ids, pos, vel, rows, to_state_order):
     """Rows (pos, vel) from the order ``ids`` gives into the order of the particle ids
-    (``to_state_order``), or back; ``ids`` keeps the order it gives. One kernel for both:
-    each costs a compile."""
-    p2 = pos.copy()
-    v2 = vel.copy()
+    (``to_state_order``), or back; ``ids`` keeps the order it gives; ``rows`` (n, 6) is
+    scratch (the window's boxes, as in _sort_in_space). One kernel for both: each costs a
+    compile. Copies are loops: numba's array assignment compiles a shape check with its
+    error message, 5 s of a cold start (docs/performance.md, "Cold start")."""
+    for i in range(pos.shape[0]):
+        for c in range(3):
+            rows[i, c] = pos[i, c]
+            rows[i, 3 + c] = vel[i, c]
     if to_state_order:
         for i in range(pos.shape[0]):
-            for c in range(3):      # element by element: see _sort_in_space
-                pos[ids[i], c] = p2[i, c]
-                vel[ids[i], c] = v2[i, c]
+            for c in range(3):
+                pos[ids[i], c] = rows[i, c]
+                vel[ids[i], c] = rows[i, 3 + c]
     else:
         for i in range(pos.shape[0]):
             for c in range(3):
-                pos[i, c] = p2[ids[i], c]
-                vel[i, c] = v2[ids[i], c]
+                pos[i, c] = rows[ids[i], c]
+                vel[i, c] = rows[ids[i], 3 + c]
 
 
 def new_workspace(n, collisions, lx, ly, lz, sort_every, threaded=False):
@@ -100,7 +107,9 @@ def new_workspace(n, collisions, lx, ly, lz, sort_every, threaded=False):
     pairs and its adjacency at n / 2 rows; the step loop doubles them when full and returns
     them (a cut flight goes on where it stood: the same bits). The overflow nodes (and the
     cells they touch) are 2 n: a particle that finds them full joins the linear overflow
-    list (_collisions._requery), which finds the same partners.
+    list (_collisions._requery), which finds the same partners. The sort and the gathers
+    of the rows (_sort_in_space, _permute_rows) use ``wbox`` and ``ent`` as scratch, dead
+    then (a window starts after them), so these have n rows whenever rows are sorted.
 
     They are kept between calls (engine.Stepper): fresh memory costs page faults on every
     call, 2 ms for 8000 particles, as much as 2-3 time steps. Between calls they satisfy
@@ -111,6 +120,7 @@ def new_workspace(n, collisions, lx, ly, lz, sort_every, threaded=False):
     then be dropped.
     """
     m = n if collisions and n > 1 else 1
+    ms = n if (collisions or sort_every > 0) and n > 1 else 1     # wbox and ent: the sort's scratch too
     ncell = max(64, MAX_CELLS_PER_PARTICLE * m) + 1
     nev = m // 8 + 64
     mt = m if threaded else 1     # rows of the arrays that only the threaded binding reads
@@ -128,9 +138,9 @@ def new_workspace(n, collisions, lx, ly, lz, sort_every, threaded=False):
         klo, khi = np.zeros((m, 3), i4), np.zeros((m, 3), i4)
     ws = Workspace(
         ids=np.arange(n), wall_hits=np.zeros(n if m == 1 else 1, i8), tref=np.zeros(m), cnt=np.zeros(m, i8),
-        klo=klo, khi=khi, cstart=np.zeros(ncell, i4), ent=np.zeros(m, i4),
+        klo=klo, khi=khi, cstart=np.zeros(ncell, i4), ent=np.zeros(ms, i4),
         ek=np.zeros((m, 4), i4), ovf_flag=np.zeros(m, np.bool_), ovf_list=np.zeros(m, i4), ovf_meta=np.zeros(3, i8),
-        wbox=np.zeros((m, 6)), ebox=ebox, nw=np.zeros((m, 2), i4), outside=np.zeros(m, np.bool_),
+        wbox=np.zeros((ms, 6)), ebox=ebox, nw=np.zeros((m, 2), i4), outside=np.zeros(m, np.bool_),
         escaped=np.zeros(m, np.bool_), wflag=np.zeros(mt, np.bool_), esc=np.zeros(m, i4), wcand=np.zeros(m, i4),
         adj_start=np.zeros(m + 1, i4), grid=np.zeros(9), window=np.zeros(2, i8), head=-np.ones(ncell, i4),
         nodes=np.zeros((2 * m + 64, 4), i4), orng=np.zeros((m, 6), i4), touched=np.zeros(2 * m + 64, i4),
@@ -195,14 +205,14 @@ def make_step_loop(passes):
         sort_every = run.sort_every
         sorting = sort_every > 0 and n > 1
         if sorting and in_state_order and ws.sorted_once[0]:
-            _permute_rows(ids, pos, vel, np.bool_(False))     # the order of the last sort: nearly sorted still
+            _permute_rows(ids, pos, vel, ws.wbox, np.bool_(False))     # the order of the last sort: nearly sorted still
         offset, kicked = le_offset, False      # kicked: the last step's finish pass did this step's kick
         for s in range(nsteps):
             step = step0 + s
             offset_end = offset + box.jump * dt
             if sorting and (step % sort_every == 0 or not ws.sorted_once[0]):
                 _sort_in_space(ids, pos, vel, ws.sort_cells, ws.sort_dims[0], ws.sort_dims[1], ws.sort_dims[2],
-                               box.lx, box.ly, box.lz)
+                               box.lx, box.ly, box.lz, ws.wbox, ws.ent)
                 ws.sorted_once[0] = 1
                 window_left = 0     # the rows moved: a new window
             if events:
@@ -221,7 +231,7 @@ def make_step_loop(passes):
                     window_left -= 1
                 if status != 0:
                     if sorting:
-                        _permute_rows(ids, pos, vel, np.bool_(True))
+                        _permute_rows(ids, pos, vel, ws.wbox, np.bool_(True))
                     return status, offset, Grown(pairs.pairs, pairs.adj, store.ev, store.evt, store.ht, store.hi)
                 counts[0] += npp
                 counts[1] += nwall
@@ -238,7 +248,7 @@ def make_step_loop(passes):
         window[0] = pairs.npairs
         window[1] = window_left
         if sorting and to_state_order:
-            _permute_rows(ids, pos, vel, np.bool_(True))
+            _permute_rows(ids, pos, vel, ws.wbox, np.bool_(True))
             window[1] = 0       # the window's rows were those of the sorted order
         return 0, offset, Grown(pairs.pairs, pairs.adj, store.ev, store.evt, store.ht, store.hi)
     return run_steps
