@@ -67,7 +67,8 @@ def test_interpolates_and_is_twice_continuously_differentiable():
 
 
 def test_a_run_imports_none_of_scipys_interpolation_or_optimisation():
-    """The Flow of run 13 is built with NumPy alone (importing those costs a run ~0.3 s)."""
+    """The Flow of run 13 is built with NumPy alone (importing those costs a run a few tenths
+    of a second)."""
     code = ("import sys\n"
             "from ffs.particles import Flow, SimulationConfig\n"
             "cfg = SimulationConfig(n=200, diameter=105.4 / 39.3, tau_v=1018.5, profile='couette')\n"

@@ -7,8 +7,8 @@ subtracted from its neighbour (their coefficients of s_0, resp. s_{n-1}, are equ
 left for s_1 .. s_{n-2} is strictly diagonally dominant, where the Thomas algorithm needs no
 pivoting. Three knots give the parabola through them, two the straight line, as in scipy.
 tests/particles/test_spline.py compares with scipy and with cubics, which the spline
-reproduces exactly. NumPy only: importing scipy.interpolate would cost every run about half
-a second.
+reproduces exactly. NumPy only: importing scipy.interpolate (with scipy.optimize) costs
+a run a few tenths of a second.
 """
 import numpy as np
 

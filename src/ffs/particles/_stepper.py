@@ -36,6 +36,7 @@ GROWN = Grown._fields   # the work arrays that the step loop enlarges and return
 
 @njit(cache=True, inline="always")
 def _cell_key(pos, i, fx, fy, fz, nx, ny, nz):
+    """The cell of row i in the sort lattice (nx, ny, nz cells; fx, fy, fz cells per length)."""
     ix = min(max(int(pos[i, 0] * fx), 0), nx - 1)
     iy = min(max(int(pos[i, 1] * fy), 0), ny - 1)
     iz = min(max(int(pos[i, 2] * fz), 0), nz - 1)

@@ -169,7 +169,7 @@ def _w_shape(e, ell):
 
 def _bisect(f, lo, hi):
     """A root of f in [lo, hi], where f(lo) >= 0 >= f(hi), to the last bit of the float
-    (about 55 halvings; NumPy only, so that a run need not import scipy.optimize)."""
+    (about 50 halvings; NumPy only, so that a run need not import scipy.optimize)."""
     while True:
         mid = 0.5 * (lo + hi)
         if not lo < mid < hi:

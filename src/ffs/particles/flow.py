@@ -27,6 +27,7 @@ import csv
 import os
 
 import numpy as np
+
 from ._spline import spline_coefficients
 from ._tensor import KEYS, from_matrix, to_matrix
 from .couette import couette_profile

@@ -30,7 +30,7 @@ def _shear_matrix(n, shear_rate):
 
 def _moments_of_exp(t, a, kmax=2):
     """I_k(t) = int_0^t s^k exp(-a s) ds for k = 0..kmax, stable for small a t."""
-    from scipy.special import gammainc   # here: ffs.particles imports this package, not scipy
+    from scipy.special import gammainc   # here: importing ffs.theory (ffs.particles does) imports no scipy
     x = a * np.asarray(t, dtype=float)
     # k!/a^(k+1) (1 - exp(-x) sum_{j<=k} x^j/j!) = k!/a^(k+1) P(k+1, x), P the regularised gamma
     return [factorial(k) / a ** (k + 1) * gammainc(k + 1, x) for k in range(kmax + 1)]

@@ -26,8 +26,8 @@ Gauss-Legendre quadrature: in log x on [a, 1] (where the integrand is analytic i
 and the log and power singularities at x = 0 are harmless), in x on [max(a, 1), max(a, 1) + 20]
 (the rest is below e^-40 relative). The relative error is ~1e-14 for v_r from 1e-6
 to 10 sqrt(T_xx) and eps <= 30, 2e-12 at eps = 50 (tests/theory/test_radial.py compares
-with scipy.integrate.quad). scipy.special is imported in the functions that use it, so
-that ffs.particles, which imports this package, runs without importing scipy.
+with scipy.integrate.quad). scipy.special is imported in the functions that use it: importing
+ffs.theory, as ffs.particles does, imports no scipy.special.
 """
 import numpy as np
 
