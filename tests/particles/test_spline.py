@@ -45,6 +45,7 @@ def test_reproduces_polynomials_of_its_degree(n, degree):
     coef = spline_coefficients(x, poly(x))
     xq = rng.uniform(x[0], x[-1], 500)
     scale = np.abs(poly(xq)).max()
+    # round-off of the slopes, amplified by the 20x spread of the widths and up to 200 rows
     np.testing.assert_allclose(_evaluate(x, coef, xq), poly(xq), rtol=0, atol=1e-11 * scale)
 
 
@@ -55,6 +56,8 @@ def test_interpolates_and_is_twice_continuously_differentiable():
     c = spline_coefficients(x, y)
     h = np.diff(x)[:-1, None]
     np.testing.assert_allclose(c[:, :, 0], y[:-1], rtol=0, atol=0)
+    # continuity to round-off of O(1) values (1e-11); the third derivative, c3 = t / h with t
+    # a difference of slopes, loses a few digits more (1e-9)
     right = c[:-1]   # value, slope and curvature at the right end of each interval
     for k, (v, w) in enumerate([
             (right[..., 0] + right[..., 1] * h + right[..., 2] * h ** 2 + right[..., 3] * h ** 3, c[1:, :, 0]),

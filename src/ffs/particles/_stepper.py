@@ -49,7 +49,8 @@ def _sort_in_space(ids, pos, vel, cstart, nx, ny, nz, lx, ly, lz, rows, row_ids)
     so that particles close in space are close in memory (counting sort, stable). ``rows``
     (n, 6) and ``row_ids`` (n,) are scratch: the window's boxes and entries, which the next
     window build writes anew (fresh memory would cost a page fault per 4 KB, docs/performance.md
-    "Row order between calls")."""
+    "Row order between calls"); the cell of a row is computed twice, not kept, for the same
+    reason."""
     n = pos.shape[0]
     for c in range(nx * ny * nz + 1):
         cstart[c] = 0
