@@ -68,8 +68,8 @@ def report(a, setup):
             if n == REPORT_N[-1]:
                 steps_run = int(round(TAU_RUN * p.tau_v / p.dt))
                 print(f"  {TAU_RUN:g} tau_v = {steps_run} steps of N = {n} on 2 threads projected at "
-                      f"{steps_run * n / rate / 3600:.2f} h at this rate (a lower bound: in steps 31-50 few "
-                      f"particles have reached the walls yet; the whole first tau_v steps at about half this "
+                      f"{steps_run * n / rate / 3600:.2f} h at this rate (a lower bound: in steps "
+                      f"{a.report_warmup + 1}-{a.report_warmup + steps} few particles have reached the walls yet; the whole first tau_v steps at about half this "
                       f"rate, docs/performance.md)")
             del stepper2
         del s0, s1, pos, vel

@@ -1,4 +1,5 @@
 """The engine against theory/: stationary OU statistics, uniform shear, restarts, threads."""
+import dataclasses
 import math
 
 import numba
@@ -577,7 +578,7 @@ def test_sorted_rows_without_collisions_give_the_same_bits(monkeypatch):
     then as well, and the wall bounces and kicks of each particle are those of unsorted rows."""
     import ffs.particles.engine as engine
     p, tab = _channel()
-    p = EngineParams(**{**{f: getattr(p, f) for f in p.__dataclass_fields__}, "collisions": False})
+    p = dataclasses.replace(p, collisions=False)
     s0 = initial_state(p, tab, 1500)
     ref, cref = advance(s0, p, tab, 40)
     monkeypatch.setattr(engine, "SORT_MIN", 1000)

@@ -52,14 +52,15 @@ def _sort_in_space(ids, pos, vel, cstart, nx, ny, nz, lx, ly, lz, rows, row_ids)
     "Row order between calls"); the cell of a row is computed twice, not kept, for the same
     reason."""
     n = pos.shape[0]
-    for c in range(nx * ny * nz + 1):
+    ncell = nx * ny * nz
+    for c in range(ncell + 1):
         cstart[c] = 0
     fx = nx / lx
     fy = ny / ly
     fz = nz / lz
     for i in range(n):
         cstart[_cell_key(pos, i, fx, fy, fz, nx, ny, nz) + 1] += 1
-    for c in range(nx * ny * nz):
+    for c in range(ncell):
         cstart[c + 1] += cstart[c]
     for i in range(n):      # row i to the next place of its cell: in cell order, stable
         k = _cell_key(pos, i, fx, fy, fz, nx, ny, nz)
