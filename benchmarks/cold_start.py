@@ -9,7 +9,8 @@ numba's ``numba:compile`` events give each kernel's compile time in CPU seconds,
 (with the kernels it compiles on the way) and exclusive (its own), and the ``numba:llvm_lock``
 events the part of its own time spent in LLVM (optimising its module with every callee
 linked in, and emitting machine code). A second child with the same, now warm,
-cache times the warm overhead: the import and the same run, loaded from the cache.
+cache times the warm overhead: the import and the same run, loaded from the cache, and the
+writing of its result file, and lists which of the heavier libraries they imported.
 """
 import argparse
 import json
@@ -57,17 +58,22 @@ cfg = SimulationConfig(n=200, diameter=105.4 / 39.3, tau_v=1018.5, profile="coue
                        sample=20.0, seed=13, threads=threads)
 t1 = time.perf_counter()
 c1 = time.process_time()
-simulate(cfg, progress=False)
+res = simulate(cfg, progress=False)
 t_run = time.perf_counter() - t1
-print(json.dumps(dict(import_s=t_import, import_cpu_s=c_import, run_s=t_run, run_cpu_s=time.process_time() - c1,
-                      kernels=rows)))
+c_run = time.process_time() - c1
+t2 = time.perf_counter()
+res.to_netcdf(sys.argv[2])
+t_write = time.perf_counter() - t2
+libs = [m for m in ("xarray", "pandas", "dask", "distributed", "scipy.linalg") if m in sys.modules]
+print(json.dumps(dict(import_s=t_import, import_cpu_s=c_import, run_s=t_run, run_cpu_s=c_run, write_s=t_write,
+                      imported=libs, kernels=rows)))
 """
 
 
 def run_child(cache_dir, threads):
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
-    out = subprocess.run([sys.executable, "-c", CHILD, str(threads)], env=env, check=True,
-                         capture_output=True, text=True).stdout
+    out = subprocess.run([sys.executable, "-c", CHILD, str(threads), os.path.join(cache_dir, "result.nc")],
+                         env=env, check=True, capture_output=True, text=True).stdout
     return json.loads(out.strip().splitlines()[-1])
 
 
@@ -92,7 +98,10 @@ def print_table(cold, warm, top):
           f"{compile_s:.1f} s ({len(cold['kernels'])} kernels); process {cold['wall_s']:.1f} s")
     print(f"warm: import {warm['import_s']:.2f} s ({warm['import_cpu_s']:.2f} s of CPU), first run "
           f"{warm['run_s']:.2f} s ({warm['run_cpu_s']:.2f} s of CPU; compiling "
-          f"{sum(r[1] for r in warm['kernels'].values()):.1f} s); process {warm['wall_s']:.1f} s")
+          f"{sum(r[1] for r in warm['kernels'].values()):.1f} s), its file {warm['write_s']:.2f} s; "
+          f"process {warm['wall_s']:.1f} s")
+    print(f"imported by the run and its file: {', '.join(warm['imported']) or 'none'} "
+          f"(of xarray, pandas, dask, distributed, scipy.linalg)")
     llvm_s = sum(r[4] for r in cold["kernels"].values())
     print(f"cold compile: {compile_s:.1f} CPU s, of which LLVM {llvm_s:.1f} s")
     print(f"{'kernel':<58} {'own s':>7} {'LLVM s':>7} {'with callees s':>15} {'compiles':>9}")

@@ -8,7 +8,7 @@ import pytest
 import xarray as xr
 
 from ffs import particles
-from ffs.particles import SimulationConfig, SimulationResult
+from ffs.particles import SimulationConfig, SimulationResult, _ncgroup
 
 
 
@@ -53,13 +53,25 @@ def test_files_without_final_state_still_read(result, tmp_path):
 
 
 def test_failed_write_leaves_nothing(result, tmp_path, monkeypatch):
-    def boom(self, *args, **kwargs):
+    write = _ncgroup.write
+
+    def full(path, groups):   # the file written whole, then the disk is full
+        write(path, groups)
         raise OSError("disk full")
     (tmp_path / "old.nc").write_text("previous")
-    monkeypatch.setattr(xr.Dataset, "to_netcdf", boom)
+    monkeypatch.setattr(_ncgroup, "write", full)
     with pytest.raises(OSError, match="disk full"):
         result.to_netcdf(tmp_path / "old.nc")
     assert os.listdir(tmp_path) == ["old.nc"] and (tmp_path / "old.nc").read_text() == "previous"
+
+
+def test_unwritable_variable_is_named_and_leaves_nothing(result, tmp_path):
+    # netCDF has no boolean type: the write stops in the root group, halfway through the file
+    bad = SimulationResult(result.config, result.profiles.assign(flag=("y", result.profiles["y"].values > 0)),
+                           result.histograms, result.summary(), result.metadata)
+    with pytest.raises(TypeError, match="variable 'flag' has dtype bool"):
+        bad.to_netcdf(tmp_path / "r.nc")
+    assert os.listdir(tmp_path) == []
 
 
 def test_summary_is_a_copy(result):

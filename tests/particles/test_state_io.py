@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from ffs.particles import _ncgroup
 from ffs.particles.engine import EngineParams, Flow, State, Stepper, advance, initial_state, load_checkpoint
 
 
@@ -118,10 +119,13 @@ def test_not_a_netcdf_file_and_missing_file(tmp_path):
 
 
 def test_failed_save_leaves_nothing(tmp_path, monkeypatch):
-    def boom(self, *args, **kwargs):
+    write = _ncgroup.write
+
+    def full(path, groups):   # the file written whole, then the disk is full
+        write(path, groups)
         raise OSError("disk full")
     (tmp_path / "old.nc").write_text("previous")
-    monkeypatch.setattr(xr.Dataset, "to_netcdf", boom)
+    monkeypatch.setattr(_ncgroup, "write", full)
     with pytest.raises(OSError, match="disk full"):
         State(np.zeros((2, 3)), np.zeros((2, 3))).save(tmp_path / "old.nc")
     assert os.listdir(tmp_path) == ["old.nc"] and (tmp_path / "old.nc").read_text() == "previous"

@@ -1,6 +1,7 @@
-"""Results of a simulation: profiles and histograms (xarray), summary, configuration, metadata.
+"""Results of a simulation: profiles and histograms (xarray, built when first read), summary, configuration, metadata.
 
-A :class:`SimulationResult` round-trips through one netCDF file (engine h5netcdf): the
+A :class:`SimulationResult` round-trips through one netCDF-4 file (written with netCDF4 in
+xarray's layout by :mod:`._ncgroup`, read with xarray and h5netcdf): the
 profiles are the root group, the histograms the group ``histograms``, the final particle
 state (when kept) the group ``final_state`` (layout of :meth:`ffs.particles.State.save`); the
 configuration is stored as TOML text and the summary and metadata as JSON text in root attributes, the
@@ -20,9 +21,9 @@ import math
 import os
 
 import numpy as np
-import xarray as xr
 
-from . import _cf, _integrity
+from . import _cf, _integrity, _ncgroup
+from ._ncgroup import Group
 from ._io import atomic_write, package_version, write_json
 from .config import SimulationConfig
 from .flow import COMPONENTS, as_flow
@@ -35,10 +36,6 @@ FORMAT = "ffs.SimulationResult/1"
 STATE_GROUP = "final_state"
 #: netCDF group of a result file that holds the flow's tables (table_knots, table_coef).
 FLOW_GROUP = "flow"
-#: The library that writes result files: netCDF4 (the reference C library) writes the same
-#: netCDF-4 files about 4 times as fast as h5netcdf, whose dimension-scale bookkeeping costs
-#: about 10 ms per variable; files are read with h5netcdf.
-WRITE_ENGINE = "netcdf4"
 #: The summary keys of the public contract (API.md); summary() may hold more.
 SUMMARY_KEYS = ("core_moments", "mean_velocity_core", "shear_rate_core", "collisions", "collision_times",
                 "particle_steps", "wall_seconds", "min_gap_over_d")
@@ -69,8 +66,8 @@ class SimulationResult:
         if missing:
             raise ValueError(f"summary lacks the keys {missing}")
         self.config = config
-        self.profiles = profiles
-        self.histograms = histograms
+        self._profiles = profiles
+        self._histograms = histograms
         self._summary = copy.deepcopy(summary)
         self.metadata = dict(metadata)
         if final_state is not None:
@@ -80,6 +77,20 @@ class SimulationResult:
                 raise ValueError(f"final_state has {final_state.n} particles, the configuration "
                                  f"{config.n_particles}")
         self.final_state = final_state
+
+    @property
+    def profiles(self):
+        """The profiles as an xarray.Dataset (built at the first access: a run imports no xarray)."""
+        if isinstance(self._profiles, Group):
+            self._profiles = self._profiles.to_xarray()
+        return self._profiles
+
+    @property
+    def histograms(self):
+        """The core histograms as an xarray.Dataset (built at the first access)."""
+        if isinstance(self._histograms, Group):
+            self._histograms = self._histograms.to_xarray()
+        return self._histograms
 
     def summary(self) -> dict:
         """Plain JSON-serialisable dict: the API.md keys and more (docs/configuration.md)."""
@@ -96,9 +107,18 @@ class SimulationResult:
 
     # ------------------------------------------------------------------ files
     def to_netcdf(self, path, final_state=True):
-        """Write one netCDF file (h5netcdf); returns the path. ``final_state=False`` leaves the
-        final particle state (6 float64 per particle) out of the file."""
-        root = _cf.decorate(self.profiles.copy())
+        """Write one netCDF file (netCDF4, :mod:`._ncgroup`); returns the path.
+        ``final_state=False`` leaves the final particle state (6 float64 per particle) out of the file."""
+        groups = self._groups(final_state)
+
+        def write(tmp):
+            _ncgroup.write(tmp, groups)
+            _integrity.seal(tmp)
+        return atomic_write(path, write)
+
+    def _groups(self, final_state=True):
+        """{group name: Group} of the file, "" the root."""
+        root = _cf.decorate(_copy(self._profiles))
         root.attrs = {
             **_cf.run_attrs(self.config, self.metadata.get("case")),
             "format": FORMAT,
@@ -106,18 +126,13 @@ class SimulationResult:
             "summary_json": json.dumps(self._summary, allow_nan=False),
             "metadata_json": json.dumps(self.metadata),
         }
-        state = self.final_state.to_dataset() if final_state and self.final_state is not None else None
-        hist = _cf.decorate(self.histograms.copy())
+        hist = _cf.decorate(_copy(self._histograms))
         hist.attrs.setdefault("Conventions", _cf.CONVENTIONS)
-
-        def write(tmp):
-            root.to_netcdf(tmp, mode="w", engine=WRITE_ENGINE)
-            hist.to_netcdf(tmp, mode="a", engine=WRITE_ENGINE, group="histograms")
-            if state is not None:
-                state.to_netcdf(tmp, mode="a", engine=WRITE_ENGINE, group=STATE_GROUP)
-            _flow_dataset(self.config.flow).to_netcdf(tmp, mode="a", engine=WRITE_ENGINE, group=FLOW_GROUP)
-            _integrity.seal(tmp)
-        return atomic_write(path, write)
+        groups = {"": root, "histograms": hist}
+        if final_state and self.final_state is not None:
+            groups[STATE_GROUP] = self.final_state.to_group()
+        groups[FLOW_GROUP] = _flow_group(self.config.flow)
+        return groups
 
     @classmethod
     def from_netcdf(cls, path) -> "SimulationResult":
@@ -142,6 +157,8 @@ class SimulationResult:
 
     @classmethod
     def _read(cls, path, where):
+        import xarray as xr
+
         with xr.open_dataset(path, engine="h5netcdf") as ds:
             root = ds.load()
         attrs = dict(root.attrs)
@@ -174,14 +191,21 @@ def _groups(path):
         return set(f.groups)
 
 
-def _flow_dataset(flow):
-    """The flow's tables as the Dataset of the group FLOW_GROUP (the layout of a State file's)."""
+def _copy(data):
+    """A Group of ``data`` (a Group or an xarray.Dataset) with its own attribute dicts."""
+    g = Group.of(data)
+    out = Group(g.attrs)
+    for name, v in g.variables.items():
+        out.add(name, v.dims, v.values, v.attrs, coord=name in g.coords, fill=v.fill)
+    return out
+
+
+def _flow_group(flow):
+    """The flow's tables as the group FLOW_GROUP (the layout of a State file's)."""
     knots, coef = flow.tables()
-    ds = xr.Dataset({"table_knots": (("knot",), knots), "table_coef": (("interval", "table_field", "power"), coef)})
-    ds.attrs["table_fields"] = ", ".join(COMPONENTS)
-    for name in ds.variables:
-        ds[name].encoding["_FillValue"] = None
-    return ds
+    g = Group({"table_fields": ", ".join(COMPONENTS)})
+    g.add("table_knots", "knot", knots, fill=False)
+    return g.add("table_coef", ("interval", "table_field", "power"), coef, fill=False)
 
 
 def _flatten(d, prefix=""):
@@ -229,14 +253,16 @@ class EnsembleResult:
                 f"N={c.n_particles}, tau_v={c.tau_v:g})")
 
     def _stack(self):
+        import xarray as xr
+
         return xr.concat([r.profiles for r in self.results], dim="ensemble")
 
     @property
-    def profiles_mean(self) -> xr.Dataset:
+    def profiles_mean(self):
         return self._stack().mean("ensemble")
 
     @property
-    def profiles_sem(self) -> xr.Dataset:
+    def profiles_sem(self):
         return self._stack().std("ensemble", ddof=1) / math.sqrt(self.n_ensembles)
 
     def summary(self) -> dict:
@@ -256,6 +282,15 @@ class EnsembleResult:
         """One file with the mean profiles (root) and their standard errors (group 'sem');
         root attributes format, summary_json, config_toml (first member) and metadata_json
         (ffs version, seeds, the members' ffs versions, UTC date)."""
+        groups = self._groups()
+
+        def write(tmp):
+            _ncgroup.write(tmp, groups)
+            _integrity.seal(tmp)
+        return atomic_write(path, write)
+
+    def _groups(self):
+        """{group name: Group} of the file, "" the root."""
         mean, sem = _cf.decorate(self.profiles_mean), _cf.sem_attrs(_cf.decorate(self.profiles_sem), self.n_ensembles)
         cfg = self.results[0].config
         sem.attrs = {"Conventions": _cf.CONVENTIONS, "title": "standard errors of the ensemble mean"}
@@ -270,9 +305,4 @@ class EnsembleResult:
         mean.attrs = {**run, "n_members": np.int64(self.n_ensembles),
                       "format": "ffs.EnsembleResult/1", "summary_json": json.dumps(self.summary(), allow_nan=False),
                       "config_toml": self.results[0].config.to_toml(), "metadata_json": json.dumps(metadata)}
-
-        def write(tmp):
-            mean.to_netcdf(tmp, mode="w", engine=WRITE_ENGINE)
-            sem.to_netcdf(tmp, mode="a", engine=WRITE_ENGINE, group="sem")
-            _integrity.seal(tmp)
-        return atomic_write(path, write)
+        return {"": Group.from_xarray(mean), "sem": Group.from_xarray(sem)}

@@ -23,9 +23,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import xarray as xr
 
 from . import _cf
+from ._ncgroup import Group
 from ._sampling import _bin_moments, _core_histograms
 from ._tensor import KEYS as MOMENT_KEYS
 from ._tensor import PAIRS as _PAIRS
@@ -210,7 +210,7 @@ class BinnedMoments:
         return np.array([f[0] for f in fits]), np.array([f[1] for f in fits]), fits[0][2]
 
 
-    def to_dataset(self, flow, n_particles, ly):
+    def to_group(self, flow, n_particles, ly):
         """The profiles over the bin centres ``y`` (docs/configuration.md): counts,
         concentration, density, mean_vx/vy/vz, fluid_U, moment_xx ... moment_yz and
         fluid_D_xx/yy/zz/xy of ``flow``; ``n_particles`` in the box of height ``ly`` sets the
@@ -239,11 +239,12 @@ class BinnedMoments:
                                      {"long_name": f"<v'_{key[0]} v'_{key[1]}> about the bin mean"})
         for key, (i, j) in zip(MOMENT_KEYS[:4], _PAIRS[:4]):
             data[f"fluid_D_{key}"] = (("y",), D[:, i, j], {"long_name": f"diffusion tensor D_{key}(y) of the flow"})
-        ds = xr.Dataset({k: xr.Variable(*v) for k, v in data.items()},
-                        coords={"y": ("y", y), "y_edge": ("y_edge", edges),
-                                "y_bounds": (("y", "nv"), np.stack([edges[:-1], edges[1:]], -1))})
-        ds.attrs = {}
-        return _cf.decorate(ds)
+        g = Group()
+        for name, (dims, values, attrs) in data.items():
+            g.add(name, dims, values, attrs)
+        g.add("y", "y", y, coord=True).add("y_edge", "y_edge", edges, coord=True)
+        g.add("y_bounds", ("y", "nv"), np.stack([edges[:-1], edges[1:]], -1), coord=True)
+        return _cf.decorate(g)
 
 
 class CoreHistograms:
@@ -311,30 +312,22 @@ class CoreHistograms:
         width = (self.h_hi[k] - self.h_lo[k]) / self.nbins
         return self.hist[k] / max(self.samples, 1) / width
 
-    def to_dataset(self):
+    def to_group(self):
         """The histograms: pdf_* and counts_* over their own bin centres (and edges) for vx,
         vy, vz and vr, pdf_vr_2d = pdf_vr / (2 pi vr), the samples outside each range, the
         reference profile a + b (y - y_ref) and the number of core samples."""
-        data, coords = {}, {}
+        g = Group({"Conventions": _cf.CONVENTIONS,
+                   "title": "core velocity distributions about the linear reference profile"})
         for k, name in enumerate(self.NAMES):
             e = self.edges(k)
-            coords[name] = (name, 0.5 * (e[1:] + e[:-1]))
-            coords[f"{name}_edge"] = (f"{name}_edge", e)
-            data[f"pdf_{name}"] = ((name,), self.pdf(k))
-            data[f"counts_{name}"] = ((name,), self.hist[k])
-        vr = coords["vr"][1]
-        data["pdf_vr_2d"] = (("vr",), self.pdf(3) / (2.0 * math.pi * vr))
-        ds = xr.Dataset(data, coords=coords)
-        ds.attrs = {"Conventions": _cf.CONVENTIONS,
-                    "title": "core velocity distributions about the linear reference profile"}
-        ds["outside"] = (("variable",), self.outside)
-        ds = ds.assign_coords(variable=("variable", list(self.NAMES)))
-        ds["reference_a"] = (("component",), self.ref_a)
-        ds["reference_b"] = (("component",), self.ref_b)
-        ds = ds.assign_coords(component=("component", ["x", "y", "z"]))
-        ds["reference_y"] = ((), self.y_ref)
-        ds["core_samples"] = ((), self.samples)
-        return _cf.decorate(ds)
+            g.add(name, name, 0.5 * (e[1:] + e[:-1]), coord=True).add(f"{name}_edge", f"{name}_edge", e, coord=True)
+            g.add(f"pdf_{name}", name, self.pdf(k)).add(f"counts_{name}", name, self.hist[k])
+        g.add("pdf_vr_2d", "vr", self.pdf(3) / (2.0 * math.pi * g["vr"].values))
+        g.add("outside", "variable", self.outside).add("variable", "variable", list(self.NAMES), coord=True)
+        g.add("reference_a", "component", self.ref_a).add("reference_b", "component", self.ref_b)
+        g.add("component", "component", ["x", "y", "z"], coord=True)
+        g.add("reference_y", (), self.y_ref).add("core_samples", (), np.int64(self.samples))
+        return _cf.decorate(g)
 
 
 class TimeSeries:
@@ -374,20 +367,20 @@ class TimeSeries:
         _restore(self.collisions, arrays, prefix + "collisions")
         _restore(self.wall, arrays, prefix + "wall")
 
-    def to_dataset(self, edges):
+    def to_group(self, edges):
         """Over ``time`` (block centres; ``edges`` (blocks + 1,) the block limits in time since the
         start of sampling): core_moment_xx ... core_moment_yz, core_mean_vx, collisions_pp,
         collisions_pw, concentration_wall_lower and concentration_wall_upper."""
         edges = np.asarray(edges, dtype=np.float64)
         snaps = np.maximum(self.core.snapshots, 1).astype(np.float64)
         mom = self.core.pooled_moments(per_block=True)
-        data = {f"core_moment_{k}": (("time",), mom[:, i]) for i, k in enumerate(MOMENT_KEYS)}
-        data["core_mean_vx"] = (("time",), self.core.pooled_mean(per_block=True)[:, 0])
-        data["collisions_pp"] = (("time",), self.collisions[:, 0])
-        data["collisions_pw"] = (("time",), self.collisions[:, 1])
+        g = Group()
+        for i, k in enumerate(MOMENT_KEYS):
+            g.add(f"core_moment_{k}", "time", mom[:, i])
+        g.add("core_mean_vx", "time", self.core.pooled_mean(per_block=True)[:, 0])
+        g.add("collisions_pp", "time", self.collisions[:, 0]).add("collisions_pw", "time", self.collisions[:, 1])
         conc = self.wall / (snaps[:, None] * self.wall_bin)
-        data["concentration_wall_lower"] = (("time",), conc[:, 0])
-        data["concentration_wall_upper"] = (("time",), conc[:, 1])
-        coords = {"time": ("time", 0.5 * (edges[1:] + edges[:-1])),
-                  "time_bounds": (("time", "nv"), np.stack([edges[:-1], edges[1:]], -1))}
-        return _cf.decorate(xr.Dataset(data, coords=coords))
+        g.add("concentration_wall_lower", "time", conc[:, 0]).add("concentration_wall_upper", "time", conc[:, 1])
+        g.add("time", "time", 0.5 * (edges[1:] + edges[:-1]), coord=True)
+        g.add("time_bounds", ("time", "nv"), np.stack([edges[:-1], edges[1:]], -1), coord=True)
+        return _cf.decorate(g)

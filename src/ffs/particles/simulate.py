@@ -3,7 +3,7 @@
 :func:`simulate` takes the engine parameters and the flow of a
 :class:`~ffs.particles.config.SimulationConfig`, places the particles, advances them in chunks of
 ``sample_every`` steps (:mod:`ffs.particles.engine`) and samples between chunks
-(:mod:`ffs.particles.sampling`, whose accumulators give the output Datasets):
+(:mod:`ffs.particles.sampling`, whose accumulators give the output groups):
 
 1. warm-up of ``warmup_steps`` steps; during its second half the core-bin means are
    accumulated (the pilot) to fit the linear reference profile and the standard deviations
@@ -265,7 +265,7 @@ def simulate(cfg: SimulationConfig, progress=None, initial_state=None, checkpoin
 
     summary = _summary(cfg, out.core, out.hist, out.counts, n_samp, min_gap, wall, steps.seconds,
                        n * (n_warm + n_samp), out.n_snap)
-    series = out.series.to_dataset(out.edges)
+    series = out.series.to_group(out.edges)
     summary["equilibration"] = equilibration_test(series, tau_v=cfg.tau_v)
     summary["equilibrated"] = summary["equilibration"]["equilibrated"]
     if not summary["equilibrated"]:
@@ -277,9 +277,10 @@ def simulate(cfg: SimulationConfig, progress=None, initial_state=None, checkpoin
     metadata["initial_step"] = first_step   # > 0: continued from a given state
     metadata["resumed"] = initial_state is not None
     metadata["checkpoint_resumes"] = resumes   # times the run went on from a checkpoint
-    profiles = out.prof.to_dataset(cfg.flow, n, cfg.ly).merge(series)
-    profiles = _cf.decorate(profiles.assign_coords(_run_coords(cfg)))
-    return SimulationResult(cfg, profiles, out.hist.to_dataset(), summary, metadata, final_state=state)
+    profiles = out.prof.to_group(cfg.flow, n, cfg.ly).merge(series)
+    for name, value in _run_coords(cfg).items():
+        profiles.add(name, (), value, coord=True)
+    return SimulationResult(cfg, _cf.decorate(profiles), out.hist.to_group(), summary, metadata, final_state=state)
 
 
 def _starting_state(cfg, params, initial_state, checkpoint):
@@ -346,7 +347,8 @@ def _half_z(x, lags=2, corr=0.0):
 
 def equilibration_test(series, k=EQUILIBRATION_K, tau_v=None):
     """The two halves of the sampling period compared, per observable of EQUILIBRATION_SERIES
-    (the core T_xx, T_yy, T_zz, T_xy): {"z": {name: z}, "max_abs_z", "worst", "k", "blocks",
+    (the core T_xx, T_yy, T_zz, T_xy; ``series`` a Dataset or group over ``time`` that holds them,
+    as ``res.profiles``): {"z": {name: z}, "max_abs_z", "worst", "k", "blocks",
     "equilibrated"} (max |z| <= k; True when the series are too short to test). With ``tau_v``
     the block means are taken to be correlated at least as exp(-2 t / tau_v), the decay of the
     second moments of eq. (2.5) without collisions."""

@@ -24,7 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _ncgroup
 from ._integrity import check_self_contained
+from ._ncgroup import Group
 from ._io import atomic_write, package_version
 from .errors import EngineError
 from .flow import COMPONENTS, as_flow
@@ -111,40 +113,39 @@ class State:
         return (State, (self.pos, self.vel, self.step, self.le_offset))
 
     # ------------------------------------------------------------------ files
-    def to_dataset(self, params=None, flow=None):
-        """The state as an xarray.Dataset (the layout of :meth:`save`)."""
-        import xarray as xr
-
-        ds = xr.Dataset({
-            "pos": (("particle", "component"), np.array(self.pos), {"long_name": "particle position"}),
-            "vel": (("particle", "component"), np.array(self.vel), {"long_name": "particle velocity"}),
-            "step": ((), np.int64(self.step), {"long_name": "time steps done (counter of the random numbers)"}),
-            "le_offset": ((), np.float64(self.le_offset), {"long_name": "Lees-Edwards x shift of the image above"}),
-        })
-        ds.attrs = {"format": STATE_FORMAT, "ffs_version": package_version("ffs")}
+    def to_group(self, params=None, flow=None):
+        """The state as a :class:`~ffs.particles._ncgroup.Group` (the layout of :meth:`save`)."""
+        g = Group({"format": STATE_FORMAT, "ffs_version": package_version("ffs")})
+        g.add("pos", ("particle", "component"), np.array(self.pos), {"long_name": "particle position"}, fill=False)
+        g.add("vel", ("particle", "component"), np.array(self.vel), {"long_name": "particle velocity"}, fill=False)
+        g.add("step", (), np.int64(self.step), {"long_name": "time steps done (counter of the random numbers)"})
+        g.add("le_offset", (), np.float64(self.le_offset),
+              {"long_name": "Lees-Edwards x shift of the image above"}, fill=False)
         if params is not None:
             _check_params(params)
             if self.le_offset >= params.lx:
                 raise ValueError(f"le_offset must lie in [0, lx = {params.lx}), got {self.le_offset}")
-            ds.attrs["params_json"] = json.dumps(dataclasses.asdict(params))
+            g.attrs["params_json"] = json.dumps(dataclasses.asdict(params))
         if flow is not None:
             knots, coef = as_flow(flow, params.ly if params is not None else None).tables()
-            ds["table_knots"] = (("knot",), knots, {"long_name": "flow table knots (y)"})
-            ds["table_coef"] = (("interval", "table_field", "power"), coef,
-                                {"long_name": f"flow table coefficients [{', '.join(COMPONENTS)}]"})
-        for name in ds.variables:
-            ds[name].encoding["_FillValue"] = None
-        return ds
+            g.add("table_knots", "knot", knots, {"long_name": "flow table knots (y)"}, fill=False)
+            g.add("table_coef", ("interval", "table_field", "power"), coef,
+                  {"long_name": f"flow table coefficients [{', '.join(COMPONENTS)}]"}, fill=False)
+        return g
+
+    def to_dataset(self, params=None, flow=None):
+        """The state as an xarray.Dataset (the layout of :meth:`save`)."""
+        return self.to_group(params, flow).to_xarray()
 
     def save(self, path, params=None, flow=None):
-        """Write the state to one netCDF-4 file (h5netcdf), atomically; returns the path.
+        """Write the state to one netCDF-4 file, atomically; returns the path.
 
         pos and vel are stored as float64 (bit-exact), with step, le_offset and the ffs
         version. Give ``params`` (EngineParams) and ``flow`` (a Flow or its tables) to store
         what else a bit-exact continuation needs; :func:`load_checkpoint` returns all three.
         """
-        ds = self.to_dataset(params, flow)
-        return atomic_write(path, lambda tmp: ds.to_netcdf(tmp, mode="w", engine="h5netcdf"))
+        g = self.to_group(params, flow)
+        return atomic_write(path, lambda tmp: _ncgroup.write(tmp, {"": g}))
 
     @classmethod
     def from_dataset(cls, ds, source="the dataset"):
