@@ -5,9 +5,4 @@ Three packages: ``ffs.theory`` (closed forms, the oracle), ``ffs.kinetic``
 fluctuating-force simulator); the application (``ffs.cli`` and its neighbours) sits on
 top of them (docs/architecture.md).
 """
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("ffs")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0+unknown"
+__version__ = "0.6.0"   # the one source of the version (pyproject.toml reads it)

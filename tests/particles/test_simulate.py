@@ -130,7 +130,7 @@ def test_summary_keys_and_json(couette_walls):
     if n_pp:
         assert s["collision_times"]["particle_particle"] == pytest.approx(cfg.n_particles * T / (2 * n_pp), rel=1e-12)
     assert couette_walls.metadata["seed"] == 3
-    # the metadata's source is the installed distribution, as for ffs.__version__
+    # ffs.__version__, which the installed distribution reads (pyproject.toml)
     assert couette_walls.metadata["ffs_version"] == importlib.metadata.version("ffs")
 
 

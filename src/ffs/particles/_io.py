@@ -1,5 +1,5 @@
 """File helpers shared by the state and result files: atomic writes and package versions."""
-import importlib.metadata
+import importlib
 import json
 import os
 import tempfile
@@ -7,12 +7,13 @@ import tempfile
 __all__ = ["atomic_write", "package_version", "write_json"]
 
 
-def package_version(dist):
-    """Installed version of a distribution ("unknown" when not installed); "ffs" gives the
-    package version (the source of ``ffs.__version__`` too)."""
+def package_version(package):
+    """``__version__`` of an importable package ("ffs", "numpy", "numba"; "unknown" when it
+    has none). ``importlib.metadata`` would give the same for these and costs a run 0.1 s to
+    import."""
     try:
-        return importlib.metadata.version(dist)
-    except importlib.metadata.PackageNotFoundError:
+        return str(importlib.import_module(package).__version__)
+    except (ImportError, AttributeError):
         return "unknown"
 
 
