@@ -325,14 +325,10 @@ def run_task(task, progress=False, resume=None):
 
 def run_on_worker(task, resume=None):
     """:func:`run_task` as a Dask task: a task with a path writes its file and returns None
-    (nothing but the outcome travels back), one without returns its result. The task runs with
-    Dask's synchronous scheduler as the default: xarray then guards its file writes with local
-    locks instead of locks held by the cluster's scheduler, a round trip per variable (2 s per
-    file against 0.4 s)."""
-    import dask
-
-    with dask.config.set(scheduler="synchronous"):
-        res = run_task(task, resume=resume)
+    (nothing but the outcome travels back), one without returns its result. The file is
+    written with netCDF4 (:mod:`._ncgroup`), so no lock of the cluster's scheduler guards it
+    (xarray's writer asked the scheduler for one per variable)."""
+    res = run_task(task, resume=resume)
     return res if task.path is None else None
 
 
