@@ -74,16 +74,23 @@ class Group:
             out.update(zip(v.dims, v.values.shape))
         return out
 
+    def copy(self):
+        """A new group of the same arrays, with attribute dicts of its own."""
+        out = Group(self.attrs)
+        for name, v in self.variables.items():
+            out.add(name, v.dims, v.values, v.attrs, coord=name in self.coords, fill=v.fill)
+        return out
+
     def merge(self, other):
         """A new group with the variables, coordinates and attributes of both (``other``'s
         attributes win); ValueError when both hold a variable of one name."""
         both = sorted(set(self.variables) & set(other.variables))
         if both:
             raise ValueError(f"both groups hold the variables {both}")
-        out = Group({**self.attrs, **other.attrs})
-        for g in (self, other):
-            for name, v in g.variables.items():
-                out.add(name, v.dims, v.values, v.attrs, coord=name in g.coords, fill=v.fill)
+        out = self.copy()
+        out.attrs.update(other.attrs)
+        for name, v in other.variables.items():
+            out.add(name, v.dims, v.values, v.attrs, coord=name in other.coords, fill=v.fill)
         return out
 
     def to_xarray(self):

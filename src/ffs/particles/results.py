@@ -118,7 +118,7 @@ class SimulationResult:
 
     def _groups(self, final_state=True):
         """{group name: Group} of the file, "" the root."""
-        root = _cf.decorate(_copy(self._profiles))
+        root = _cf.decorate(Group.of(self._profiles).copy())
         root.attrs = {
             **_cf.run_attrs(self.config, self.metadata.get("case")),
             "format": FORMAT,
@@ -126,7 +126,7 @@ class SimulationResult:
             "summary_json": json.dumps(self._summary, allow_nan=False),
             "metadata_json": json.dumps(self.metadata),
         }
-        hist = _cf.decorate(_copy(self._histograms))
+        hist = _cf.decorate(Group.of(self._histograms).copy())
         hist.attrs.setdefault("Conventions", _cf.CONVENTIONS)
         groups = {"": root, "histograms": hist}
         if final_state and self.final_state is not None:
@@ -189,15 +189,6 @@ def _groups(path):
 
     with h5netcdf.File(path, "r") as f:
         return set(f.groups)
-
-
-def _copy(data):
-    """A Group of ``data`` (a Group or an xarray.Dataset) with its own attribute dicts."""
-    g = Group.of(data)
-    out = Group(g.attrs)
-    for name, v in g.variables.items():
-        out.add(name, v.dims, v.values, v.attrs, coord=name in g.coords, fill=v.fill)
-    return out
 
 
 def _flow_group(flow):
