@@ -118,3 +118,11 @@ def test_a_run_and_its_file_import_no_xarray_or_dask(tmp_path):
     assert out.stdout.strip() == "[]"
     back = particles.SimulationResult.from_netcdf(tmp_path / "r.nc")
     assert back.profiles["counts"].sum() > 0
+
+
+def test_result_datasets_are_built_once_and_written_as_changed(results, tmp_path):
+    res = particles.simulate(results[0].config, progress=False)
+    assert res.profiles is res.profiles                          # built at the first access, then kept
+    res.profiles = res.profiles.assign(extra=("y", np.arange(res.profiles.sizes["y"], dtype=np.int64)))
+    back = particles.SimulationResult.from_netcdf(res.to_netcdf(tmp_path / "r.nc"))
+    xr.testing.assert_identical(back.profiles, res.profiles)

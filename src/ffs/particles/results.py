@@ -85,12 +85,20 @@ class SimulationResult:
             self._profiles = self._profiles.to_xarray()
         return self._profiles
 
+    @profiles.setter
+    def profiles(self, ds):
+        self._profiles = ds
+
     @property
     def histograms(self):
         """The core histograms as an xarray.Dataset (built at the first access)."""
         if isinstance(self._histograms, Group):
             self._histograms = self._histograms.to_xarray()
         return self._histograms
+
+    @histograms.setter
+    def histograms(self, ds):
+        self._histograms = ds
 
     def summary(self) -> dict:
         """Plain JSON-serialisable dict: the API.md keys and more (docs/configuration.md)."""
