@@ -227,10 +227,12 @@ def make_step_loop(passes):
                     status, window_left, pairs = passes.build_window(rows, win, pairs, lat, ws.klo, ws.khi, ws.ebox,
                                                                      run.window_steps, dt, box)
                 if status == 0:
+                    # np.bool_: flag_pass returns a constant, whose literal type would compile the
+                    # flight once per binding
                     flagged = passes.flag_pass(pos, vel, win, flags, dt, box, fresh)
                     status, npp, nwall, store = _flight_window(rows, win, pairs, flags, lat, ovf, store, box, dt,
                                                                offset, run.e_pair, run.e_wall, run.max_events,
-                                                               fresh, flagged)
+                                                               fresh, np.bool_(flagged))
                     window_left -= 1
                 if status != 0:
                     if sorting:

@@ -331,7 +331,7 @@ def _scan_pairs_src(n, ids, ent, ek, boxes, by_entry, cstart, pairs, counts, nx,
                             below = kq == kiz - 1 and kq >= 0       # q's cell is kiz - 1
                             found += _scan_entry(np.int64(q), np.int64(needy | (4 if below else 0)),
                                                  np.int64(1 if kq < 0 else 0), np.int64(kx), np.int64(ip), pbox,
-                                                 ids, ent, ek, boxes, by_entry, pairs,
+                                                 ids, ent, ek, boxes, np.bool_(by_entry), pairs,
                                                  np.int64(base + min(found, last)), lx, lz)
                         continue
                     for oz in range(ozlo, ozhi + 1):    # the column wraps in z: cell by cell
@@ -341,7 +341,7 @@ def _scan_pairs_src(n, ids, ent, ek, boxes, by_entry, cstart, pairs, counts, nx,
                             dz = kz - ek[q, 2]
                             found += _scan_entry(np.int64(q), np.int64(needy | (4 if oz < 0 else 0)),
                                                  np.int64((dz > 0) - (dz < 0)), np.int64(kx), np.int64(ip), pbox,
-                                                 ids, ent, ek, boxes, by_entry, pairs,
+                                                 ids, ent, ek, boxes, np.bool_(by_entry), pairs,
                                                  np.int64(base + min(found, last)), lx, lz)
         counts[j] = found
 
