@@ -98,13 +98,15 @@ def test_euler_scheme_is_eq_2_10():
 
 
 def _tables(ly=10.0, seed=0):
-    """Cubic-spline tables of a smooth y-dependent flow with D positive definite everywhere."""
+    """Cubic-spline tables of a smooth y-dependent flow with D positive definite everywhere,
+    read-only as Flow.tables() gives them (the kernels then compile as for a run)."""
     y = np.linspace(0.0, ly, 9)
     U = 0.3 * (y - ly / 2) + 0.1 * np.sin(y)
     D = np.stack([1.0 + 0.2 * np.cos(y), 0.5 + 0.1 * y / ly, 0.7 + 0 * y,
                   -0.2 + 0.05 * np.sin(y), 0.1 + 0 * y, 0.05 * y / ly], axis=-1)
     cs = CubicSpline(y, np.column_stack([U, D]), axis=0)
     coef = np.ascontiguousarray(np.transpose(cs.c[::-1], (1, 2, 0)))   # (K-1, 7, 4), ascending
+    y.flags.writeable = coef.flags.writeable = False
     return y, coef, cs
 
 

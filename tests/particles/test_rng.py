@@ -190,7 +190,7 @@ def test_gauss_is_a_pure_function_of_its_counters():
                   rng._gauss_block(1, idx, 0, 1), rng._gauss_block(1, idx + 8, 0, 0)):
         assert np.all(a != other)                       # seed, step, stream, index
     # order and batch size do not matter
-    np.testing.assert_array_equal(rng._gauss_block(1, idx[::-1], 0, 0), a[::-1])
+    np.testing.assert_array_equal(rng._gauss_block(1, idx[::-1].copy(), 0, 0), a[::-1])
     np.testing.assert_array_equal(rng._gauss_block(1, idx[3:4], 0, 0), a[3:4])
 
 

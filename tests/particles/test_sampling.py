@@ -57,6 +57,7 @@ def test_bin_moments_kernel_matches_twin():
     lo, hi, nb = 0.0, 10.0, 7
     shift = rng.normal(size=(nb, 3))
     counts, s1, s2 = np.zeros(nb, np.int64), np.zeros((nb, 4)), np.zeros((nb, 10))
+    pos.flags.writeable = vel.flags.writeable = False      # as a State's (one compile)
     _bin_moments(pos, vel, lo, hi, shift, counts, s1, s2)
     c0, t1, t2 = naive_bin_moments(pos, vel, lo, hi, shift)
     np.testing.assert_array_equal(counts, c0)
@@ -83,6 +84,7 @@ def test_core_histograms_kernel_matches_twin():
     h_lo = np.array([-4.0, -1.0, -2.0, 0.0])
     h_hi = np.array([4.0, 1.0, 2.0, 2.0])  # narrow enough that some values fall outside
     hist, outside = np.zeros((4, m), np.int64), np.zeros(4, np.int64)
+    pos.flags.writeable = vel.flags.writeable = False      # as a State's (one compile)
     _core_histograms(pos, vel, lo, hi, y_ref, a, b, h_lo, m / (h_hi - h_lo), hist, outside)
     edges = [np.linspace(h_lo[k], h_hi[k], m + 1) for k in range(4)]
     h0, o0 = naive_core_histograms(pos, vel, lo, hi, y_ref, a, b, edges)

@@ -34,10 +34,13 @@ __all__ = ["BinnedMoments", "CoreHistograms", "TimeSeries", "MOMENT_KEYS", "line
 
 
 def _snapshot(pos, vel):
-    pos = np.ascontiguousarray(pos, dtype=np.float64)
-    vel = np.ascontiguousarray(vel, dtype=np.float64)
+    """Read-only C-contiguous float64 views of a snapshot: the kernels compile once, for the
+    State's read-only arrays, whatever arrays they are given."""
+    pos = np.ascontiguousarray(pos, dtype=np.float64).view()
+    vel = np.ascontiguousarray(vel, dtype=np.float64).view()
     if pos.ndim != 2 or pos.shape[1] != 3 or vel.shape != pos.shape:
         raise ValueError(f"pos and vel must both have shape (N, 3), got {pos.shape} and {vel.shape}")
+    pos.flags.writeable = vel.flags.writeable = False
     return pos, vel
 
 
