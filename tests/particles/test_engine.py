@@ -638,7 +638,7 @@ def test_min_gap_lattice_path_matches_brute_force(ybc):
         assert want == pytest.approx(0.02 * math.sqrt(3), rel=1e-9)
     # the brute force itself against the obvious twin on a small subset
     import naive
-    sub = np.array(s.pos[:60])
+    sub = s.pos[:60]     # read-only, as min_gap_over_d passes it (one compile)
     assert _min_dist_brute(sub, p.lx, p.ly, p.lz, {"walls": 0, "periodic": 1, "lees-edwards": 2}[ybc],
                            s.le_offset) == pytest.approx(
         naive.min_distance(sub, (p.lx, p.ly, p.lz), ybc, s.le_offset), rel=1e-14)

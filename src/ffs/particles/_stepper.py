@@ -188,7 +188,8 @@ def make_step_loop(passes):
     steps left), whether the rows come in State order (else in the order ``ws.ids`` gives,
     as the last call left them) and whether they go back to it at the end, the collision
     counters (added to) and the Workspace. It returns (status, Lees-Edwards offset, the
-    _records.Grown arrays).
+    _records.Grown arrays). ``passes.flag_pass`` returns a constant; the flight gets
+    ``np.bool_`` of it, since a literal bool would compile the flight once per binding.
 
     The factories take a module, not the pass kernels themselves: numba caches a closure
     under a hash of what it closes over, and a module pickles by its name, the same in
@@ -227,8 +228,6 @@ def make_step_loop(passes):
                     status, window_left, pairs = passes.build_window(rows, win, pairs, lat, ws.klo, ws.khi, ws.ebox,
                                                                      run.window_steps, dt, box)
                 if status == 0:
-                    # np.bool_: flag_pass returns a constant, whose literal type would compile the
-                    # flight once per binding
                     flagged = passes.flag_pass(pos, vel, win, flags, dt, box, fresh)
                     status, npp, nwall, store = _flight_window(rows, win, pairs, flags, lat, ovf, store, box, dt,
                                                                offset, run.e_pair, run.e_wall, run.max_events,
