@@ -41,6 +41,26 @@ SUMMARY_KEYS = ("core_moments", "mean_velocity_core", "shear_rate_core", "collis
                 "particle_steps", "wall_seconds", "min_gap_over_d")
 
 
+class _Dataset:
+    """An attribute given as a Group or an xarray.Dataset and read as a Dataset: a Group is
+    turned into one at the first read (a run itself imports no xarray); assignable."""
+
+    def __set_name__(self, owner, name):
+        self.slot = "_" + name
+
+    def __get__(self, obj, owner=None):
+        if obj is None:
+            return self
+        data = getattr(obj, self.slot)
+        if isinstance(data, Group):
+            data = data.to_xarray()
+            setattr(obj, self.slot, data)
+        return data
+
+    def __set__(self, obj, data):
+        setattr(obj, self.slot, data)
+
+
 class SimulationResult:
     """Everything one :func:`ffs.particles.simulate` call produced.
 
@@ -57,7 +77,13 @@ class SimulationResult:
     final_state : particles.State or None
         The particle state at the end of the run (None for files written without it):
         ``simulate(cfg.replace(warmup=0.0), initial_state=res.final_state)`` continues the run.
+
+    ``profiles`` and ``histograms`` may be given as :class:`~ffs.particles._ncgroup.Group`
+    (as ``simulate`` does): they become Datasets when first read.
     """
+
+    profiles = _Dataset()
+    histograms = _Dataset()
 
     def __init__(self, config, profiles, histograms, summary, metadata, final_state=None):
         if not isinstance(config, SimulationConfig):
@@ -66,8 +92,8 @@ class SimulationResult:
         if missing:
             raise ValueError(f"summary lacks the keys {missing}")
         self.config = config
-        self._profiles = profiles
-        self._histograms = histograms
+        self.profiles = profiles
+        self.histograms = histograms
         self._summary = copy.deepcopy(summary)
         self.metadata = dict(metadata)
         if final_state is not None:
@@ -77,28 +103,6 @@ class SimulationResult:
                 raise ValueError(f"final_state has {final_state.n} particles, the configuration "
                                  f"{config.n_particles}")
         self.final_state = final_state
-
-    @property
-    def profiles(self):
-        """The profiles as an xarray.Dataset (built at the first access: a run imports no xarray)."""
-        if isinstance(self._profiles, Group):
-            self._profiles = self._profiles.to_xarray()
-        return self._profiles
-
-    @profiles.setter
-    def profiles(self, ds):
-        self._profiles = ds
-
-    @property
-    def histograms(self):
-        """The core histograms as an xarray.Dataset (built at the first access)."""
-        if isinstance(self._histograms, Group):
-            self._histograms = self._histograms.to_xarray()
-        return self._histograms
-
-    @histograms.setter
-    def histograms(self, ds):
-        self._histograms = ds
 
     def summary(self) -> dict:
         """Plain JSON-serialisable dict: the API.md keys and more (docs/configuration.md)."""
