@@ -22,7 +22,7 @@ warm-up of section 4), in one call and in calls of 10 steps (simulate's sampling
 and a bare numba loop of the kicks alone with the same RNG (positions frozen); with more
 than one thread also the rate per core. Then (--full) the whole of run 13 (8 tau_v) on each
 thread count, with its ratio to the bare loop of the same run. --scaling times the engine
-and the bare loop at each N. The window-length tuner (ffs.particles._tuning) starts afresh
+and the bare loop at each N. The window-length tuner (ffs.particles._kernels.tuning) starts afresh
 for the runs from the initial state and for the whole run; the steady-state runs use a
 Stepper whose tuner has settled over 500 steps of the steady state. Timings on a shared
 machine are noisy: take the best of --repeat runs.
@@ -49,7 +49,7 @@ RUNS = {
 def flow_tables(tau_v, ly):
     """The Flow of a run and where it comes from."""
     try:
-        from ffs.particles.couette import couette_profile
+        from ffs.flow.couette import couette_profile
         p = couette_profile(tau_v)
         cols = {k: p[k] for k in ("y", "U", "D_xx", "D_yy", "D_zz", "D_xy", "D_xz", "D_yz")}
         return Flow.from_arrays(**cols, ly=ly), "couette model (particles.couette)"

@@ -1,4 +1,4 @@
-"""Cost of the per-particle normals: the ziggurat `gauss3` (ffs.particles.rng) against Box-Muller on the same words.
+"""Cost of the per-particle normals: the ziggurat `gauss3` (ffs.particles.engine.rng) against Box-Muller on the same words.
 
 Run:  python benchmarks/bench_rng.py [--particles 8000] [--steps 300] [--repeat 5]
 
@@ -16,7 +16,7 @@ from numba import njit
 
 import numpy as np
 
-from ffs.particles.rng import counter_words, gauss3, gauss3_rows, word_pair
+from ffs.particles.engine.rng import counter_words, gauss3, gauss3_rows, word_pair
 
 _B9 = np.uint64(9)      # the ziggurat's layer (8 bits) and sign (1 bit) below the 53 bits of a float
 

@@ -31,7 +31,8 @@ import numpy as np
 from ffs import cases as fcases
 from ffs import particles
 from ffs import sweep as fsweep
-from ffs.particles import cluster, runner
+from ffs.batch import cluster
+from ffs.batch import tasks as runner
 
 
 def _warm(dask_worker=None):

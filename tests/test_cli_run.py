@@ -3,7 +3,7 @@ import json
 import os
 
 from ffs.cli import main
-from ffs.particles import runner
+from ffs.batch import tasks as runner
 
 
 CONFIG = """
@@ -105,7 +105,7 @@ def test_rerun_keeps_finished_members(tmp_path, capsys):
 
 def test_run_and_sweep_share_one_finished_rule(tmp_path, capsys, monkeypatch):
     from ffs import particles, sweep
-    from ffs.particles import runner
+    from ffs.batch import tasks as runner
 
     (tmp_path / "case.toml").write_text(CONFIG)
     out = tmp_path / "out"

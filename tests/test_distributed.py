@@ -23,7 +23,7 @@ from ffs import cases as fcases
 from ffs import particles
 from ffs import sweep as fsweep
 from ffs.cli import main
-from ffs.particles import runner
+from ffs.batch import tasks as runner
 
 DASK = os.path.join(os.path.dirname(sys.executable), "dask")
 SRC = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "src")

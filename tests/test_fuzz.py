@@ -21,7 +21,8 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from ffs import particles
-from ffs.particles import ConfigError, SimulationConfig, SimulationResult, runner
+from ffs.particles import ConfigError, SimulationConfig, SimulationResult
+from ffs.batch import tasks as runner
 from ffs.particles.errors import SECTIONS
 
 SCALES = [1, pytest.param(10, marks=pytest.mark.slow)]

@@ -148,7 +148,7 @@ def test_no_private_imports_across_packages():
 
 
 def test_a_private_import_is_seen():
-    assert _private("ffs.particles._kicks", ("scheme_constants",))
+    assert _private("ffs.particles._kernels.kicks", ("scheme_constants",))
     assert _private("ffs.particles.engine", ("_check",))
     assert not _private("ffs", ("__version__",))
 

@@ -16,7 +16,8 @@ import time
 import pytest
 
 from ffs.cli import main
-from ffs.particles import SimulationResult, checkpoint
+from ffs.particles import SimulationResult
+from ffs.particles.run import checkpoint
 from ffs.runs import run_config
 from killed_runs import assert_same_result, ffs, small_run
 

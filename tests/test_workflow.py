@@ -23,8 +23,8 @@ from ffs import report as freport
 from ffs import reproduce as frepro
 from ffs import sweep as fsweep
 from ffs.cli import build_parser, parse_overrides
-from ffs.particles import runner
-from ffs.particles.couette import couette_profile
+from ffs.batch import tasks as runner
+from ffs.flow.couette import couette_profile
 
 TINY = dict(n=40, warmup=20.0, sample=30.0)   # a few dozen particles, 50 steps of dt = 1
 

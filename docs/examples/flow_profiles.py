@@ -1,4 +1,4 @@
-"""Profiles of the embedded Couette flow (ffs.particles.couette) and a round trip through
+"""Profiles of the embedded Couette flow (ffs.flow.couette) and a round trip through
 particles.eulerian: synthetic signals built to carry the model's second moments and integral
 times are turned back into D_ij(y) by diffusion_from_signals.
 
@@ -10,7 +10,7 @@ import pathlib
 
 import numpy as np
 
-from ffs.particles.couette import DELTA, couette_profile
+from ffs.flow.couette import DELTA, couette_profile
 
 TAU_V = 223.2                      # run 1 of Table 1; K_ij = tau_v^2 D_ij does not depend on it
 profile = couette_profile(TAU_V)
@@ -58,7 +58,7 @@ def _ar1(n, T, dt, rng):
 
 
 def round_trip(y, n_ensembles=16, n_times=2 ** 17, dt=1.0, cutoff=600.0, seed=1):
-    from ffs.particles.eulerian import diffusion_from_signals
+    from ffs.flow.eulerian import diffusion_from_signals
 
     rng = np.random.default_rng(seed)
     ens = [synthetic_signals(y, n_times, dt, rng) for _ in range(n_ensembles)]

@@ -100,9 +100,9 @@ def ziggurat(words, tables, r=3.6541528853610088, max_attempts=64, max_tail=128)
 
 
 def gauss4(seed, index, step, stream, tables=None):
-    """Four ziggurat normals keyed as ffs.particles._rng's _gauss4 (tables: theirs by default)."""
+    """Four ziggurat normals keyed as ffs.particles._kernels.rng's _gauss4 (tables: theirs by default)."""
     if tables is None:
-        from ffs.particles._rng import _ZIG_FI, _ZIG_KI, _ZIG_WI
+        from ffs.particles._kernels.rng import _ZIG_FI, _ZIG_KI, _ZIG_WI
         tables = (_ZIG_KI, _ZIG_WI, _ZIG_FI)
     return [ziggurat(gauss_words(seed, index, step, stream, k), tables)[0] for k in range(4)]
 

@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 
 from ffs import particles
-from ffs.particles import checkpoint, runner
-from ffs.particles.config import ConfigError, SimulationConfig
+from ffs.particles.run import checkpoint
+from ffs.batch import tasks as runner
+from ffs.particles.run.config import ConfigError, SimulationConfig
 from killed_runs import assert_same_run
 
-sim = importlib.import_module("ffs.particles.simulate")
+sim = importlib.import_module("ffs.particles.run.simulate")
 
 
 def _walls(**kw):

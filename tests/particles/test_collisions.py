@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import naive
-from ffs.particles._events import _collide, _heap_pop, _heap_push, _pair_time
+from ffs.particles._kernels.events import _collide, _heap_pop, _heap_push, _pair_time
 from ffs.particles.engine import EngineError, EngineParams, Flow, State, advance, initial_state, \
     min_gap_over_d
 
@@ -295,7 +295,7 @@ def test_steps_with_kicks_match_twin():
     tab = (y, np.ascontiguousarray(np.transpose(cs.c[::-1], (1, 2, 0))))
     p = EngineParams(lx=10.0, ly=ly, lz=10.0, diameter=1.0, tau_v=3.0, dt=0.4, seed=4)
     s = initial_state(p, tab, 50)
-    from ffs.particles._kicks import scheme_constants
+    from ffs.particles._kernels.kicks import scheme_constants
     c_decay, c_noise = scheme_constants("exact", p.dt, p.tau_v)
     P, V = np.array(s.pos), np.array(s.vel)
     npp = nw = 0

@@ -5,7 +5,7 @@ import io
 from numba import njit
 from numba.core import event
 
-from ffs.particles._compiling import COMPILING, NOTICE, CompileNotice
+from ffs.particles.engine.compiling import COMPILING, NOTICE, CompileNotice
 
 
 def _compile_twice(notice):
@@ -43,7 +43,10 @@ def test_threaded_kernels_are_cached_under_names_of_their_own():
     # threaded pass of a source must not share the serial one's index file
     from numba.core.caching import NullCache
 
-    from ffs.particles import _kicks, _parallel, _serial, _stepper
+    from ffs.particles._kernels import kicks as _kicks
+    from ffs.particles._kernels import parallel as _parallel
+    from ffs.particles._kernels import serial as _serial
+    from ffs.particles._kernels import stepper as _stepper
     pairs = [(getattr(_serial, name), getattr(_parallel, name))
              for name in ("box_pass", "scan_pairs", "kick_pass", "free_pass", "finish_pass")]
     pairs += [(_stepper._run_steps_serial, _stepper._run_steps_parallel),

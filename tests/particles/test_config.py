@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ffs import particles
-from ffs.particles.config import ConfigError, SimulationConfig
+from ffs.particles.run.config import ConfigError, SimulationConfig
 
 BASE = dict(lx=40.0, ly=20.0, lz=30.0, n=50, diameter=1.0, tau_v=10.0,
             D={"xx": 2e-3, "yy": 1e-3, "zz": 1e-3, "xy": -5e-4})

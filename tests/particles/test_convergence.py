@@ -34,7 +34,7 @@ from scipy import linalg
 
 from ffs import theory
 from ffs.particles.engine import EngineParams, Flow, advance, initial_state
-from ffs.particles.flow import as_flow
+from ffs.flow.profiles import as_flow
 
 # the paper's tensor tau_v^2 D (section 3.1, fig. 3); St_gamma = g tau_v = 1.5
 TAU2D = np.array([[210.34, -17.40, 0.0], [-17.40, 4.46, 0.0], [0.0, 0.0, 31.51]])

@@ -8,11 +8,11 @@ import pytest
 from scipy import linalg, stats
 
 from ffs import theory
-from ffs.particles._records import Events, Flags, Kick, Lattice, Overflow, Pairs, Rows, Stepping, Window, \
+from ffs.particles._kernels.records import Events, Flags, Kick, Lattice, Overflow, Pairs, Rows, Stepping, Window, \
     make_box
 from ffs.particles.engine import EngineError, EngineParams, Flow, State, Stepper, advance, initial_state, \
     min_gap_over_d
-from ffs.particles.flow import as_flow
+from ffs.flow.profiles import as_flow
 
 # the paper's tensor tau_v^2 D (section 3.1, fig. 3): xx, yy, zz, xy
 TAU2D = np.array([[210.34, -17.40, 0.0], [-17.40, 4.46, 0.0], [0.0, 0.0, 31.51]])
@@ -276,7 +276,7 @@ def test_work_arrays_take_at_most_300_bytes_per_particle(threaded):
     allocates (tracemalloc), against the count of Stepper.work_nbytes and the bound of
     docs/performance.md ("Memory"); with threads, klo and khi share the memory of ebox."""
     import tracemalloc
-    from ffs.particles._stepper import SORT_EVERY, SORT_MIN, new_workspace, workspace_nbytes
+    from ffs.particles._kernels.stepper import SORT_EVERY, SORT_MIN, new_workspace, workspace_nbytes
     n = SORT_MIN
     new_workspace(1000, True, 2000.0, 105.4, 800.0, SORT_EVERY, threaded)   # loads the kernels it calls
     tracemalloc.start()
@@ -296,7 +296,7 @@ def _run_raw(p, tab, s0, nsteps, sort_every, window_steps, event_rows=None):
     """The step loop called directly, with a chosen row sorting and collision window, and
     optionally an event store (ev, evt, ht, hi) of ``event_rows`` rows to begin with.
     Returns pos, vel, counts, the Lees-Edwards offset and the grown work arrays."""
-    from ffs.particles._stepper import _run_steps_serial, new_workspace
+    from ffs.particles._kernels.stepper import _run_steps_serial, new_workspace
     pos, vel = np.array(s0.pos), np.array(s0.vel)
     counts = np.zeros(2, dtype=np.int64)
     ws = new_workspace(s0.n, True, p.lx, p.ly, p.lz, sort_every)
@@ -312,8 +312,8 @@ def _run_raw(p, tab, s0, nsteps, sort_every, window_steps, event_rows=None):
 
 def _kick(p, tab):
     """The Kick record of parameters p and tables tab."""
-    from ffs.particles._flowkernel import make_lut
-    from ffs.particles._kicks import kick_words, scheme_constants
+    from ffs.particles._kernels.flowkernel import make_lut
+    from ffs.particles._kernels.kicks import kick_words, scheme_constants
     knots, coef = tab
     return Kick(knots, coef, *make_lut(knots), *scheme_constants(p.scheme, p.dt, p.tau_v), p.seed,
                 kick_words(p.threads))
@@ -328,7 +328,7 @@ def _box(p):
 def _build(w, pos, vel, k, dt, box, pairs=None):
     """_serial.build_window on the work arrays ``w`` (a Workspace) for rows (pos, vel):
     returns (status, steps of the window, Pairs)."""
-    from ffs.particles._serial import build_window
+    from ffs.particles._kernels.serial import build_window
     return build_window(Rows(w.ids, pos, vel, w.tref, w.cnt), Window(w.wbox, w.nw, w.outside),
                         Pairs(w.pairs if pairs is None else pairs, 0, w.adj_start, w.adj),
                         Lattice(w.cstart, w.ent, w.ek, w.grid), w.klo, w.khi, w.ebox, k, dt, box)
@@ -361,8 +361,8 @@ def test_pair_list_matches_brute_force_in_any_chunks(ybc, n, box, k):
     scanned in 1 to 13 chunks (each with room for the whole list), with the boxes read
     through the entries or from a copy in entry order, it packs the same list, and a pair
     store of one row is regrown to hold it."""
-    from ffs.particles._serial import scan_pairs
-    from ffs.particles._stepper import new_workspace
+    from ffs.particles._kernels.serial import scan_pairs
+    from ffs.particles._kernels.stepper import new_workspace
     lx, ly, lz = box
     p = EngineParams(lx=lx, ly=ly, lz=lz, diameter=1.0, tau_v=2.0, dt=0.3, y_boundary=ybc, seed=5)
     tab = Flow.uniform(ly, 0.0, np.eye(3) * 0.8).tables()
@@ -397,8 +397,8 @@ def test_fresh_window_boxes_contain_the_first_step(ybc):
     particle not outside the window must pass it there, in floating point. Velocities of
     every scale (1e-12 to 10 d per step, zeros and signed zeros), particles on the walls,
     windows of 1 to 8 steps and time steps from 1e-3 to 10."""
-    from ffs.particles._collisions import _contained
-    from ffs.particles._stepper import new_workspace
+    from ffs.particles._kernels.collisions import _contained
+    from ffs.particles._kernels.stepper import new_workspace
     rng = np.random.default_rng(11)
     ly, d = 200.0, 1.0
     ylo, yhi = 0.5 * d, ly - 0.5 * d
@@ -452,9 +452,9 @@ def test_flight_cut_at_any_event_gives_the_same_step(ybc, boost):
     built every particle has left its window box, and the look-ups at the start of the step
     are cut too. The flags of the parallel binding's _flag_pass (here compiled serially) give
     the same step."""
-    from ffs.particles._flight import _flag_pass_src, _flight_window
-    from ffs.particles._serial import kick_pass
-    from ffs.particles._stepper import new_workspace
+    from ffs.particles._kernels.flight import _flag_pass_src, _flight_window
+    from ffs.particles._kernels.serial import kick_pass
+    from ffs.particles._kernels.stepper import new_workspace
     p = EngineParams(lx=15.0, ly=15.0, lz=15.0, diameter=1.0, tau_v=2.0, dt=0.2, y_boundary=ybc, seed=9)
     tab = Flow.uniform(p.ly, 0.0, np.eye(3) * 0.5).tables()
     s = advance(initial_state(p, tab, 800), p, tab, 5)[0]
@@ -541,7 +541,7 @@ def test_stepper_calls_give_the_bits_of_one_advance(ybc, g, sort, monkeypatch):
     sorting, a call runs in chunks of 3 steps that keep the sorted rows between them, and
     each call starts from the order of the last sort; the reference is one call, one chunk,
     rows unsorted."""
-    import ffs.particles._tuning as tuning
+    import ffs.particles._kernels.tuning as tuning
     import ffs.particles.engine as engine
     p, tab = _channel(ybc=ybc, g=g)
     s0 = initial_state(p, tab, 1500)
@@ -622,7 +622,7 @@ def test_stepper_recovers_after_an_engine_error():
 @pytest.mark.parametrize("ybc", ["walls", "periodic", "lees-edwards"])
 def test_min_gap_lattice_path_matches_brute_force(ybc):
     """N > 2000 takes the lattice path of min_gap_over_d; compare with all pairs and images."""
-    from ffs.particles._cells import _min_dist_brute
+    from ffs.particles._kernels.cells import _min_dist_brute
     rng = np.random.default_rng(6)
     p = EngineParams(lx=60.0, ly=30.0, lz=40.0, diameter=0.5, tau_v=1.0, dt=0.1, y_boundary=ybc)
     pos = rng.uniform(size=(2500, 3)) * [p.lx, p.ly, p.lz]

@@ -8,10 +8,10 @@ from scipy.interpolate import CubicSpline
 
 import naive
 from ffs import theory
-from ffs.particles._flowkernel import _eval_flow, make_lut
-from ffs.particles._kicks import _chol3_psd, _initial_velocities, _kick_steps_serial, kick_words, scheme_constants
-from ffs.particles._rng import STREAM_VELOCITY
-from ffs.particles.flow import as_flow
+from ffs.particles._kernels.flowkernel import _eval_flow, make_lut
+from ffs.particles._kernels.kicks import _chol3_psd, _initial_velocities, _kick_steps_serial, kick_words, scheme_constants
+from ffs.particles._kernels.rng import STREAM_VELOCITY
+from ffs.flow.profiles import as_flow
 
 
 @njit
@@ -173,7 +173,7 @@ _PAPER = dict(zip(("xx", "yy", "zz", "xy"), np.array([210.34, 4.46, 31.51, -17.4
 def test_kick_kernel_matches_twin_for_singular_D(D, scheme):
     """Uniform flows (Flow.uniform, with shear) whose D is PSD and possibly singular: the
     kernel equals the twin (its own outer-product factor) to round-off, with no NaN."""
-    from ffs.particles.flow import Flow
+    from ffs.flow.profiles import Flow
     knots, coef = Flow.uniform(10.0, shear_rate=0.3, D=D).tables()
     Dm = _sym([D.get(k, 0.0) for k in ("xx", "yy", "zz", "xy", "xz", "yz")])
     # the twin's factor itself: lower triangular, L L^T = D = the eigen factor's product

@@ -1,7 +1,7 @@
-"""The netCDF groups written without xarray (ffs.particles._ncgroup) against xarray's own writer.
+"""The netCDF groups written without xarray (ffs.particles._files.ncgroup) against xarray's own writer.
 
 The oracle is xarray's ``Dataset.to_netcdf`` (engine netcdf4): the same groups written by both
-must have the same payload checksum (ffs.particles._integrity: every dataset's dtype, shape and
+must have the same payload checksum (ffs.particles._files.integrity: every dataset's dtype, shape and
 values and every attribute, over all groups) and read back identical.
 """
 import subprocess
@@ -13,8 +13,10 @@ import pytest
 import xarray as xr
 
 from ffs import particles
-from ffs.particles import EnsembleResult, SimulationConfig, _integrity, _ncgroup
-from ffs.particles._ncgroup import Group
+from ffs.particles import EnsembleResult, SimulationConfig
+from ffs.particles._files import integrity as _integrity
+from ffs.particles._files import ncgroup as _ncgroup
+from ffs.particles._files.ncgroup import Group
 
 
 @pytest.fixture(scope="module")

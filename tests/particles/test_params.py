@@ -9,10 +9,12 @@ import pytest
 
 import naive
 from ffs import theory
-from ffs.particles import SimulationConfig, couette, rng
+from ffs.particles import SimulationConfig
+from ffs.flow import couette
+from ffs.particles.engine import rng
 from ffs.particles.engine import EngineParams, Flow, State, advance, initial_state, kick_steps
 from ffs.particles.errors import ConfigError, ParameterError
-from ffs.particles.params import SEED_LIMIT
+from ffs.particles.engine.params import SEED_LIMIT
 
 BOX = dict(lx=40.0, ly=20.0, lz=30.0, diameter=1.0, tau_v=10.0, dt=0.5)
 CFG = dict(BOX, n=50, D={"xx": 2e-3, "yy": 1e-3, "zz": 1e-3})

@@ -15,11 +15,14 @@ import pytest
 from filelock import FileLock
 
 from ffs import particles
-from ffs.particles import ConfigError, SimulationConfig, SimulationResult, outputs, params, runner
-from ffs.particles._integrity import CHECKSUM_ATTR, IntegrityError, seal, verify
-from ffs.particles._io import atomic_write
-from ffs.particles.couette import couette_profile
-from ffs.particles.flow import Flow
+from ffs.particles import ConfigError, SimulationConfig, SimulationResult
+from ffs.batch import outputs
+from ffs.particles.engine import params
+from ffs.batch import tasks as runner
+from ffs.particles._files.integrity import CHECKSUM_ATTR, IntegrityError, seal, verify
+from ffs.particles._files.io import atomic_write
+from ffs.flow.couette import couette_profile
+from ffs.flow.profiles import Flow
 from ffs.runs import run_config
 
 LY = 12.0
@@ -288,7 +291,7 @@ def test_a_long_profile_is_refused_quickly(tmp_path):
 
 @pytest.mark.parametrize("tau_v", [1.0, 100.0, 1000.0])
 def test_the_packaged_flow_at_33_points_passes_and_the_engine_factor_agrees(tau_v):
-    from ffs.particles._kicks import _chol3_psd
+    from ffs.particles._kernels.kicks import _chol3_psd
 
     p = couette_profile(tau_v, n_points=33)
     flow = Flow.from_arrays(**{k: p[k] for k in ("y", "U", "D_xx", "D_yy", "D_zz", "D_xy")}, ly=p["y"][-1])

@@ -8,7 +8,8 @@ import pytest
 import xarray as xr
 
 from ffs import particles
-from ffs.particles import SimulationConfig, SimulationResult, _ncgroup
+from ffs.particles import SimulationConfig, SimulationResult
+from ffs.particles._files import ncgroup as _ncgroup
 
 
 
@@ -118,7 +119,7 @@ def test_atomic_files_get_the_usual_mode(tmp_path):
     """Result files are renamed from an owner-only temporary file; they must end with the umask's mode."""
     import os
 
-    from ffs.particles.results import write_json
+    from ffs.particles.run.results import write_json
 
     umask = os.umask(0o022)
     try:

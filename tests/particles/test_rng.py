@@ -1,4 +1,4 @@
-"""Philox4x32-10 and the ziggurat normals of ffs.particles._rng."""
+"""Philox4x32-10 and the ziggurat normals of ffs.particles._kernels.rng."""
 import ctypes
 import math
 import threading
@@ -8,8 +8,8 @@ import pytest
 from numba import njit
 from scipy import integrate, stats
 
-from ffs.particles import _rng as rng
-from ffs.particles._rng import _gauss_block, _philox_block
+from ffs.particles._kernels import rng
+from ffs.particles._kernels.rng import _gauss_block, _philox_block
 
 import naive
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from ffs import particles
-from ffs.particles import runner
+from ffs.batch import tasks as runner
 
 CONFIG = particles.SimulationConfig(lx=15.0, ly=12.0, lz=15.0, y_boundary="walls", n=40, diameter=1.0, tau_v=2.0,
                                     shear_rate=0.1, D={"xx": 0.2, "yy": 0.1, "zz": 0.1}, dt=0.2, warmup=2.0,

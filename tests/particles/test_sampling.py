@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from ffs.particles._sampling import _bin_moments, _core_histograms
-from ffs.particles.sampling import BinnedMoments, CoreHistograms, linear_fit
+from ffs.particles._kernels.sampling import _bin_moments, _core_histograms
+from ffs.particles.run.sampling import BinnedMoments, CoreHistograms, linear_fit
 
 PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 

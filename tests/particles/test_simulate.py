@@ -248,7 +248,7 @@ def test_bad_initial_state_is_refused_before_the_run():
 
 
 def test_default_progress_bar_waits_before_showing(monkeypatch):
-    sim = importlib.import_module("ffs.particles._progress")
+    sim = importlib.import_module("ffs.particles.run.progress")
 
     monkeypatch.setattr(sim.sys.stderr, "isatty", lambda: True, raising=False)
     bar = sim.progress_bar(10, None, "x")
@@ -274,7 +274,7 @@ def test_equilibration_test_flags_a_relaxing_run_and_not_a_stationary_one():
     import warnings
 
     from ffs.particles import SimulationConfig, simulate
-    from ffs.particles.simulate import EquilibrationWarning
+    from ffs.particles.run.simulate import EquilibrationWarning
 
     base = dict(lx=20.0, ly=20.0, lz=20.0, y_boundary="periodic", n=200, diameter=1.0, collisions=False,
                 tau_v=1.0, D={"xx": 1.0, "yy": 0.5, "zz": 0.5}, dt=0.05, warmup=0.0, seed=4)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from ffs.particles import _ncgroup
+from ffs.particles._files import ncgroup as _ncgroup
 from ffs.particles.engine import EngineParams, Flow, State, Stepper, advance, initial_state, load_checkpoint
 
 

@@ -1,9 +1,9 @@
-"""The window-length tuner (ffs.particles._tuning) on synthetic costs: it must settle on the
+"""The window-length tuner (ffs.particles._kernels.tuning) on synthetic costs: it must settle on the
 cheapest length, follow a moving optimum and spend little time probing once settled."""
 import numpy as np
 import pytest
 
-from ffs.particles._tuning import K_MAX, K_MIN, MAX_GAP, WindowTuner
+from ffs.particles._kernels.tuning import K_MAX, K_MIN, MAX_GAP, WindowTuner
 
 
 def _run(tuner, cost, n, noise=0.0, rng=None):

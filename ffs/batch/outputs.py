@@ -1,0 +1,108 @@
+"""Output folders of the runner: checked before any work, locked while written, tidied.
+
+* :func:`check_output_paths`: every result path can be written (its folder is a folder or
+  can be made, the path is not a folder); a ValueError naming the path otherwise.
+* :func:`output_lock`: an exclusive lock (``filelock``) on the file :data:`LOCK_NAME` of each
+  output folder; a second run into a folder in use is refused with :class:`OutputBusyError`
+  naming the folder. Under the lock, temporary files that a killed write left beside the
+  result files (``.NAME.XXXXXXXX.tmp``, :func:`ffs.particles._files.io.atomic_write`) are removed.
+* :func:`locked_outputs`: a decorator holding that lock for the call of a runner that takes
+  its tasks (objects with ``path`` and ``summary_path``) as first argument.
+"""
+import contextlib
+import functools
+import os
+import re
+
+__all__ = ["LOCK_NAME", "OutputBusyError", "check_output_paths", "output_lock", "remove_stale_temporaries",
+           "locked_outputs"]
+
+#: The lock file in each output folder.
+LOCK_NAME = ".ffs.lock"
+#: Folders whose lock this process holds, with the number of holders (the lock is reentrant
+#: within a process: ``ffs run`` holds it around the runner, which takes it again).
+_HELD = {}
+
+
+class OutputBusyError(RuntimeError):
+    """Another run holds the lock of an output folder."""
+
+
+def check_output_paths(paths):
+    """ValueError naming the first path that cannot be written as a file."""
+    for p in paths:
+        p = os.path.abspath(os.fspath(p))
+        if os.path.isdir(p):
+            raise ValueError(f"output {p!r} is a folder; a result file cannot be written there")
+        folder = os.path.dirname(p)
+        while not os.path.exists(folder):
+            folder = os.path.dirname(folder)
+        if not os.path.isdir(folder):
+            raise ValueError(f"output folder of {p!r}: {folder!r} is a file, not a folder")
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise ValueError(f"output folder {folder!r} is not writable")
+
+
+def remove_stale_temporaries(paths):
+    """Remove the temporary files ``.NAME.XXXXXXXX.tmp`` of atomic writes to ``paths``; the
+    caller holds the folder's lock, so no write of this package is under way there."""
+    removed = []
+    by_folder = {}
+    for p in paths:
+        p = os.path.abspath(os.fspath(p))
+        by_folder.setdefault(os.path.dirname(p), set()).add(os.path.basename(p))
+    for folder, names in by_folder.items():
+        pattern = re.compile(r"\.(" + "|".join(re.escape(n) for n in sorted(names)) + r")\.[A-Za-z0-9_]{8}\.tmp\Z")
+        try:
+            entries = os.listdir(folder)
+        except OSError:
+            continue
+        for entry in entries:
+            full = os.path.join(folder, entry)
+            if pattern.match(entry) and (os.path.islink(full) or os.path.isfile(full)):
+                os.remove(full)
+                removed.append(full)
+    return removed
+
+
+@contextlib.contextmanager
+def output_lock(paths):
+    """Hold the lock of every folder of ``paths`` (made when missing) and tidy them; raises
+    :class:`OutputBusyError` at once when another run holds one."""
+    from filelock import FileLock, Timeout
+
+    paths = [os.path.abspath(os.fspath(p)) for p in paths]
+    check_output_paths(paths)
+    with contextlib.ExitStack() as stack:
+        for folder in sorted({os.path.dirname(p) for p in paths}):
+            os.makedirs(folder, exist_ok=True)
+            if folder not in _HELD:
+                try:
+                    stack.enter_context(FileLock(os.path.join(folder, LOCK_NAME), timeout=0))
+                except Timeout:
+                    raise OutputBusyError(f"another ffs run is writing into {folder!r}; wait for it to end "
+                                          "or choose another output folder") from None
+            _HELD[folder] = _HELD.get(folder, 0) + 1
+            stack.callback(_release, folder)
+        remove_stale_temporaries(paths)
+        yield
+
+
+def _release(folder):
+    _HELD[folder] -= 1
+    if not _HELD[folder]:
+        del _HELD[folder]
+
+
+def locked_outputs(run):
+    """Decorate ``run(tasks, ...)`` to hold :func:`output_lock` over its tasks' files."""
+    @functools.wraps(run)
+    def locked(tasks, *args, **kwargs):
+        tasks = list(tasks)
+        paths = [p for t in tasks for p in (getattr(t, "path", None), getattr(t, "summary_path", None))
+                 if p is not None]
+        if not paths:
+            return run(tasks, *args, **kwargs)
+        with output_lock(paths):
+            return run(tasks, *args, **kwargs)
+    return locked

@@ -1,0 +1,1 @@
+"""File formats of the run layer: netCDF groups, CF metadata, integrity checks. Private."""

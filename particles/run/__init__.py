@@ -1,0 +1,1 @@
+"""The run layer: a configured simulation (warm-up, sampling, checkpoints) and its results."""
