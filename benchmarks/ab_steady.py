@@ -1,10 +1,10 @@
 """Two versions of the engine timed back to back: run 13 in the steady state and the bare kick loop.
 
-Run:  python benchmarks/ab_steady.py BASE_SRC [NEW_SRC] [--rounds 3] [--threads 1] [--repeat 9]
+Run:  python benchmarks/ab_steady.py BASE [NEW] [--rounds 3] [--threads 1] [--repeat 9]
       [--n N --warmup 30 --steps 20 [--shuffle]]
 
-BASE_SRC and NEW_SRC are ``src`` folders of two checkouts (NEW_SRC defaults to this one's;
-a second checkout: ``git worktree add /tmp/base REV``, then ``/tmp/base/src``). Each round
+BASE and NEW are two checkouts (NEW defaults to this one; a second checkout:
+``git worktree add /tmp/base REV``), each imported from its own folders (:func:`import_path`). Each round
 runs one child process per version, alternating, each with its own warm numba cache (the
 version's __pycache__). A child sets up run 13 as bench_particles.py does, advances 1800
 steps (the window tuner settles), and times calls of 500 steps of the engine and of the bare
@@ -21,6 +21,7 @@ import os
 import statistics
 import subprocess
 import sys
+import tempfile
 
 CHILD = r"""
 import json, math, sys, time
@@ -50,8 +51,24 @@ print(json.dumps({"engine": engine, "kicks": kicks, "window": int(stepper.tuner.
 """
 
 
+def import_path(checkout):
+    """A folder from which ``import ffs`` gives the checkout's code: its ``src`` where it has one,
+    else a staging folder whose ``ffs`` links the checkout's application files and its layer
+    folders (theory/, flow/, kinetic/, particles/), as pyproject's package-dir maps them."""
+    checkout = os.path.abspath(checkout)
+    if os.path.isdir(os.path.join(checkout, "src")):
+        return os.path.join(checkout, "src")
+    stage = os.path.join(tempfile.mkdtemp(prefix="ffs-ab-"), "ffs")
+    os.makedirs(stage)
+    for name in os.listdir(os.path.join(checkout, "ffs")):
+        os.symlink(os.path.join(checkout, "ffs", name), os.path.join(stage, name))
+    for layer in ("theory", "flow", "kinetic", "particles"):
+        os.symlink(os.path.join(checkout, layer), os.path.join(stage, layer))
+    return os.path.dirname(stage)
+
+
 def child(src, threads, repeat, run):
-    env = {**os.environ, "PYTHONPATH": os.path.abspath(src)}
+    env = {**os.environ, "PYTHONPATH": src}
     bench = os.path.dirname(os.path.abspath(__file__))
     out = subprocess.run([sys.executable, "-c", CHILD, bench, str(threads), str(repeat), json.dumps(run)], env=env,
                          check=True, capture_output=True, text=True).stdout
@@ -59,7 +76,7 @@ def child(src, threads, repeat, run):
 
 
 def main(argv=None):
-    here = os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "src")
+    here = os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir)
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("base")
     ap.add_argument("new", nargs="?", default=here)
@@ -76,6 +93,7 @@ def main(argv=None):
     if (a.n is not None and a.n < 2) or warmup < 0 or steps < 1 or a.rounds < 1 or a.repeat < 1:
         ap.error("--n must be >= 2, --warmup >= 0, and --steps, --rounds and --repeat >= 1")
     run = [a.n, warmup, steps, a.shuffle]
+    a.base, a.new = import_path(a.base), import_path(a.new)
     for src in (a.base, a.new):         # compile or load each version's kernels once
         child(src, a.threads, 1, [a.n, 0, 1, False])
     ratios = {"engine": [], "kicks": []}

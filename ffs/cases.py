@@ -40,7 +40,7 @@ import numpy as np
 
 from ffs import theory
 
-__all__ = ["VARIANTS", "REGIMES", "ALIASES", "WARMUP_TAU", "SAMPLE_TAU", "table1_run", "case_config",
+__all__ = ["VARIANTS", "REGIMES", "ALIASES", "WARMUP_TAU", "SAMPLE_TAU", "table1_run", "table1_run_number", "case_config",
            "apply_overrides", "expand_cases", "parse_case", "case_stem", "canonical_case", "modified_fields"]
 
 #: Case names that stand for another.
@@ -88,6 +88,13 @@ def canonical_case(name):
     if isinstance(name, os.PathLike):
         return name
     return ALIASES.get(str(name).strip(), name)
+
+
+def table1_run_number(case):
+    """The run number N of a case named ``table1:N[:variant]``, else 0 (the ``table1_run``
+    attribute of result files)."""
+    m = re.match(r"table1:(\d+)(?::|$)", str(case or ""))
+    return int(m.group(1)) if m else 0
 
 
 def parse_case(name):

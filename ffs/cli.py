@@ -19,6 +19,7 @@ import tomllib
 import traceback
 
 from . import __version__
+from .batch.outputs import summary_path
 
 __all__ = ["build_parser", "main", "parse_overrides", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE", "EXIT_INPUT"]
 
@@ -66,7 +67,7 @@ def _summaries(paths):
     """{path: summary} of the result files (their .summary.json beside them)."""
     out = {}
     for p in paths:
-        side = os.path.splitext(p)[0] + ".summary.json"
+        side = summary_path(p)
         if os.path.isfile(side):
             with open(side) as fh:
                 out[p] = json.load(fh)
@@ -92,7 +93,6 @@ def _add_where(p):
     p.add_argument("--workers", type=int, default=None,
                    help="Dask LocalCluster of N single-threaded worker processes (default: one per core); "
                         "0 runs in this process")
-    p.add_argument("--processes", type=int, dest="workers", help=argparse.SUPPRESS)
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="address of a running Dask scheduler, e.g. tcp://host:8786 (default: $FFS_SCHEDULER); "
                         "the output folder must be shared with its workers")

@@ -31,7 +31,7 @@ import time
 import numpy as np
 
 from ffs import particles
-from ffs.particles.run.results import atomic_write
+from ffs.particles.files import atomic_write
 
 from . import analysis, figures as figs
 from .analysis import CaseData, load_cases

@@ -41,7 +41,7 @@ QUICK = (["table1:1", "table1:3", "table1:5", "table1:7", "table1:9", "table1:10
 
 
 def reproduce(out_dir, quick=False, workers=0, ensembles=1, report=None, figures=None, progress=None,
-              force=False, scheduler=None, processes=None, **overrides):
+              force=False, scheduler=None, **overrides):
     """Run the reproduction set (skipping finished runs) and write the report.
 
     Parameters
@@ -55,8 +55,6 @@ def reproduce(out_dir, quick=False, workers=0, ensembles=1, report=None, figures
         LocalCluster of N workers).
     scheduler : str, optional
         Address of a running Dask scheduler to submit the runs to.
-    processes : int, optional
-        The older form of ``workers`` (1: in this process).
     force : bool
         Redo finished runs too.
     report, figures : str, optional
@@ -70,7 +68,7 @@ def reproduce(out_dir, quick=False, workers=0, ensembles=1, report=None, figures
     str : the path of the report.
     """
     cases, base = QUICK if quick else FULL
-    workers = runner.resolve_workers(workers, processes)
+    workers = runner.check_workers(workers)
     t0 = time.perf_counter()
     runs = os.path.join(os.fspath(out_dir), "runs")
     paths = run_sweep(cases, runs, workers=workers, ensembles=ensembles, progress=progress, force=force,

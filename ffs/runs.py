@@ -3,7 +3,7 @@
 A configuration is a TOML file, ``default`` (an alias of ``table1:13``) or a
 Table-1 case (``table1:13``, ``table1:13:laminar``; :mod:`ffs.cases`). Member k goes to
 ``<out>/<stem>_member<k>.nc`` (k = 0 for a single run), with the seed drawn from (the
-configuration's seed, the case name, k) (:func:`ffs.batch.tasks.member_seed`); with
+configuration's seed, the case name, k) (:func:`ffs.particles.run.seeds.member_seed`); with
 ``ensembles`` K >= 2 their mean and standard error go to ``<out>/<stem>_ensemble.nc``. Each
 ``.nc`` has a ``.summary.json`` beside it. These are the files and seeds of ``ffs sweep``, so
 either command keeps the members the other finished
@@ -22,7 +22,7 @@ import os
 from ffs import particles
 from ffs.batch import outputs
 from ffs.batch import tasks as runner
-from ffs.particles.run.results import write_json
+from ffs.particles.files import write_json
 
 from .cases import apply_overrides, canonical_case, case_config, case_stem
 from .sweep import case_name
@@ -49,7 +49,7 @@ def _report(outcome, echo):
 
 
 def run_config(config, out_dir, ensembles=1, workers=0, seed=None, force=False, progress=None, echo=print,
-               scheduler=None, processes=None, overrides=None, resume=None):
+               scheduler=None, overrides=None, resume=None):
     """Run a configuration (or an ensemble of it) into ``out_dir``; returns the files written or kept.
 
     Parameters
@@ -73,8 +73,6 @@ def run_config(config, out_dir, ensembles=1, workers=0, seed=None, force=False, 
         Called with one line per file written or kept.
     scheduler : str, optional
         Address of a running Dask scheduler to submit to.
-    processes : int, optional
-        The older form of ``workers`` (1: in this process).
     overrides : dict, optional
         Configuration fields to change (``--set``; :func:`ffs.cases.apply_overrides`).
     resume : bool, optional
@@ -92,12 +90,12 @@ def run_config(config, out_dir, ensembles=1, workers=0, seed=None, force=False, 
         cfg = cfg.replace(seed=seed)
     if isinstance(ensembles, bool) or not isinstance(ensembles, int) or ensembles < 1:
         raise ValueError(f"--ensembles must be an integer >= 1, got {ensembles!r}")
-    workers = runner.resolve_workers(workers, processes)
+    workers = runner.check_workers(workers)
     out_dir = os.fspath(out_dir)
     case = case_name(canonical_case(config))
     tasks = runner.member_tasks(cfg, ensembles, case, out_dir, stem)
     ens_paths = [runner.ensemble_path(out_dir, stem)]
-    ens_paths.append(os.path.splitext(ens_paths[0])[0] + ".summary.json")
+    ens_paths.append(runner.summary_path(ens_paths[0]))
     with outputs.output_lock([t.path for t in tasks] + (ens_paths if ensembles > 1 else [])):  # checks, locks
         outcomes = runner.run_tasks(tasks, workers=workers, progress=progress, force=force, scheduler=scheduler,
                                     on_done=lambda o: _report(o, echo), desc="ffs run", resume=resume)

@@ -1,7 +1,7 @@
 """``ffs sweep``: many cases and ensemble members, resumable, on Dask distributed.
 
 Each (case, member) is one :class:`ffs.batch.tasks.Task`. Member k of a case runs with the
-seed drawn from (the case's seed, the case name, k) by :func:`ffs.batch.tasks.member_seed`
+seed drawn from (the case's seed, the case name, k) by :func:`ffs.particles.run.seeds.member_seed`
 and is written to ``<out>/<stem>_member<k>.nc`` with a ``.summary.json`` beside it, for one
 member as for many (the files of ``ffs run``); the file's metadata carry the case name and the
 member index. The case name is ``table1:N[:variant]`` for a Table-1 case and the file stem for
@@ -9,7 +9,7 @@ a TOML file. The runner (:func:`ffs.batch.tasks.run_tasks`) skips the tasks whos
 finished (same configuration hash and package version) and runs the others in this process
 (``workers=0``, the default here), on a Dask LocalCluster (``workers=N``) or on a running
 scheduler (``scheduler=ADDRESS``); one failing task does not stop the others, and the sweep
-raises :class:`SweepError` listing the failures at the end.
+raises :class:`ffs.batch.tasks.RunError` listing the failures at the end.
 
 No physics here: configurations come from :mod:`ffs.cases`, runs from the particles runner.
 """
@@ -21,14 +21,7 @@ from ffs.batch import tasks as runner
 
 from .cases import case_config, case_stem, expand_cases
 
-__all__ = ["Task", "SweepError", "config_hash", "case_name", "plan_sweep", "run_sweep", "stored_hash"]
-
-#: One simulation of a sweep (the runner's task).
-Task = runner.Task
-#: Some tasks of a sweep failed; ``failures`` maps the output path to the error text.
-SweepError = runner.RunError
-config_hash = runner.config_hash
-stored_hash = runner.stored_hash
+__all__ = ["case_name", "plan_sweep", "run_sweep"]
 
 
 def case_name(name):
@@ -50,7 +43,7 @@ def plan_sweep(cases, out_dir, ensembles=1, **overrides):
     out_dir : str
         Output folder.
     ensembles : int
-        Members per case (:func:`ffs.batch.tasks.member_seed`), >= 1.
+        Members per case (:func:`ffs.particles.run.seeds.member_seed`), >= 1.
     **overrides
         Passed to :func:`ffs.cases.case_config` for every case.
 
@@ -75,7 +68,7 @@ def plan_sweep(cases, out_dir, ensembles=1, **overrides):
 
 
 def run_sweep(cases, out_dir, workers=0, ensembles=1, progress=None, force=False, scheduler=None, client=None,
-              processes=None, **overrides):
+              **overrides):
     """Run every (case, member) whose result file is not finished; return all result paths.
 
     Parameters
@@ -95,8 +88,6 @@ def run_sweep(cases, out_dir, workers=0, ensembles=1, progress=None, force=False
         Address of a running Dask scheduler to submit to (``tcp://host:8786``).
     client : distributed.Client, optional
         A connected client to submit to (left open).
-    processes : int, optional
-        The older form of ``workers`` (1: in this process).
 
     Returns
     -------
@@ -105,10 +96,10 @@ def run_sweep(cases, out_dir, workers=0, ensembles=1, progress=None, force=False
 
     Raises
     ------
-    SweepError
+    ffs.batch.tasks.RunError
         After all other tasks finished, when some failed.
     """
-    workers = runner.resolve_workers(workers, processes)
+    workers = runner.check_workers(workers)
     tasks = plan_sweep(cases, out_dir, ensembles, **overrides)
     os.makedirs(out_dir, exist_ok=True)
     runner.run_tasks(tasks, workers=workers, progress=progress, force=force, keep_going=True, desc="ffs sweep",

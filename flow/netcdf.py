@@ -10,7 +10,7 @@ Used for profile files here and for result and state files by :mod:`ffs.particle
 """
 import os
 
-__all__ = ["IntegrityError", "netcdf_engine", "check_self_contained"]
+__all__ = ["IntegrityError", "netcdf_engine", "check_self_contained", "walk_hdf5"]
 
 #: Deepest group nesting read.
 _MAX_DEPTH = 16
@@ -35,7 +35,7 @@ def netcdf_engine(path, what):
     raise IntegrityError(f"{what}: not a netCDF file (neither netCDF-4/HDF5 nor netCDF-3 classic)")
 
 
-def _walk(group, what, depth=0):
+def walk_hdf5(group, what, depth=0):
     """(name, object) of every dataset and group under ``group`` by hard links, in name order;
     IntegrityError on a link or storage that leads to another file."""
     import h5py
@@ -56,7 +56,7 @@ def _walk(group, what, depth=0):
             yield obj.name, obj
         elif isinstance(obj, h5py.Group):
             yield obj.name, obj
-            yield from _walk(obj, what, depth + 1)
+            yield from walk_hdf5(obj, what, depth + 1)
 
 
 def check_self_contained(path, what=None):
@@ -66,7 +66,7 @@ def check_self_contained(path, what=None):
     what = what or repr(os.fspath(path))
     try:
         with h5py.File(os.fspath(path), "r") as f:
-            for _ in _walk(f, what):
+            for _ in walk_hdf5(f, what):
                 pass
     except IntegrityError:
         raise

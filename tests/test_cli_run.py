@@ -4,6 +4,7 @@ import os
 
 from ffs.cli import main
 from ffs.batch import tasks as runner
+from ffs.particles.run import seeds
 
 
 CONFIG = """
@@ -39,7 +40,7 @@ def test_run_writes_result_and_summary(tmp_path):
     res = particles.SimulationResult.from_netcdf(out / "case_member0.nc")
     assert json.loads((out / "case_member0.summary.json").read_text()) == {**res.summary(), "case": "case", "member": 0}
     # member 0 of case "case": the seed drawn from (seed 3, the case name, member 0)
-    seed = runner.member_seed(3, "case", 0)
+    seed = seeds.member_seed(3, "case", 0)
     assert res.config == particles.SimulationConfig.from_toml(CONFIG).replace(seed=seed) and seed != 3
     assert (res.metadata["case"], res.metadata["member"], res.metadata["base_seed"]) == ("case", 0, 3)
 
@@ -68,7 +69,7 @@ def test_run_ensembles(tmp_path):
     assert names == [".ffs.lock", "case_ensemble.nc", "case_ensemble.summary.json", "case_member0.nc", "case_member0.summary.json",
                      "case_member1.nc", "case_member1.summary.json"]
     s = json.loads((out / "case_ensemble.summary.json").read_text())
-    assert s["n_ensembles"] == 2 and s["seeds"] == [runner.member_seed(3, "case", k) for k in (0, 1)]
+    assert s["n_ensembles"] == 2 and s["seeds"] == [seeds.member_seed(3, "case", k) for k in (0, 1)]
     # ffs report reads the members of ffs run (the ensemble aggregate is no run of its own)
     assert main(["report", str(out), "--out", str(tmp_path / "rep")]) == 0
     row = next(ln for ln in (tmp_path / "rep" / "report.md").read_text().splitlines() if ln.startswith("| case | 40 |"))
@@ -157,7 +158,7 @@ def test_run_output_is_reportable_with_json_and_set(tmp_path, capsys):
     one line; the folder of ``--ensembles 2`` (members and their mean file) is reported."""
     out = tmp_path / "r13"
     sets = ["--set", "n=30", "--set", "warmup=20", "--set", "sample=30", "--no-progress"]
-    assert main(["run", "default", "--out", str(out), "--json", "--processes", "2"] + sets) == 0
+    assert main(["run", "default", "--out", str(out), "--json", "--workers", "2"] + sets) == 0
     io = capsys.readouterr()
     assert "no effect on a single run" in io.err
     data = json.loads(io.out)

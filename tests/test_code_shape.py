@@ -6,7 +6,7 @@ import ast
 import pathlib
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-DIRS = ("src", "benchmarks", "docs/examples")
+DIRS = ("theory", "flow", "kinetic", "particles", "ffs", "benchmarks", "docs/examples")
 FUNCTION_LINES, KERNEL_LINES, KERNEL_PARAMS, MODULE_LINES = 60, 120, 16, 600
 JIT_WORDS = ("njit", "jit", "no_refcount", "kernel")
 

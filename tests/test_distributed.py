@@ -24,9 +24,9 @@ from ffs import particles
 from ffs import sweep as fsweep
 from ffs.cli import main
 from ffs.batch import tasks as runner
+from ffs.particles.run import seeds as run_seeds
 
 DASK = os.path.join(os.path.dirname(sys.executable), "dask")
-SRC = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "src")
 CASES = ["table1:10", "table1:13"]
 OVERRIDES = {"n": 40, "warmup": 10.0, "sample": 4000.0}
 SET = [arg for k, v in OVERRIDES.items() for arg in ("--set", f"{k}={v}")]
@@ -35,7 +35,7 @@ TIMING = ("wall_seconds", "step_seconds", "particle_steps_per_second")
 
 
 def _env():
-    return dict(os.environ, PYTHONPATH=SRC + os.pathsep + os.environ.get("PYTHONPATH", ""), NUMBA_NUM_THREADS="1",
+    return dict(os.environ, NUMBA_NUM_THREADS="1",
                 DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION="1.0")
 
 
@@ -73,7 +73,7 @@ def _documented_seed(base, case, member):
 
 def test_member_seeds_are_distinct_across_cases_and_members():
     names = [f"table1:{r}{v}" for r in range(1, 17) for v in ("", ":laminar", ":dxx0")] + ["default", "hot"]
-    seeds = {(n, b, k): runner.member_seed(b, n, k) for n in names for b in (1, 13, 14) for k in range(20)}
+    seeds = {(n, b, k): run_seeds.member_seed(b, n, k) for n in names for b in (1, 13, 14) for k in range(20)}
     assert len(set(seeds.values())) == len(seeds)                 # no two (case, base, member) share a stream
     assert all(0 <= s < 2 ** 63 for s in seeds.values())
     # the arithmetic scheme seed + k made member 1 of table1:13 the stream of member 0 of table1:14
@@ -82,12 +82,12 @@ def test_member_seeds_are_distinct_across_cases_and_members():
         assert seeds[n, b, k] == _documented_seed(b, n, k)
     # member 0 is the same whatever the number of members; one member's file is <stem>_member0.nc
     cfg = fcases.case_config("table1:13", **OVERRIDES)
-    assert runner.ensemble_configs(cfg, 1, "table1:13") == runner.ensemble_configs(cfg, 3, "table1:13")[:1]
+    assert run_seeds.ensemble_configs(cfg, 1, "table1:13") == run_seeds.ensemble_configs(cfg, 3, "table1:13")[:1]
     tasks = fsweep.plan_sweep(["table1:13"], "out", ensembles=1, **OVERRIDES)
     assert [os.path.basename(t.path) for t in tasks] == ["table1_13_member0.nc"]
     assert tasks[0].config.seed == _documented_seed(13, "table1:13", 0)
     # the key does not depend on Python's string hashing
-    code = "from ffs.particles import runner; print(runner.member_seed(13, 'table1:13', 1))"
+    code = "from ffs.particles import runner; print(run_seeds.member_seed(13, 'table1:13', 1))"
     other = subprocess.run([sys.executable, "-c", code], env=dict(_env(), PYTHONHASHSEED="12345"),
                            capture_output=True, text=True, check=True).stdout
     assert int(other) == seeds["table1:13", 13, 1]
@@ -99,7 +99,7 @@ def test_local_cluster_sweep_equals_serial_and_reports_a_failing_task(tmp_path, 
     # a case that passes the configuration checks and fails in the engine (speeds ~ 1e6 box/dt)
     hot = tmp_path / "hot.toml"
     hot.write_text(fcases.case_config("table1:13", **OVERRIDES, D_scale={"xx": 1e12}).to_toml())
-    with pytest.raises(fsweep.SweepError) as err:
+    with pytest.raises(runner.RunError) as err:
         fsweep.run_sweep(CASES + [str(hot)], out, workers=2, ensembles=2, progress=False, **OVERRIDES)
     bad = sorted(str(out / f"hot_member{k}.nc") for k in (0, 1))
     assert sorted(err.value.failures) == bad and all("EngineError" in err.value.failures[b] for b in bad)

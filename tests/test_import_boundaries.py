@@ -11,23 +11,34 @@ import sys
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-SRC = ROOT / "src"
-PACKAGES = ("ffs.theory", "ffs.kinetic", "ffs.particles")
+#: The folders at the root and the module each is (pyproject's package-dir).
+FOLDERS = {"theory": "ffs.theory", "flow": "ffs.flow", "kinetic": "ffs.kinetic", "particles": "ffs.particles",
+           "ffs": "ffs"}
+PACKAGES = ("ffs.theory", "ffs.flow", "ffs.kinetic", "ffs.particles")
 #: what each package may not import (the application, ``ffs`` and its modules, sits on top)
 FORBIDDEN = {
-    "ffs.theory": {"ffs.kinetic", "ffs.particles", "ffs.app", "numba", "skfem", "xarray"},
-    "ffs.kinetic": {"ffs.particles", "ffs.app", "numba"},
-    "ffs.particles": {"ffs.kinetic", "ffs.app", "skfem"},
+    "ffs.theory": {"ffs.flow", "ffs.kinetic", "ffs.particles", "ffs.app", "numba", "skfem", "xarray", "dask",
+                   "distributed"},
+    "ffs.flow": {"ffs.kinetic", "ffs.particles", "ffs.app", "numba", "skfem", "dask", "distributed"},
+    "ffs.kinetic": {"ffs.particles", "ffs.app", "numba", "dask", "distributed"},
+    "ffs.particles": {"ffs.kinetic", "ffs.app", "skfem", "dask", "distributed"},
+}
+#: the layers inside ffs.particles: what each folder may not import
+LAYERS = {
+    "ffs.particles._kernels": ("ffs",),        # numba kernels: nothing of ffs but each other
+    "ffs.particles._files": ("ffs.particles.engine", "ffs.particles.run", "ffs.particles._kernels"),
+    "ffs.particles.engine": ("ffs.particles.run",),
 }
 
 
 def _module_name(path):
-    rel = path.relative_to(SRC).with_suffix("")
-    parts = rel.parts[:-1] if rel.name == "__init__" else rel.parts
+    rel = path.relative_to(ROOT).with_suffix("")
+    parts = (FOLDERS[rel.parts[0]],) + rel.parts[1:]
+    parts = parts[:-1] if rel.name == "__init__" else parts
     return ".".join(parts)
 
 
-MODULES = {_module_name(p): p for p in sorted(SRC.rglob("*.py"))}
+MODULES = {_module_name(p): p for folder in FOLDERS for p in sorted((ROOT / folder).rglob("*.py"))}
 
 
 def _package_of(module):
@@ -104,8 +115,29 @@ def test_the_cycle_finder_finds_a_cycle():
     assert _cycles({"a": {"b"}, "b": set()}) == []
 
 
+def test_every_folder_is_seen():
+    """The rules below read every module of every layer (none vacuously)."""
+    for prefix in PACKAGES + tuple(LAYERS) + ("ffs.batch",):
+        assert sum(m == prefix or m.startswith(prefix + ".") for m in MODULES) >= 2, prefix
+
+
 def test_no_import_cycles():
     assert _cycles(_graph()) == []
+
+
+@pytest.mark.parametrize("layer", sorted(LAYERS))
+def test_particles_layers_import_nothing_above_them(layer):
+    """_kernels import nothing of ffs, _files nothing of the engine or run layer, the engine no run."""
+    bad = set()
+    for m, p in MODULES.items():
+        if not m.startswith(layer + "."):
+            continue
+        for target, _ in _imports(p, m):
+            if target.startswith(layer + ".") or target == layer:
+                continue
+            if any(target == f or target.startswith(f + ".") for f in LAYERS[layer]):
+                bad.add((m, target))
+    assert not bad, f"imports from above the layer: {sorted(bad)}"
 
 
 @pytest.mark.parametrize("package", sorted(FORBIDDEN))
@@ -155,22 +187,22 @@ def test_a_private_import_is_seen():
 
 def test_folders_named_like_the_packages_change_nothing(tmp_path):
     """``import ffs.theory`` is the installed package whatever the working directory holds."""
-    for name in ("theory", "kinetic", "particles"):
+    for name in ("theory", "flow", "kinetic", "particles"):
         (tmp_path / name).mkdir()
         (tmp_path / name / "__init__.py").write_text("raise ImportError('the local folder was imported')\n")
-    code = ("import ffs.theory, ffs.kinetic, ffs.particles, numpy as np\n"
+    code = ("import ffs.theory, ffs.flow, ffs.kinetic, ffs.particles, numpy as np\n"
             "from ffs import theory\n"
             "print(theory.temperature(2.0, np.eye(2))[0, 0], ffs.theory.__file__)")
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     value, where = out.stdout.split()
     assert float(value) == 2.0
-    assert pathlib.Path(where).resolve().is_relative_to(SRC / "ffs" / "theory") or "site-packages" in where
+    assert pathlib.Path(where).resolve().is_relative_to(ROOT / "theory") or "site-packages" in where
 
 
 def test_nothing_reads_shared():
     """The product must never read ../shared at run or test time."""
-    dirs = (SRC, ROOT / "tests", ROOT / "benchmarks", ROOT / "docs" / "examples")
+    dirs = tuple(ROOT / f for f in FOLDERS) + (ROOT / "tests", ROOT / "benchmarks", ROOT / "docs" / "examples")
     hits = [p.relative_to(ROOT).as_posix() for d in dirs for p in d.rglob("*.py")
             if "shared/" in p.read_text() and p.name != "test_import_boundaries.py"]
     assert not hits, hits

@@ -24,6 +24,7 @@ from ffs import reproduce as frepro
 from ffs import sweep as fsweep
 from ffs.cli import build_parser, parse_overrides
 from ffs.batch import tasks as runner
+from ffs.particles.run import seeds
 from ffs.flow.couette import couette_profile
 
 TINY = dict(n=40, warmup=20.0, sample=30.0)   # a few dozen particles, 50 steps of dt = 1
@@ -106,7 +107,7 @@ def test_sweep_skips_finished_and_redoes_stale(tmp_path, monkeypatch):
         h.update(repr(t.shape).encode() + t.astype("<f8").tobytes())
     assert meta["config_sha256"] == h.hexdigest()
     assert meta["case"] == "table1:7" and meta["member"] == 0
-    assert meta["base_seed"] == 7 and meta["seed"] == runner.member_seed(7, "table1:7", 0)
+    assert meta["base_seed"] == 7 and meta["seed"] == seeds.member_seed(7, "table1:7", 0)
     assert particles.SimulationConfig.from_toml(toml_text) == fcases.case_config("table1:7", **TINY).replace(
         seed=meta["seed"])
 
@@ -133,7 +134,7 @@ def test_sweep_skips_finished_and_redoes_stale(tmp_path, monkeypatch):
 
 
 def test_sweep_rejects_bad_input_before_work(tmp_path):
-    for kwargs, word in ((dict(ensembles=0), "ensembles"), (dict(processes=0), "processes"),
+    for kwargs, word in ((dict(ensembles=0), "ensembles"),
                          (dict(workers=-1), "workers"),
                          (dict(n=-1), "n")):
         with pytest.raises(ValueError, match=word):
@@ -153,7 +154,7 @@ def test_sweep_failures_are_collected(tmp_path, monkeypatch):
         return task.path, 0.0
 
     monkeypatch.setattr(runner, "run_task", fake)
-    with pytest.raises(fsweep.SweepError, match="boom") as err:
+    with pytest.raises(runner.RunError, match="boom") as err:
         fsweep.run_sweep(["table1:7", "table1:8", "table1:9"], tmp_path, progress=False, **TINY)
     assert sorted(calls) == ["table1:7", "table1:8", "table1:9"]     # the others still ran
     assert list(err.value.failures) == [str(tmp_path / "table1_8_member0.nc")]

@@ -6,6 +6,7 @@
   output folder; a second run into a folder in use is refused with :class:`OutputBusyError`
   naming the folder. Under the lock, temporary files that a killed write left beside the
   result files (``.NAME.XXXXXXXX.tmp``, :func:`ffs.particles._files.io.atomic_write`) are removed.
+* :func:`summary_path`: the ``.summary.json`` beside a result file.
 * :func:`locked_outputs`: a decorator holding that lock for the call of a runner that takes
   its tasks (objects with ``path`` and ``summary_path``) as first argument.
 """
@@ -15,7 +16,12 @@ import os
 import re
 
 __all__ = ["LOCK_NAME", "OutputBusyError", "check_output_paths", "output_lock", "remove_stale_temporaries",
-           "locked_outputs"]
+           "locked_outputs", "summary_path"]
+
+def summary_path(path):
+    """``<stem>.summary.json`` beside the result file ``<stem>.nc``: its summary, for people and scripts."""
+    return os.path.splitext(os.fspath(path))[0] + ".summary.json"
+
 
 #: The lock file in each output folder.
 LOCK_NAME = ".ffs.lock"

@@ -6,13 +6,10 @@ tasks and gives back one :class:`Outcome` per task, in order. It runs the unfini
 this process (``workers=0``) or on Dask distributed (:mod:`ffs.batch.cluster`): a
 LocalCluster of ``workers`` single-threaded worker processes, an existing scheduler
 (``scheduler=ADDRESS``) or a given ``distributed.Client``. ``ffs run``, ``ffs sweep``,
-``ffs reproduce`` and :func:`run_ensemble` all go through it. A progress bar counts the runs
+and ``ffs reproduce`` all go through it. A progress bar counts the runs
 done, failed and left.
 
-Member seeds (scheme :data:`SEED_SCHEME`): member k of a case runs with the seed drawn by
-``numpy.random.SeedSequence([base seed, case key, k])``, the case key being the first 8
-bytes of the SHA-256 of the case name (:func:`case_key`); so two cases, or two members,
-never share a random stream, and member 0 is the same whatever the number of members.
+Member seeds and the configuration hash are the run's identity (:mod:`ffs.particles.run.seeds`).
 Member k of a case with file stem S is written to ``<out>/S_member<k>.nc``
 (:func:`member_path`), the ensemble aggregate to ``<out>/S_ensemble.nc``.
 
@@ -40,45 +37,35 @@ or two local workers or on a remote cluster, files are identical apart from timi
 from __future__ import annotations
 
 import functools
-import hashlib
 import json
 import os
 from dataclasses import dataclass, field
 
-import numpy as np
 
-from ffs.particles._files import integrity as _integrity
-from ffs.particles.run import checkpoint as checkpoint_io
-from ffs.particles.run.config import SimulationConfig
-from .outputs import locked_outputs, remove_stale_temporaries
-from ffs.particles._files.io import package_version as _package_version
+from ffs.particles import SimulationConfig, SimulationResult, convert, simulate
+from ffs.particles import files
+from ffs.particles.files import is_intact, write_json
 from ffs.particles.run.progress import progress_bar
-from ffs.particles.engine.params import SEED_LIMIT
-from ffs.particles.run.results import EnsembleResult, SimulationResult, write_json
-from ffs.particles.run.simulate import simulate
+from ffs.particles.run import checkpoint as checkpoint_io
+from ffs.particles.run import seeds
 
-__all__ = ["Task", "Outcome", "RunError", "config_hash", "stored_identity", "stored_hash", "is_finished",
-           "run_task", "run_tasks", "run_members", "ensemble_configs", "run_ensemble", "case_key", "member_seed",
-           "member_path", "ensemble_path", "member_tasks", "resolve_workers", "run_on_worker", "SEED_SCHEME",
-           "METADATA_VERSION"]
+from ..cases import table1_run_number
+from .outputs import locked_outputs, remove_stale_temporaries, summary_path
 
-#: How member seeds are drawn; stored in every member file's metadata as ``seed_scheme``.
-SEED_SCHEME = "ffs.member-seed/1: SeedSequence([base_seed, case_key, member]), first uint64 >> 1"
-#: Version of the metadata of member files: 2 adds case_key, member, base_seed and seed_scheme
-#: (1: member k ran with seed base_seed + k).
-METADATA_VERSION = 2
+__all__ = ["Task", "Outcome", "RunError", "package_version", "config_hash", "stored_identity", "stored_hash", "is_finished",
+           "run_task", "run_tasks", "member_path", "ensemble_path", "summary_path", "member_tasks", "check_workers",
+           "run_on_worker"]
 
 
 def package_version():
     """The ffs version that identifies result files (the ``ffs_version`` of their metadata)."""
-    return _package_version("ffs")
+    return files.package_version("ffs")
 
 
 def config_hash(cfg):
-    """SHA-256 (hex) of the configuration's TOML text (``checkpoint_every`` left out: results
-    do not depend on it), its flow's tables (the content of a profile file, not only its path)
-    and the package version: what identifies a finished result file."""
-    return checkpoint_io.config_hash(cfg, package_version())
+    """:func:`~ffs.particles.run.seeds.config_hash` of ``cfg`` for :func:`package_version`:
+    what identifies a finished result file."""
+    return seeds.config_hash(cfg, package_version())
 
 
 def stored_identity(path):
@@ -142,7 +129,7 @@ class Task:
 
     @property
     def summary_path(self):
-        return None if self.path is None else os.path.splitext(self.path)[0] + ".summary.json"
+        return None if self.path is None else summary_path(self.path)
 
     @property
     def checkpoint_path(self):
@@ -161,7 +148,7 @@ def is_finished(task):
     and its payload checksum holds. A finished file's summary is written again when it is
     missing or differs from the one stored in the file."""
     finished = (task.path is not None and os.path.isfile(task.path) and stored_hash(task.path) == task.sha256
-                and _integrity.is_intact(task.path))
+                and is_intact(task.path))
     if finished:
         _repair_summary(task)
     return finished
@@ -223,31 +210,6 @@ class RunError(RuntimeError):
         super().__init__(f"{len(self.failures)} task(s) failed:\n{lines}")
 
 
-def case_key(case):
-    """The stable 64-bit integer key of a case name: the first 8 bytes (big-endian) of the
-    SHA-256 of its UTF-8 text; the same on every machine and in every Python run."""
-    if not isinstance(case, str) or not case:
-        raise ValueError(f"case must be a non-empty string, got {case!r}")
-    return int.from_bytes(hashlib.sha256(case.encode("utf-8")).digest()[:8], "big")
-
-
-def member_seed(base_seed, case, member):
-    """The seed of member ``member`` of case ``case`` (scheme :data:`SEED_SCHEME`): the first
-    64-bit word of ``SeedSequence([base_seed, case_key(case), member])``, halved into [0, 2**63)."""
-    if isinstance(base_seed, bool) or not isinstance(base_seed, (int, np.integer)) or not 0 <= base_seed < SEED_LIMIT:
-        raise ValueError(f"base_seed must be an integer in [0, 2**63), got {base_seed!r}")
-    if isinstance(member, bool) or not isinstance(member, (int, np.integer)) or member < 0:
-        raise ValueError(f"member must be an integer >= 0, got {member!r}")
-    words = np.random.SeedSequence([int(base_seed), case_key(case), int(member)]).generate_state(1, dtype=np.uint64)
-    return int(words[0]) >> 1
-
-
-def _key_name(cfg, case):
-    """The text a case key is drawn from: the case name, or for an unnamed configuration its
-    TOML text with the seed set to 0."""
-    return case if case is not None else cfg.replace(seed=0).to_toml()
-
-
 def member_path(out_dir, stem, member):
     """``<out_dir>/<stem>_member<member>.nc``: the file of one member, whatever the number of members."""
     return os.path.join(os.fspath(out_dir), f"{stem}_member{int(member)}.nc")
@@ -258,38 +220,23 @@ def ensemble_path(out_dir, stem):
     return os.path.join(os.fspath(out_dir), f"{stem}_ensemble.nc")
 
 
-def ensemble_configs(cfg: SimulationConfig, n_ensembles: int, case=None) -> list:
-    """The member configurations of a case: member k gets :func:`member_seed` (cfg.seed, case, k).
-
-    ``case`` names the case (``table1:13``, a TOML file's stem); None keys the members on the
-    configuration's TOML text with the seed set to 0.
-    """
-    if not isinstance(cfg, SimulationConfig):
-        raise TypeError(f"cfg must be a SimulationConfig, got {type(cfg).__name__}")
-    if isinstance(n_ensembles, bool) or not isinstance(n_ensembles, int) or n_ensembles < 1:
-        raise ValueError(f"n_ensembles must be an integer >= 1, got {n_ensembles!r}")
-    name = _key_name(cfg, case)
-    return [cfg.replace(seed=member_seed(cfg.seed, name, k)) for k in range(n_ensembles)]
-
-
 def member_tasks(cfg, n_members, case=None, out_dir=None, stem=None):
     """The tasks of the ``n_members`` members of a case, with their files under ``out_dir``
     (:func:`member_path` of ``stem``) or, without ``out_dir``, kept in memory."""
     if out_dir is not None and not stem:
         raise ValueError("stem: give the file stem of the case's members")
-    configs = ensemble_configs(cfg, n_members, case)
+    configs = seeds.ensemble_configs(cfg, n_members, case)
     return [Task(c, None if out_dir is None else member_path(out_dir, stem, k), case=case, member=k,
                  base_seed=cfg.seed) for k, c in enumerate(configs)]
 
 
 def _stamp(res, task):
-    """The task's identity in the result's metadata: case, member and how its seed was drawn."""
-    if task.case is not None:
-        res.metadata["case"] = task.case
-    if task.member is not None and task.base_seed is not None:
-        res.metadata.update(member=int(task.member), base_seed=int(task.base_seed),
-                            case_key=case_key(_key_name(task.config, task.case)), seed_scheme=SEED_SCHEME,
-                            metadata_version=METADATA_VERSION)
+    """The task's identity in the result's metadata: case, member, how its seed was drawn, and
+    the run of Table 1 a ``table1:N`` case is (the files' ``table1_run`` attribute)."""
+    res.metadata.update(seeds.member_metadata(task.config, task.case, task.member, task.base_seed))
+    run = table1_run_number(task.case)
+    if run:
+        res.metadata["table1_run"] = run
 
 
 def _checkpoint(task, resume):
@@ -342,16 +289,12 @@ def _run_serial(todo, finish, progress, resume):
             finish(i, res, None)
 
 
-def resolve_workers(workers=0, processes=None):
-    """The worker count of ``workers`` (>= 0; 0 runs in this process), or of the older
-    ``processes`` (>= 1; 1 runs in this process) when that is given."""
-    if processes is not None:
-        if isinstance(processes, bool) or not isinstance(processes, int) or processes < 1:
-            raise ValueError(f"processes must be an integer >= 1, got {processes!r}")
-        workers = 0 if processes == 1 else processes
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
-        raise ValueError(f"workers must be an integer >= 0 (0: in this process), got {workers!r}")
-    return workers
+def check_workers(workers):
+    """The worker count ``workers`` (an integer >= 0; 0 runs in this process)."""
+    try:
+        return convert.integer("workers", workers, lo=0)
+    except ValueError:
+        raise ValueError(f"workers must be an integer >= 0 (0: in this process), got {workers!r}") from None
 
 
 class _RunBar:
@@ -400,7 +343,7 @@ def _split(tasks, force, on_done):
 
 @locked_outputs
 def run_tasks(tasks, workers=0, progress=None, force=False, keep_going=False, on_done=None, desc="ffs runs",
-              scheduler=None, client=None, processes=None, echo=None, resume=None):
+              scheduler=None, client=None, echo=None, resume=None):
     """Run every task that is not finished; one Outcome per task, in the order of ``tasks``.
 
     Parameters
@@ -426,8 +369,6 @@ def run_tasks(tasks, workers=0, progress=None, force=False, keep_going=False, on
         Address of a running Dask scheduler (``tcp://host:8786``) to submit to instead.
     client : distributed.Client, optional
         A connected client to submit to instead (it is left open).
-    processes : int, optional
-        The older form of ``workers`` (1: in this process, P > 1: P workers).
     echo : callable, optional
         Called with the line that names a started LocalCluster and its dashboard (default: stderr).
     resume : bool, optional
@@ -442,7 +383,7 @@ def run_tasks(tasks, workers=0, progress=None, force=False, keep_going=False, on
     list of Outcome
     """
     tasks = list(tasks)
-    workers = resolve_workers(workers, processes)
+    workers = check_workers(workers)
     if force and resume:
         raise ValueError("give force or resume, not both (force runs from the start)")
     resume = False if force else resume
@@ -477,52 +418,3 @@ def run_tasks(tasks, workers=0, progress=None, force=False, keep_going=False, on
     if failures:
         raise RunError(failures)
     return outcomes
-
-
-def run_members(configs, workers: int = 0, progress=None, on_result=None, processes=None, **where) -> list:
-    """Simulate several configurations (nothing written); the results in the order of ``configs``.
-
-    ``on_result(index, result)`` is called as each one is done. ``workers``, ``processes`` and
-    ``where`` (``scheduler``, ``client``) as :func:`run_tasks`.
-    """
-    tasks = [Task(c) for c in configs]
-    index = {id(t): i for i, t in enumerate(tasks)}
-
-    def done(outcome):
-        if on_result is not None:
-            on_result(index[id(outcome.task)], outcome.result())
-
-    return [o.result() for o in run_tasks(tasks, workers=workers, progress=progress, on_done=done,
-                                          desc="ffs members", processes=processes, **where)]
-
-
-def run_ensemble(cfg: SimulationConfig, n_ensembles: int, workers: int = 0, progress=None, case=None,
-                 processes=None, **where) -> EnsembleResult:
-    """Run ``n_ensembles`` independent members of a configuration (seeds of :func:`ensemble_configs`).
-
-    Parameters
-    ----------
-    cfg : SimulationConfig
-        Its seed is the base seed of the members.
-    n_ensembles : int
-        Number of members, >= 2 (the standard error needs two).
-    workers : int
-        0 (default): in this process; N: a Dask LocalCluster of N workers. Results do not depend on it.
-    progress : bool, optional
-        Progress bar (default: when stderr is a terminal).
-    case : str, optional
-        Case name the member seeds are keyed on (``table1:13`` gives the members of
-        ``ffs run table1:13 --ensembles K``); None keys them on the configuration.
-    processes, **where
-        ``processes`` (the older form of ``workers``), ``scheduler``, ``client``: as :func:`run_tasks`.
-
-    Returns
-    -------
-    EnsembleResult
-        ``.results`` in member order, ``.profiles_mean``, ``.profiles_sem``, ``.summary()``.
-    """
-    if isinstance(n_ensembles, bool) or not isinstance(n_ensembles, int) or n_ensembles < 2:
-        raise ValueError(f"n_ensembles must be an integer >= 2, got {n_ensembles!r}")
-    tasks = member_tasks(cfg, n_ensembles, case)
-    outcomes = run_tasks(tasks, workers=workers, progress=progress, desc="ffs members", processes=processes, **where)
-    return EnsembleResult([o.result() for o in outcomes])

@@ -3,13 +3,11 @@
 """
 from __future__ import annotations
 
-import re
-
 import numpy as np
 
 from ffs.theory.cf import CONVENTIONS, attrs_for, decorate
 
-__all__ = ["CONVENTIONS", "attrs_for", "decorate", "run_attrs", "sem_attrs", "table1_run"]
+__all__ = ["CONVENTIONS", "attrs_for", "decorate", "run_attrs", "sem_attrs"]
 
 
 def sem_attrs(sem, n_members):
@@ -20,15 +18,10 @@ def sem_attrs(sem, n_members):
     return sem
 
 
-def table1_run(case):
-    """The run number N of a case name ``table1:N[:variant]``, else 0."""
-    m = re.match(r"table1:(\d+)(?::|$)", str(case or ""))
-    return int(m.group(1)) if m else 0
-
-
-def run_attrs(cfg, case=None):
+def run_attrs(cfg, metadata):
     """Numeric root attributes: seed, tau_v, n_particles, diameter, volume_fraction and the
-    Table-1 run number (0 for other cases), with the case name as text."""
-    return {"Conventions": CONVENTIONS, "case": str(case or ""), "table1_run": np.int64(table1_run(case)),
+    Table-1 run number of the metadata (0 when it names none), with its case name as text."""
+    return {"Conventions": CONVENTIONS, "case": str(metadata.get("case") or ""),
+            "table1_run": np.int64(metadata.get("table1_run", 0)),
             "seed": np.int64(cfg.seed), "tau_v": float(cfg.tau_v), "n_particles": np.int64(cfg.n_particles),
             "diameter": float(cfg.diameter), "volume_fraction": float(cfg.phi)}

@@ -13,7 +13,7 @@ import os
 
 import numpy as np
 
-from ffs.flow.netcdf import IntegrityError, _walk, check_self_contained, netcdf_engine
+from ffs.flow.netcdf import IntegrityError, walk_hdf5, check_self_contained, netcdf_engine
 
 __all__ = ["IntegrityError", "CHECKSUM_ATTR", "check_self_contained", "seal", "verify", "root_attribute",
            "is_intact", "netcdf_engine"]
@@ -41,7 +41,7 @@ def _attr_bytes(value):
 def _digest(f, what):
     h = hashlib.sha256()
     total = 0
-    for name, obj in [("/", f)] + list(_walk(f, what)):
+    for name, obj in [("/", f)] + list(walk_hdf5(f, what)):
         h.update(b"\0object\0" + name.encode("utf-8"))
         for key in sorted(k for k in obj.attrs.keys() if k not in _BOOKKEEPING):
             h.update(b"\0attr\0" + key.encode("utf-8") + b"\0" + _attr_bytes(obj.attrs[key]))

@@ -34,10 +34,9 @@ ffs.particles.errors.ParameterError: dt: must be < 2 tau_v = 0.4 with scheme = '
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from ffs.flow.profiles import BOUNDS as FLOW_BOUNDS
 from ffs.particles._kernels.records import LEES_EDWARDS, PERIODIC, WALLS
+from ffs.particles import convert
 from ffs.particles.errors import ParameterError
 
 __all__ = ["EngineParams", "Y_BOUNDARIES", "SCHEMES", "SEED_LIMIT", "PLACEMENT_LIMIT", "RANDOM_FILL_LIMIT",
@@ -73,16 +72,9 @@ BOUNDS = {
 }
 
 
-def _is_int(x):
-    return isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_))
-
-
 def check_choice(field, value, allowed):
     """``value`` one of ``allowed`` (a tuple, or the keys of a dict)."""
-    options = tuple(allowed)
-    if value not in options:
-        raise ParameterError(field, f"must be one of {', '.join(repr(o) for o in options)}, got {value!r}")
-    return value
+    return convert.choice(field, value, allowed)
 
 
 def check_channel(diameter, ly, y_boundary):
@@ -93,7 +85,7 @@ def check_channel(diameter, ly, y_boundary):
 
 def check_seed(seed):
     """An integer in [0, SEED_LIMIT); returned as int."""
-    if not _is_int(seed) or not 0 <= int(seed) < SEED_LIMIT:
+    if not convert.is_integer(seed) or not 0 <= int(seed) < SEED_LIMIT:
         raise ParameterError("seed", f"must be an integer >= 0 and < 2**63, got {seed!r}")
     return int(seed)
 
@@ -118,23 +110,6 @@ def check_placement(n, diameter, lx, ly, lz, y_boundary):
     if phi > RANDOM_FILL_LIMIT:
         raise ParameterError("n", f"{n} particles of diameter {diameter:g} fill {phi:.3g} of the box "
                                   f"(volume_fraction); random placement fills at most {RANDOM_FILL_LIMIT}")
-
-
-def _positive(value, name):
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(name, f"must be a number, got {value!r}") from None
-    if not math.isfinite(v) or v <= 0:
-        raise ParameterError(name, f"must be finite and > 0, got {value!r}")
-    return v
-
-
-def _unit_interval(value, name):
-    v = float(value)
-    if not (0.0 <= v <= 1.0):
-        raise ParameterError(name, f"must lie in [0, 1], got {value!r}")
-    return v
 
 
 @dataclass(frozen=True, slots=True)
@@ -189,24 +164,18 @@ class EngineParams:
     def __post_init__(self):
         s = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
         for name in ("lx", "ly", "lz", "diameter", "tau_v", "dt"):
-            s(name, _positive(getattr(self, name), name))
+            s(name, convert.positive(name, getattr(self, name)))
         check_choice("y_boundary", self.y_boundary, Y_BOUNDARIES)
         check_channel(self.diameter, self.ly, self.y_boundary)
-        g = float(self.shear_rate)
-        if not math.isfinite(g):
-            raise ParameterError("shear_rate", f"must be finite, got {self.shear_rate!r}")
+        g = convert.real("shear_rate", self.shear_rate)
         if g != 0.0 and self.y_boundary != "lees-edwards":
             raise ParameterError("shear_rate", "applies to y_boundary='lees-edwards' only "
                                                f"(got shear_rate={g} with y_boundary={self.y_boundary!r})")
         s("shear_rate", g)
-        if not isinstance(self.collisions, (bool, np.bool_)):
-            raise ParameterError("collisions", f"must be a bool, got {self.collisions!r}")
-        s("collisions", bool(self.collisions))
-        s("restitution", _unit_interval(self.restitution, "restitution"))
-        s("wall_restitution", _unit_interval(self.wall_restitution, "wall_restitution"))
+        s("collisions", convert.flag("collisions", self.collisions))
+        s("restitution", convert.unit_interval("restitution", self.restitution))
+        s("wall_restitution", convert.unit_interval("wall_restitution", self.wall_restitution))
         check_choice("scheme", self.scheme, SCHEMES)
         check_euler(self.scheme, self.dt, self.tau_v)
         s("seed", check_seed(self.seed))
-        if not _is_int(self.threads) or int(self.threads) < 1:
-            raise ParameterError("threads", f"must be an integer >= 1, got {self.threads!r}")
-        s("threads", int(self.threads))
+        s("threads", convert.count("threads", self.threads))

@@ -4,7 +4,7 @@ A :class:`State` holds positions, velocities, the step counter (the counter of t
 numbers) and the Lees-Edwards offset: with the same :class:`~ffs.particles.engine.params.EngineParams`
 and :class:`~ffs.flow.profiles.Flow` it resumes a run exactly. :meth:`State.save` writes it,
 optionally with the parameters and the flow's tables, to one netCDF-4 file;
-:func:`load_checkpoint` reads all three back.
+:func:`read_state_file` reads all three back.
 
 Wall units throughout.
 
@@ -28,11 +28,12 @@ from ffs.particles._files import ncgroup as _ncgroup
 from ffs.particles._files.integrity import check_self_contained
 from ffs.particles._files.ncgroup import Group
 from ffs.particles._files.io import atomic_write, package_version
+from ffs.particles import convert
 from ffs.particles.errors import EngineError
 from ffs.flow.profiles import COMPONENTS, as_flow
 from .params import EngineParams
 
-__all__ = ["State", "load_checkpoint", "STATE_FORMAT"]
+__all__ = ["State", "read_state_file", "STATE_FORMAT"]
 
 STATE_FORMAT = "ffs.State/1"
 
@@ -82,17 +83,32 @@ class State:
         pos = _frozen_array(self.pos, "pos")
         object.__setattr__(self, "pos", pos)
         object.__setattr__(self, "vel", _frozen_array(self.vel, "vel", pos.shape[0]))
-        if isinstance(self.step, bool) or not isinstance(self.step, (int, np.integer)) or self.step < 0:
-            raise ValueError(f"step must be an integer >= 0, got {self.step!r}")
-        object.__setattr__(self, "step", int(self.step))
-        off = float(self.le_offset)
-        if not math.isfinite(off) or off < 0:
-            raise ValueError(f"le_offset must be finite and >= 0, got {self.le_offset!r}")
-        object.__setattr__(self, "le_offset", off)
+        object.__setattr__(self, "step", convert.integer("step", self.step, lo=0))
+        object.__setattr__(self, "le_offset", convert.real("le_offset", self.le_offset, lo=0.0))
 
     @property
     def n(self):
         return self.pos.shape[0]
+
+    def check_fits(self, params, where="state", positions=True):
+        """ValueError naming ``where`` unless the state fits the box of ``params``
+        (:class:`~ffs.particles.engine.params.EngineParams`): the Lees-Edwards offset in
+        [0, lx) and, with ``positions``, every centre in the box (y in [d/2, ly - d/2] between walls)."""
+        if self.le_offset >= params.lx:
+            raise ValueError(f"{where}: le_offset = {self.le_offset} must lie in [0, lx = {params.lx})")
+        if not positions:
+            return self
+        walls = params.y_boundary == "walls"
+        lo, hi = (0.5 * params.diameter, params.ly - 0.5 * params.diameter) if walls else (0.0, params.ly)
+        for k, (name, a, b, closed) in enumerate((("x", 0.0, params.lx, False), ("y", lo, hi, walls),
+                                                  ("z", 0.0, params.lz, False))):
+            v = self.pos[:, k]
+            inside = (v >= a) & ((v <= b) if closed else (v < b))
+            if not inside.all():
+                i = int(np.argmin(inside))
+                raise ValueError(f"{where}: particle {i} has {name} = {float(v[i])!r}, outside "
+                                 f"[{a}, {b}{']' if closed else ')'} of this box")
+        return self
 
     @classmethod
     def _handed_over(cls, pos, vel, step, le_offset):
@@ -123,8 +139,7 @@ class State:
               {"long_name": "Lees-Edwards x shift of the image above"}, fill=False)
         if params is not None:
             _check_params(params)
-            if self.le_offset >= params.lx:
-                raise ValueError(f"le_offset must lie in [0, lx = {params.lx}), got {self.le_offset}")
+            self.check_fits(params, positions=False)
             g.attrs["params_json"] = json.dumps(dataclasses.asdict(params))
         if flow is not None:
             knots, coef = as_flow(flow, params.ly if params is not None else None).tables()
@@ -142,7 +157,7 @@ class State:
 
         pos and vel are stored as float64 (bit-exact), with step, le_offset and the ffs
         version. Give ``params`` (EngineParams) and ``flow`` (a Flow or its tables) to store
-        what else a bit-exact continuation needs; :func:`load_checkpoint` returns all three.
+        what else a bit-exact continuation needs; :func:`read_state_file` returns all three.
         """
         g = self.to_group(params, flow)
         return atomic_write(path, lambda tmp: _ncgroup.write(tmp, {"": g}))
@@ -151,7 +166,7 @@ class State:
     def from_dataset(cls, ds, source="the dataset"):
         """A State from a Dataset of :meth:`to_dataset`'s layout; ValueError naming the variable
         and ``source`` when something is missing or wrong."""
-        return _read_checkpoint(ds, source)[0]
+        return _read_state(ds, source)[0]
 
     @classmethod
     def load(cls, path, params=None, flow=None, group=None):
@@ -160,12 +175,11 @@ class State:
         With ``params`` / ``flow``, those stored in the file (if any) must agree with them
         (``threads`` excepted: it changes no number); otherwise a ValueError names the field.
         """
-        state, saved, saved_flow = load_checkpoint(path, group=group)
+        state, saved, saved_flow = read_state_file(path, group=group)
         where = repr(os.fspath(path))
         if params is not None:
             _check_params(params)
-            if state.le_offset >= params.lx:
-                raise ValueError(f"{where}: le_offset = {state.le_offset} must lie in [0, lx = {params.lx})")
+            state.check_fits(params, where, positions=False)
             if saved is not None:
                 for f in dataclasses.fields(EngineParams):
                     a, b = getattr(saved, f.name), getattr(params, f.name)
@@ -203,7 +217,7 @@ def _read_arrays(ds, bad):
     return State(arrays["pos"], arrays["vel"], int(step.values), float(off.values))
 
 
-def _read_checkpoint(ds, source):
+def _read_state(ds, source):
     def bad(name, reason):
         return ValueError(f"{source}: variable {name!r} {reason}")
 
@@ -217,8 +231,7 @@ def _read_checkpoint(ds, source):
             params = EngineParams(**json.loads(ds.attrs["params_json"]))
         except (TypeError, ValueError) as err:
             raise ValueError(f"{source}: attribute 'params_json' is not valid EngineParams: {err}") from None
-        if state.le_offset >= params.lx:
-            raise bad("le_offset", f"must lie in [0, lx = {params.lx}), got {state.le_offset}")
+        state.check_fits(params, source, positions=False)
     flow = None
     if "table_knots" in ds.variables or "table_coef" in ds.variables:
         for name in ("table_knots", "table_coef"):
@@ -232,7 +245,7 @@ def _read_checkpoint(ds, source):
     return state, params, flow
 
 
-def load_checkpoint(path, group=None):
+def read_state_file(path, group=None):
     """(state, params, flow) from a file of :meth:`State.save`; params and flow (a
     :class:`~ffs.flow.profiles.Flow`) are None when the file does not hold them. ``group``:
     the netCDF group (e.g. "final_state" of a :class:`~ffs.particles.SimulationResult` file)."""
@@ -248,5 +261,5 @@ def load_checkpoint(path, group=None):
             ds = ds.load()
     except (OSError, ValueError, KeyError) as err:
         raise ValueError(f"{where} is not a readable netCDF-4 particle state: {err}") from None
-    return _read_checkpoint(ds, where)
+    return _read_state(ds, where)
 

@@ -1,20 +1,4 @@
-"""The public engine layer of the fluctuating-force simulator: parameters, state, time steps.
-
-Use it to drive the time steps directly (examples, benchmarks, custom sampling);
-:func:`ffs.particles.run.simulate` runs a whole configured simulation on top of it.
-
-=========================  ==============================================================
-:class:`EngineParams`      numerical and physical parameters, validated (``params.py``)
-:class:`Flow`              mean velocity U(y) and diffusion tensor D_ij(y) (``flow.py``)
-:class:`State`             positions, velocities, step counter; ``save`` / ``load``
-:func:`initial_state`      random non-overlapping placement, local Gaussian velocities
-:func:`advance`            ``nsteps`` time steps (pure: the same inputs, the same bits)
-:class:`Stepper`           :func:`advance` for many calls with the same parameters
-:func:`min_gap_over_d`     smallest centre distance over d (overlap check)
-:func:`load_checkpoint`    (state, params, flow) of a state file
-:func:`kick_steps`         the kicks alone, positions frozen (a throughput reference)
-:class:`EngineError`       the dynamics could not continue
-=========================  ==============================================================
+"""The time steps of the engine: placement, :func:`advance` and :class:`Stepper`.
 
 Each time step dt (docs/particles.md):
 
@@ -56,19 +40,13 @@ from ffs.particles._kernels.records import LEES_EDWARDS, Kick, Stepping, make_bo
 from ffs.particles._kernels.stepper import (GROWN, SORT_EVERY, SORT_MIN, WINDOW_STEPS, _run_steps_parallel, _run_steps_serial,
                        new_workspace, workspace_nbytes)
 from ffs.particles._kernels.tuning import WindowTuner
+from ffs.particles import convert
 from ffs.particles.errors import EngineError, ParameterError
 from ffs.flow.profiles import Flow, as_flow
 from .params import SCHEMES, Y_BOUNDARIES, EngineParams, check_placement
-from .state import State, load_checkpoint
+from .state import State, read_state_file
 
-__all__ = ["EngineParams", "Flow", "State", "Stepper", "initial_state", "advance", "min_gap_over_d",
-           "load_checkpoint", "kick_steps", "EngineError", "ParameterError", "Y_BOUNDARIES", "SCHEMES"]
-
-
-def _count(value, name, lo):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
-        raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
-    return int(value)
+__all__ = ["Stepper", "initial_state", "advance", "min_gap_over_d", "kick_steps"]
 
 
 def _threaded(threads):
@@ -97,7 +75,7 @@ def initial_state(params, flow, n):
     if not isinstance(params, EngineParams):
         raise ValueError("params must be an EngineParams")
     knots, coef = as_flow(flow, params.ly).tables()
-    n = _count(n, "n", 1)
+    n = convert.count("n", n)
     d = params.diameter
     check_placement(n, d, params.lx, params.ly, params.lz, params.y_boundary)
     pos, placed = _place_random(n, params.lx, params.ly, params.lz, d, Y_BOUNDARIES[params.y_boundary],
@@ -162,7 +140,7 @@ class Stepper:
         self._flow = as_flow(flow, params.ly)
         knots, coef = self._flow.tables()
         if max_events_per_step is not None:
-            max_events_per_step = _count(max_events_per_step, "max_events_per_step", 1)
+            max_events_per_step = convert.count("max_events_per_step", max_events_per_step)
         self._params = params
         self._lock = threading.Lock()      # one call at a time: the work arrays are shared
         self._max_events = max_events_per_step
@@ -209,12 +187,10 @@ class Stepper:
         p = self._params
         if not isinstance(state, State):
             raise ValueError("state must be a State")
-        if isinstance(nsteps, bool) or not isinstance(nsteps, (int, np.integer)) or nsteps < 0:
-            raise ValueError(f"nsteps must be an integer >= 0, got {nsteps!r}")
-        if state.le_offset >= p.lx:
-            raise ValueError(f"state.le_offset must lie in [0, lx), got {state.le_offset}")
+        nsteps = convert.integer("nsteps", nsteps, lo=0)
+        state.check_fits(p, positions=False)
         with self._lock:
-            return self._advance(state, int(nsteps))
+            return self._advance(state, nsteps)
 
     def _advance(self, state, nsteps):
         p = self._params
@@ -327,8 +303,8 @@ def kick_steps(pos, vel, params, flow, nsteps, step0=0):
     lut, inv = make_lut(knots)
     c_decay, c_noise = scheme_constants(params.scheme, params.dt, params.tau_v)
     kick = _kick_steps_parallel if _threaded(params.threads) else _kick_steps_serial
-    kick(pos, vel, knots, coef, lut, inv, c_decay, c_noise, params.seed, _count(step0, "step0", 0),
-         _count(nsteps, "nsteps", 0), np.arange(pos.shape[0]), kick_words(params.threads))
+    kick(pos, vel, knots, coef, lut, inv, c_decay, c_noise, params.seed, convert.integer("step0", step0, lo=0),
+         convert.integer("nsteps", nsteps, lo=0), np.arange(pos.shape[0]), kick_words(params.threads))
 
 
 def min_gap_over_d(state, params):

@@ -30,8 +30,9 @@ import numpy as np
 
 from ffs.particles._files.io import atomic_write, package_version
 from ffs.particles.engine.state import State
+from .seeds import config_hash
 
-__all__ = ["CHECKPOINT_FORMAT", "CheckpointError", "Checkpoint", "CheckpointWriter", "config_hash", "origin",
+__all__ = ["CHECKPOINT_FORMAT", "CheckpointError", "Checkpoint", "CheckpointWriter", "origin",
            "identity_problem", "load", "remove"]
 
 CHECKPOINT_FORMAT = "ffs.checkpoint/1"
@@ -42,18 +43,6 @@ PHASES = ("warmup", "sampling")
 class CheckpointError(ValueError):
     """A checkpoint file cannot continue this run (another configuration, version or start, or
     not a whole checkpoint); the message names the file and the reason."""
-
-
-def config_hash(cfg, version):
-    """SHA-256 (hex) of the configuration's TOML text without ``checkpoint_every`` (results do
-    not depend on it), the flow's tables (the content of a profile file, not only its path)
-    and the package ``version``."""
-    if cfg.checkpoint_every is not None:
-        cfg = cfg.replace(checkpoint_every=None)
-    h = hashlib.sha256(f"{cfg.to_toml()}\n# ffs {version}\n".encode("utf-8"))
-    for table in cfg.flow.tables():
-        h.update(repr(table.shape).encode("ascii") + table.astype("<f8").tobytes())
-    return h.hexdigest()
 
 
 def origin(initial_state=None):

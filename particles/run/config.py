@@ -27,6 +27,7 @@ import numpy as np
 from ffs.theory import paper_box
 from ffs.flow.tensor import KEYS as D_KEYS
 from ffs.flow.tensor import from_matrix
+from ffs.particles import convert
 from ffs.particles.errors import SECTIONS, ConfigError, ParameterError, config_error
 from ffs.flow import Flow
 from ffs.flow.couette import couette_profile
@@ -66,41 +67,24 @@ class FrozenDict(dict):
         return hash(tuple(sorted(self.items())))
 
 
-def _is_int(x):
-    return isinstance(x, int) and not isinstance(x, bool)
+def _converted(convert_fn, name, x, **bounds):
+    """``convert_fn(name, x, **bounds)`` (:mod:`ffs.particles.convert`), its error as ``[section] key``."""
+    try:
+        return convert_fn(name, x, **bounds)
+    except ParameterError as err:
+        raise config_error(name, err) from None
 
 
-def _is_real(x):
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
-
-
-def _real(name, x, *, lo=None, lo_open=False, hi=None, hi_open=False):
-    if not _is_real(x):
-        raise config_error(name, f"must be a number, got {x!r}")
-    x = float(x)
-    if not math.isfinite(x):
-        raise config_error(name, f"must be finite, got {x!r}")
-    if lo is not None and (x <= lo if lo_open else x < lo):
-        raise config_error(name, f"must be {'>' if lo_open else '>='} {lo}, got {x!r}")
-    if hi is not None and (x >= hi if hi_open else x > hi):
-        raise config_error(name, f"must be {'<' if hi_open else '<='} {hi}, got {x!r}")
-    return x
+def _real(name, x, **bounds):
+    return _converted(convert.real, name, x, **bounds)
 
 
 def _int(name, x, *, lo, hi=None):
-    if not _is_int(x):
-        raise config_error(name, f"must be an integer, got {x!r}")
-    if x < lo:
-        raise config_error(name, f"must be >= {lo}, got {x!r}")
-    if hi is not None and x > hi:
-        raise config_error(name, f"must be <= {hi} (docs/configuration.md, Bounds), got {x!r}")
-    return int(x)
+    return _converted(convert.integer, name, x, lo=lo, hi=hi, bound=hi is not None)
 
 
 def _bool(name, x):
-    if not isinstance(x, bool):
-        raise config_error(name, f"must be true or false, got {x!r}")
-    return x
+    return _converted(convert.flag, name, x)
 
 
 #: Units of a wall-time checkpoint_every, in seconds.
@@ -111,7 +95,7 @@ _CHECKPOINT_TIME = re.compile(r"([0-9]+(?:\.[0-9]*)?(?:[eE][+-]?[0-9]+)?)\s*(s|m
 def _checkpoint_every(x):
     """None, a number of steps in [1, 1e12], or a wall time "<number><s|min|h>" > 0 (stripped)."""
     name = "checkpoint_every"
-    if x is None or _is_int(x):
+    if x is None or convert.is_integer(x):
         return x if x is None else _int(name, x, lo=1, hi=BOUNDS["steps"])
     m = _CHECKPOINT_TIME.fullmatch(x.strip()) if isinstance(x, str) else None
     if m is None or not 0.0 < float(m.group(1)) < math.inf:
@@ -144,7 +128,7 @@ def _components(name, x, default):
     for k, v in x.items():
         if k not in D_KEYS:
             raise config_error(name, f"unknown component {k!r} (allowed: {', '.join(D_KEYS)})")
-        if not _is_real(v) or not math.isfinite(float(v)):
+        if not convert.is_real(v) or not math.isfinite(float(v)):
             raise config_error(name, f"component {k} must be a finite number, got {v!r}")
         if abs(float(v)) > BOUNDS["magnitude"]:
             raise config_error(name, f"component {k} must lie in [-1e100, 1e100] (docs/configuration.md, "
@@ -289,7 +273,7 @@ class SimulationConfig:
             raise config_error("n", "give exactly one of n and volume_fraction" + (
                 " (both were given)" if self.n is not None else " (neither was given)"))
         if self.n is not None:
-            _int("n", self.n, lo=1, hi=BOUNDS["particles"])
+            self._set("n", _int("n", self.n, lo=1, hi=BOUNDS["particles"]))
         else:
             self._set("volume_fraction", _real("volume_fraction", self.volume_fraction, lo=0.0, lo_open=True,
                                                hi=1.0, hi_open=True))
@@ -300,7 +284,7 @@ class SimulationConfig:
                                                       "particles, more than 1e8 (docs/configuration.md, Bounds)")
         _rule(check_placement, self.n_particles, d, self.lx, self.ly, self.lz, self.y_boundary,
               name="n" if self.n is not None else "volume_fraction")
-        _bool("collisions", self.collisions)
+        self._set("collisions", _bool("collisions", self.collisions))
         self._set("restitution", _real("restitution", self.restitution, lo=0.0, hi=1.0))
         self._set("wall_restitution", _real("wall_restitution", self.wall_restitution, lo=0.0, hi=1.0))
 
@@ -314,7 +298,7 @@ class SimulationConfig:
         if abs(self.shear_rate) * self.ly > 2.0 * BOUNDS["magnitude"]:
             raise config_error("shear_rate", f"|shear_rate| ly / 2 must be <= 1e100 (docs/configuration.md, "
                                              f"Bounds), got {self.shear_rate!r}")
-        _bool("turbulence", self.turbulence)
+        self._set("turbulence", _bool("turbulence", self.turbulence))
         if isinstance(self.profile, os.PathLike):
             self._set("profile", os.fspath(self.profile))
         if self.profile is not None:
@@ -353,17 +337,17 @@ class SimulationConfig:
                                          f"(docs/configuration.md, Bounds)")
         if self.sample_steps < 1:
             raise config_error("sample", f"must be at least one time step dt = {dt:g}, got {self.sample:g}")
-        _rule(check_seed, self.seed)
+        self._set("seed", _rule(check_seed, self.seed))
         _rule(check_choice, "scheme", self.scheme, SCHEMES)
         _rule(check_euler, self.scheme, dt, self.tau_v)
-        _int("threads", self.threads, lo=1, hi=BOUNDS["threads"])
-        _int("sample_every", self.sample_every, lo=1, hi=BOUNDS["steps"])
+        self._set("threads", _int("threads", self.threads, lo=1, hi=BOUNDS["threads"]))
+        self._set("sample_every", _int("sample_every", self.sample_every, lo=1, hi=BOUNDS["steps"]))
         self._set("checkpoint_every", _checkpoint_every(self.checkpoint_every))
 
     def _check_output(self):
-        _int("bins", self.bins, lo=1, hi=BOUNDS["bins"])
-        _int("core_bins", self.core_bins, lo=2, hi=BOUNDS["bins"])
-        _int("hist_bins", self.hist_bins, lo=2, hi=BOUNDS["bins"])
+        self._set("bins", _int("bins", self.bins, lo=1, hi=BOUNDS["bins"]))
+        self._set("core_bins", _int("core_bins", self.core_bins, lo=2, hi=BOUNDS["bins"]))
+        self._set("hist_bins", _int("hist_bins", self.hist_bins, lo=2, hi=BOUNDS["bins"]))
         self._set("hist_width", _real("hist_width", self.hist_width, lo=0.0, lo_open=True, hi=BOUNDS["hist_width"]))
 
     def _build(self):
@@ -407,7 +391,7 @@ class SimulationConfig:
     def checkpoint_interval(self) -> tuple:
         """(steps, seconds) between checkpoints: one of the two set, or (None, None) for none."""
         x = self.checkpoint_every
-        if x is None or _is_int(x):
+        if x is None or convert.is_integer(x):
             return x, None
         number, unit = _CHECKPOINT_TIME.fullmatch(x).groups()
         return None, float(number) * _TIME_UNITS[unit]
@@ -565,7 +549,7 @@ def _parse_toml(text, where):
 def _toml_value(v):
     if isinstance(v, bool):
         return "true" if v else "false"
-    if _is_int(v):
+    if convert.is_integer(v):
         return str(v)
     if isinstance(v, float):
         return repr(v)

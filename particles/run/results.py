@@ -29,7 +29,7 @@ from ffs.particles._files.ncgroup import Group
 from ffs.particles._files.io import atomic_write, package_version, write_json
 from .config import SimulationConfig
 from ffs.flow.profiles import COMPONENTS, as_flow
-from ffs.particles.engine.state import State, load_checkpoint
+from ffs.particles.engine.state import State, read_state_file
 
 __all__ = ["SimulationResult", "EnsembleResult", "SUMMARY_KEYS", "atomic_write", "write_json"]
 
@@ -134,7 +134,7 @@ class SimulationResult:
         """{group name: Group} of the file, "" the root."""
         root = _cf.decorate(Group.of(self._profiles).copy())
         root.attrs = {
-            **_cf.run_attrs(self.config, self.metadata.get("case")),
+            **_cf.run_attrs(self.config, self.metadata),
             "format": FORMAT,
             "config_toml": self.config.to_toml(),
             "summary_json": json.dumps(self._summary, allow_nan=False),
@@ -189,7 +189,7 @@ class SimulationResult:
         config = SimulationConfig.from_toml_text(attrs["config_toml"], flow=flow)
         state = None
         if STATE_GROUP in groups:  # a file written with final_state=False has none
-            state = load_checkpoint(path, group=STATE_GROUP)[0]
+            state = read_state_file(path, group=STATE_GROUP)[0]
         return cls(config, root, hist, json.loads(attrs["summary_json"]), json.loads(attrs["metadata_json"]),
                    final_state=state)
 
@@ -305,7 +305,7 @@ class EnsembleResult:
                     "members": [r.metadata.get("member") for r in self.results],
                     "seed_scheme": self.results[0].metadata.get("seed_scheme"),
                     "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
-        run = _cf.run_attrs(cfg, self.results[0].metadata.get("case"))
+        run = _cf.run_attrs(cfg, self.results[0].metadata)
         run["seed"] = np.array([r.config.seed for r in self.results], dtype=np.int64)   # one per member
         mean.attrs = {**run, "n_members": np.int64(self.n_ensembles),
                       "format": "ffs.EnsembleResult/1", "summary_json": json.dumps(self.summary(), allow_nan=False),

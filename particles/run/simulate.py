@@ -373,17 +373,7 @@ def _check_initial_state(state, cfg, params):
         raise ValueError(f"initial_state must be a particles.State, got {type(state).__name__}")
     if state.n != cfg.n_particles:
         raise ValueError(f"initial_state has {state.n} particles, the configuration {cfg.n_particles}")
-    x, y, z = state.pos.T
-    lo, hi = (0.5 * cfg.diameter, cfg.ly - 0.5 * cfg.diameter) if cfg.y_boundary == "walls" else (0.0, cfg.ly)
-    for name, v, a, b, closed in (("x", x, 0.0, cfg.lx, False), ("y", y, lo, hi, cfg.y_boundary == "walls"),
-                                  ("z", z, 0.0, cfg.lz, False)):
-        inside = (v >= a) & ((v <= b) if closed else (v < b))
-        if not inside.all():
-            i = int(np.argmin(inside))
-            raise ValueError(f"initial_state: particle {i} has {name} = {float(v[i])!r}, outside "
-                             f"[{a}, {b}{']' if closed else ')'} of this box")
-    if state.le_offset >= cfg.lx:
-        raise ValueError(f"initial_state: le_offset = {state.le_offset} must lie in [0, lx = {cfg.lx})")
+    state.check_fits(params, "initial_state")
     if cfg.collisions:
         gap = engine.min_gap_over_d(state, params)
         if gap < 1.0 - 1e-9:

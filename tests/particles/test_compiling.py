@@ -64,12 +64,12 @@ def test_importing_the_engine_leaves_the_thread_count_to_the_environment():
     the engine must not start them, and a threaded run then uses the environment's count."""
     import subprocess
     import sys
-    code = ("import os, numba, ffs.particles.engine\n"
+    code = ("import os, numba, ffs.particles.engine.stepping\n"
             "from numba.np.ufunc import parallel\n"
             "assert not parallel._is_initialized, 'threads started at import'\n"
             "os.environ['NUMBA_NUM_THREADS'] = '1'\n"
             "numba.config.reload_config()\n"
-            "ffs.particles.engine._threaded(2)\n"
+            "ffs.particles.engine.stepping._threaded(2)\n"
             "print(numba.config.NUMBA_NUM_THREADS, numba.get_num_threads())\n")
     env = {k: v for k, v in __import__("os").environ.items() if k != "NUMBA_NUM_THREADS"}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)

@@ -88,5 +88,5 @@ def test_run_members_matches_simulate_and_reports_indices():
     assert out[0].summary()["core_moments"] == ref.summary()["core_moments"]
     with pytest.raises(TypeError, match="SimulationConfig"):
         runner.Task("not a config")
-    with pytest.raises(ValueError, match="processes"):
-        runner.run_tasks([runner.Task(CONFIG)], processes=0)
+    with pytest.raises(ValueError, match="workers"):
+        runner.run_tasks([runner.Task(CONFIG)], workers=-1)

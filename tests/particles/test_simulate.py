@@ -4,7 +4,9 @@ Statistical tolerances are in standard errors from batch means over the 10 time 
 the sampling period (each block >= 20 tau_v, so the blocks are independent); with 9
 degrees of freedom |t| > 4.5 has probability 1.5e-3 per component.
 """
+import concurrent.futures
 import importlib.metadata
+import multiprocessing
 import json
 
 import numpy as np
@@ -175,8 +177,9 @@ def test_ensemble_mean_and_standard_error():
 def test_ensemble_in_processes_gives_the_same_members():
     cfg = SimulationConfig(lx=15.0, ly=15.0, lz=15.0, y_boundary="periodic", n=30, diameter=1.0, collisions=False,
                            tau_v=1.0, D={"xx": 1.0, "yy": 1.0, "zz": 1.0}, dt=0.1, warmup=1.0, sample=3.0, seed=2)
-    a = particles.run_ensemble(cfg, 2, workers=2)
-    b = particles.run_ensemble(cfg, 2, workers=0)
+    with concurrent.futures.ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        a = particles.run_ensemble(cfg, 2, executor=pool)
+    b = particles.run_ensemble(cfg, 2)
     for x, y in zip(a.results, b.results):
         assert x.config == y.config
         for var in ("counts", "moment_xx", "mean_vx"):

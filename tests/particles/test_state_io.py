@@ -9,7 +9,7 @@ import pytest
 import xarray as xr
 
 from ffs.particles._files import ncgroup as _ncgroup
-from ffs.particles.engine import EngineParams, Flow, State, Stepper, advance, initial_state, load_checkpoint
+from ffs.particles.engine import EngineParams, Flow, State, Stepper, advance, initial_state, read_state_file
 
 
 def _system(ybc, g=0.0):
@@ -45,7 +45,7 @@ def test_saved_and_loaded_run_continues_bit_for_bit(ybc, g, tmp_path):
 def test_file_holds_params_tables_and_version(tmp_path):
     p, tab, s0 = _system("lees-edwards", 0.05)
     s0.save(tmp_path / "s.nc", params=p, flow=tab)
-    state, params, flow = load_checkpoint(tmp_path / "s.nc")
+    state, params, flow = read_state_file(tmp_path / "s.nc")
     assert params == p and isinstance(flow, Flow) and flow.same_tables(tab)
     assert all(np.array_equal(a, b) for a, b in zip(flow.tables(), tab.tables()))
     with xr.open_dataset(tmp_path / "s.nc", engine="h5netcdf") as ds:
@@ -53,7 +53,7 @@ def test_file_holds_params_tables_and_version(tmp_path):
         assert ds.pos.dtype == ds.vel.dtype == np.float64
     # only the state: no params, no tables
     s0.save(tmp_path / "bare.nc")
-    state, params, flow = load_checkpoint(tmp_path / "bare.nc")
+    state, params, flow = read_state_file(tmp_path / "bare.nc")
     assert params is None and flow is None and np.array_equal(state.vel, s0.vel)
     # threads change no number and may differ; any other field may not
     State.load(tmp_path / "s.nc", params=EngineParams(**{**_fields(p), "threads": 2}))
