@@ -28,6 +28,7 @@ from numba import njit
 
 from .events import _canonical, _floor_div, _image, _key, _pair_time_t, _push_room, _push_wall, _rel
 from .jit import llvm_inlined, no_refcount
+from .records import GRID_INV_CX, GRID_INV_CY, GRID_INV_CZ, GRID_NX, GRID_NY, GRID_NZ, GRID_Y0
 from .records import LEES_EDWARDS, PERIODIC, WALLS  # noqa: F401  (the boundary codes, re-exported)
 
 
@@ -181,8 +182,8 @@ def _query(i, s, t0, jmin, rows, win, lat, ovf, box, dt, offset0, store):
     head = ovf.head; nodes = ovf.nodes
     pos = rows.pos; vel = rows.vel
     infl = box.infl
-    nx = int(grid[0]); ny = int(grid[1]); nz = int(grid[2])
-    cx = grid[3]; cy = grid[4]; cz = grid[5]; y0 = grid[6]  # inverse cell sizes
+    nx = int(grid[GRID_NX]); ny = int(grid[GRID_NY]); nz = int(grid[GRID_NZ])
+    inv_cx = grid[GRID_INV_CX]; inv_cy = grid[GRID_INV_CY]; inv_cz = grid[GRID_INV_CZ]; y0 = grid[GRID_Y0]
     h0 = t0 - rows.tref[i]
     px = pos[i, 0] + vel[i, 0] * h0 + s * (offset0 + box.jump * t0)
     py = pos[i, 1] + vel[i, 1] * h0 + s * box.ly
@@ -191,14 +192,14 @@ def _query(i, s, t0, jmin, rows, win, lat, ovf, box, dt, offset0, store):
     wy = vel[i, 1]
     wz = vel[i, 2]
     h = dt - t0
-    qlo_y = _floor_div(min(py, py + wy * h) - infl - y0, cy)
-    qhi_y = _floor_div(max(py, py + wy * h) + infl - y0, cy)
+    qlo_y = _floor_div(min(py, py + wy * h) - infl - y0, inv_cy)
+    qhi_y = _floor_div(max(py, py + wy * h) + infl - y0, inv_cy)
     if qhi_y < 0 or qlo_y > ny - 1:
         return
-    qlo_x = _floor_div(min(px, px + wx * h) - infl, cx)
-    qhi_x = _floor_div(max(px, px + wx * h) + infl, cx)
-    qlo_z = _floor_div(min(pz, pz + wz * h) - infl, cz)
-    qhi_z = _floor_div(max(pz, pz + wz * h) + infl, cz)
+    qlo_x = _floor_div(min(px, px + wx * h) - infl, inv_cx)
+    qhi_x = _floor_div(max(px, px + wx * h) + infl, inv_cx)
+    qlo_z = _floor_div(min(pz, pz + wz * h) - infl, inv_cz)
+    qhi_z = _floor_div(max(pz, pz + wz * h) + infl, inv_cz)
     for kx in range(qlo_x - 1, qhi_x + 1):
         cxm = kx % nx
         for ky in range(max(qlo_y - 1, 0), min(qhi_y, ny - 1) + 1):
@@ -289,15 +290,15 @@ def _requery_inside(a, t0, rows, win, pairs, lat, ovf, box, dt, offset0, store):
     if ovf.meta[1] > 0:
         grid = lat.grid
         head = ovf.head; nodes = ovf.nodes
-        nx = int(grid[0]); ny = int(grid[1]); nz = int(grid[2])
+        nx = int(grid[GRID_NX]); ny = int(grid[GRID_NY]); nz = int(grid[GRID_NZ])
         h = dt - t0
         px = pos[a, 0]; py = pos[a, 1]; pz = pos[a, 2]
-        qlo_y = max(_floor_div(min(py, py + vel[a, 1] * h) - infl - grid[6], grid[4]), 0)
-        qhi_y = min(_floor_div(max(py, py + vel[a, 1] * h) + infl - grid[6], grid[4]), ny - 1)
-        qlo_x = _floor_div(min(px, px + vel[a, 0] * h) - infl, grid[3])
-        qhi_x = _floor_div(max(px, px + vel[a, 0] * h) + infl, grid[3])
-        qlo_z = _floor_div(min(pz, pz + vel[a, 2] * h) - infl, grid[5])
-        qhi_z = _floor_div(max(pz, pz + vel[a, 2] * h) + infl, grid[5])
+        qlo_y = max(_floor_div(min(py, py + vel[a, 1] * h) - infl - grid[GRID_Y0], grid[GRID_INV_CY]), 0)
+        qhi_y = min(_floor_div(max(py, py + vel[a, 1] * h) + infl - grid[GRID_Y0], grid[GRID_INV_CY]), ny - 1)
+        qlo_x = _floor_div(min(px, px + vel[a, 0] * h) - infl, grid[GRID_INV_CX])
+        qhi_x = _floor_div(max(px, px + vel[a, 0] * h) + infl, grid[GRID_INV_CX])
+        qlo_z = _floor_div(min(pz, pz + vel[a, 2] * h) - infl, grid[GRID_INV_CZ])
+        qhi_z = _floor_div(max(pz, pz + vel[a, 2] * h) + infl, grid[GRID_INV_CZ])
         for kx in range(qlo_x, qhi_x + 1):
             for ky in range(qlo_y, qhi_y + 1):
                 for kz in range(qlo_z, qhi_z + 1):
@@ -334,14 +335,14 @@ def _requery(a, t0, wall_event, rows, win, lat, ovf, box, dt, offset0, store):
     if not ovf.flag[a]:
         grid = lat.grid
         orng = ovf.orng; nodes = ovf.nodes; head = ovf.head; touched = ovf.touched
-        nx = int(grid[0]); ny = int(grid[1]); nz = int(grid[2])
+        nx = int(grid[GRID_NX]); ny = int(grid[GRID_NY]); nz = int(grid[GRID_NZ])
         h = dt - t0
-        q0 = _floor_div(min(pos[a, 0], pos[a, 0] + vel[a, 0] * h) - infl, grid[3])
-        q1 = _floor_div(max(pos[a, 0], pos[a, 0] + vel[a, 0] * h) + infl, grid[3])
-        q2 = _floor_div(min(pos[a, 1], pos[a, 1] + vel[a, 1] * h) - infl - grid[6], grid[4])
-        q3 = _floor_div(max(pos[a, 1], pos[a, 1] + vel[a, 1] * h) + infl - grid[6], grid[4])
-        q4 = _floor_div(min(pos[a, 2], pos[a, 2] + vel[a, 2] * h) - infl, grid[5])
-        q5 = _floor_div(max(pos[a, 2], pos[a, 2] + vel[a, 2] * h) + infl, grid[5])
+        q0 = _floor_div(min(pos[a, 0], pos[a, 0] + vel[a, 0] * h) - infl, grid[GRID_INV_CX])
+        q1 = _floor_div(max(pos[a, 0], pos[a, 0] + vel[a, 0] * h) + infl, grid[GRID_INV_CX])
+        q2 = _floor_div(min(pos[a, 1], pos[a, 1] + vel[a, 1] * h) - infl - grid[GRID_Y0], grid[GRID_INV_CY])
+        q3 = _floor_div(max(pos[a, 1], pos[a, 1] + vel[a, 1] * h) + infl - grid[GRID_Y0], grid[GRID_INV_CY])
+        q4 = _floor_div(min(pos[a, 2], pos[a, 2] + vel[a, 2] * h) - infl, grid[GRID_INV_CZ])
+        q5 = _floor_div(max(pos[a, 2], pos[a, 2] + vel[a, 2] * h) + infl, grid[GRID_INV_CZ])
         # inside its window box? Then its lattice entry and the pair list still cover it
         inside = _in_window(a, t0, rows, win, box, dt)
         if not inside and orng[a, 0] <= orng[a, 1]:

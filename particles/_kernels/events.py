@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 from .jit import llvm_inlined
-from .records import Events
+from .records import EV_A, EV_B, EV_COUNT_A, EV_COUNT_B, EV_IMAGE, EV_KEY, EV_MX, EV_MZ, Events
 
 
 # ---------------------------------------------------------------------------
@@ -96,8 +96,8 @@ def _grow_events(store):
 
 @njit(cache=True, inline="always")
 def _heap_push(ht, hi, ev, size, t, idx):
-    """Queue event idx at time t; equal times are ordered by the event key ev[idx, 7]."""
-    key = ev[idx, 7]
+    """Queue event idx at time t; equal times are ordered by the event key ev[idx, EV_KEY]."""
+    key = ev[idx, EV_KEY]
     k = size
     while k > 0:
         p = (k - 1) >> 1
@@ -114,7 +114,7 @@ def _heap_pop(ht, hi, ev, size):
     """Remove the root of a heap of ``size`` >= 1 (caller reads ht[0], hi[0] first)."""
     size -= 1
     t = ht[size]; idx = hi[size]
-    key = ev[idx, 7]
+    key = ev[idx, EV_KEY]
     k = 0
     while True:
         c = 2 * k + 1
@@ -136,8 +136,8 @@ def _push_fixed(store, t, a, b, s, mx, mz, ca, cb, key):
     ev = store.ev
     meta = store.meta
     k = meta[STORED]
-    ev[k, 0] = a; ev[k, 1] = b; ev[k, 2] = s; ev[k, 3] = mx; ev[k, 4] = mz
-    ev[k, 5] = ca; ev[k, 6] = cb; ev[k, 7] = key
+    ev[k, EV_A] = a; ev[k, EV_B] = b; ev[k, EV_IMAGE] = s; ev[k, EV_MX] = mx; ev[k, EV_MZ] = mz
+    ev[k, EV_COUNT_A] = ca; ev[k, EV_COUNT_B] = cb; ev[k, EV_KEY] = key
     store.evt[k] = t
     _heap_push(store.ht, store.hi, ev, meta[QUEUED], t, k)
     meta[STORED] = k + 1

@@ -22,6 +22,7 @@ from numba import njit, prange
 from .collisions import _contained, _in_window, _query, _requery, _requery_inside, _wall_time
 from .events import (FULL, QUEUED, STORED, _collide, _grow_events, _heap_pop, _key, _pair_time_t, _push_room,
                       _push_wall, _rel)
+from .records import EV_A, EV_B, EV_COUNT_A, EV_COUNT_B, EV_IMAGE, EV_MX, EV_MZ, GRID_YBOX_HI, GRID_YBOX_LO
 from .jit import llvm_inlined, no_refcount
 
 # where the flight stands, in ``meta`` of the event store after its counters (_events):
@@ -205,7 +206,7 @@ def _flight_escaped(rows, win, flags, lat, ovf, store, box, dt, offset0):
     """Phase ESCAPED: each escaped particle looked up like a particle after a collision at
     t = 0 (the first _requery enters it as overflow nodes; its wall event is already
     queued); then the contained particles whose images across y can reach the window
-    boxes (paths into [grid[7], grid[8]]) listed after them in ``flags.esc`` (escaped
+    boxes (paths into [grid[GRID_YBOX_LO], grid[GRID_YBOX_HI]]) listed after them in ``flags.esc`` (escaped
     partners look them up themselves). Returns whether the store is full."""
     meta = store.meta
     esc = flags.esc
@@ -222,7 +223,7 @@ def _flight_escaped(rows, win, flags, lat, ovf, store, box, dt, offset0):
             if not escaped[i]:
                 y = pos[i, 1]
                 y1 = y + vel[i, 1] * dt
-                if min(y, y1) - infl + ly <= grid[8] or max(y, y1) + infl - ly >= grid[7]:
+                if min(y, y1) - infl + ly <= grid[GRID_YBOX_HI] or max(y, y1) + infl - ly >= grid[GRID_YBOX_LO]:
                     esc[ncand] = i
                     ncand += 1
     meta[NCAND] = ncand
@@ -244,7 +245,7 @@ def _flight_images(rows, win, flags, lat, ovf, store, box, dt, offset0):
         y = pos[i, 1]
         y1 = y + vel[i, 1] * dt
         for s in (-1, 1):
-            if (s == 1 and min(y, y1) - infl + ly <= grid[8]) or (s == -1 and max(y, y1) + infl - ly >= grid[7]):
+            if (s == 1 and min(y, y1) - infl + ly <= grid[GRID_YBOX_HI]) or (s == -1 and max(y, y1) + infl - ly >= grid[GRID_YBOX_LO]):
                 _query(i, s, 0.0, i + 1, rows, win, lat, ovf, box, dt, offset0, store)
         if meta[FULL]:
             meta[NEXT] = e
@@ -288,9 +289,9 @@ def _flight_events(rows, win, pairs, lat, ovf, store, box, dt, offset0, e_pair, 
         k = int(hi[0])
         _heap_pop(ht, hi, ev, meta[QUEUED])
         meta[QUEUED] -= 1
-        a = ev[k, 0]
-        b = ev[k, 1]
-        if cnt[a] != ev[k, 5] or (b >= 0 and cnt[b] != ev[k, 6]):
+        a = ev[k, EV_A]
+        b = ev[k, EV_B]
+        if cnt[a] != ev[k, EV_COUNT_A] or (b >= 0 and cnt[b] != ev[k, EV_COUNT_B]):
             continue
         nproc += 1
         if nproc > max_events:
@@ -312,7 +313,7 @@ def _flight_events(rows, win, pairs, lat, ovf, store, box, dt, offset0, e_pair, 
             pos[b, 1] += vel[b, 1] * hb
             pos[b, 2] += vel[b, 2] * hb
             tref[b] = t
-            rx, ry, rz, wx, wy, wz = _rel(a, b, ev[k, 2], ev[k, 3], ev[k, 4], t, rows, box, offset0)
+            rx, ry, rz, wx, wy, wz = _rel(a, b, ev[k, EV_IMAGE], ev[k, EV_MX], ev[k, EV_MZ], t, rows, box, offset0)
             fx, fy, fz = _collide(vel[a, 0], vel[b, 0], rx, ry, rz, wx, wy, wz, e_pair)
             if fx == 0.0 and fy == 0.0 and fz == 0.0:
                 continue

@@ -148,8 +148,14 @@ ek : (N, 4) int32
     bit 3: outside the window).
 grid : (9,) float64
     (nx, ny, nz, 1/cx, 1/cy, 1/cz, lowest y of the lattice, lowest and highest y of the
-    window boxes).
+    window boxes), read and written by the names :data:`GRID_NX` ... :data:`GRID_YBOX_HI`
+    (numba freezes them as constants; a kernel may write the array, not a tuple's field).
 """
+
+#: Entries of ``Lattice.grid``: cell counts, inverse cell sizes (cells per unit length), the
+#: lowest y of the lattice, and the lowest and highest y of the window boxes.
+(GRID_NX, GRID_NY, GRID_NZ, GRID_INV_CX, GRID_INV_CY, GRID_INV_CZ, GRID_Y0, GRID_YBOX_LO,
+ GRID_YBOX_HI) = range(9)
 
 Overflow = namedtuple("Overflow", ["head", "nodes", "orng", "touched", "touched_count", "flag", "listed",
                                    "meta"])
@@ -173,7 +179,8 @@ Events = namedtuple("Events", ["ev", "evt", "ht", "hi", "meta"])
 Events.__doc__ = """The event store: events and the heap that orders them.
 
 ev : (E, 8) int64
-    (a, b (-1: wall), image s in y, mx, mz, counters of a and b, tie-break key).
+    (a, b (-1: wall), image s in y, mx, mz, counters of a and b, tie-break key): the
+    columns :data:`EV_A` ... :data:`EV_KEY`.
 evt : (E,) float64
     Event times.
 ht, hi : (E,) float64
@@ -182,6 +189,11 @@ meta : (META_SIZE,) int64
     The store's counters (_events: STORED, QUEUED, FULL) and where the flight stands
     (_flight).
 """
+
+#: Columns of ``Events.ev``: the particles a and b (-1: a wall), the image of b (s in y, mx
+#: and mz in x and z), the collision counters of a and b when the event was predicted (a
+#: stale event has other counters), and the key that orders equal times.
+EV_A, EV_B, EV_IMAGE, EV_MX, EV_MZ, EV_COUNT_A, EV_COUNT_B, EV_KEY = range(8)
 
 WORKSPACE = ("ids", "wall_hits", "tref", "cnt", "klo", "khi", "cstart", "ent", "ek", "ovf_flag", "ovf_list",
              "ovf_meta", "wbox", "ebox", "nw", "outside", "escaped", "wflag", "esc", "wcand", "adj_start",

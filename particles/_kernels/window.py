@@ -37,7 +37,8 @@ from .cells import _grid_dims
 from .collisions import _fold
 from .events import _floor_div, _wrapk
 from .jit import llvm_inlined, no_refcount
-from .records import Pairs
+from .records import (GRID_INV_CX, GRID_INV_CY, GRID_INV_CZ, GRID_NX, GRID_NY, GRID_NZ, GRID_Y0, GRID_YBOX_HI,
+                      GRID_YBOX_LO, Pairs)
 
 SKIN = 0.05      # velocity skin of the window boxes, a fraction of max |v| per axis
 RMS_BOUND = 5.0  # cells fit speeds up to this many rms speeds per axis
@@ -131,9 +132,9 @@ def _window_length(vel, lat, ksteps, dt, box):
             return 2, 0, 1, 1, 1, 0.0, 0.0, 0.0
         k = max(1, k // 2)
     grid = lat.grid
-    grid[0] = nx; grid[1] = ny; grid[2] = nz
-    grid[3] = nx / lx; grid[4] = ny / ly_grid; grid[5] = nz / lz  # inverse cell sizes
-    grid[6] = y0
+    grid[GRID_NX] = nx; grid[GRID_NY] = ny; grid[GRID_NZ] = nz
+    grid[GRID_INV_CX] = nx / lx; grid[GRID_INV_CY] = ny / ly_grid; grid[GRID_INV_CZ] = nz / lz  # inverse cell sizes
+    grid[GRID_Y0] = y0
     return 0, k, nx, ny, nz, d0, d1, d2_
 
 
@@ -147,7 +148,7 @@ def _box_pass_src(pos, vel, win, klo, khi, grid, nx, ny, nz, d0, d1, d2_, T, box
     flight relies on it (``fresh``); tested. The records' arrays are read into locals
     before the ``prange`` loop (parfors lose the writes made through a record's field)."""
     wbox = win.wbox; nw = win.nw; outside = win.outside
-    cx = grid[3]; cy = grid[4]; cz = grid[5]; y0 = grid[6]
+    inv_cx = grid[GRID_INV_CX]; inv_cy = grid[GRID_INV_CY]; inv_cz = grid[GRID_INV_CZ]; y0 = grid[GRID_Y0]
     infl = box.infl; ylo = box.ylo; yhi = box.yhi; smax = box.smax
     for i in prange(pos.shape[0]):
         nw[i, 0] = 0
@@ -165,9 +166,9 @@ def _box_pass_src(pos, vel, win, klo, khi, grid, nx, ny, nz, d0, d1, d2_, T, box
         za = z + min(0.0, (vz - d2_) * T) - infl
         zb = z + max(0.0, (vz + d2_) * T) + infl
         wbox[i, 0] = xa; wbox[i, 1] = xb; wbox[i, 2] = ya; wbox[i, 3] = yb; wbox[i, 4] = za; wbox[i, 5] = zb
-        kx0 = _floor_div(xa, cx); kx1 = _floor_div(xb, cx)
-        ky0 = max(_floor_div(ya - y0, cy), 0); ky1 = min(_floor_div(yb - y0, cy), ny - 1)
-        kz0 = _floor_div(za, cz); kz1 = _floor_div(zb, cz)
+        kx0 = _floor_div(xa, inv_cx); kx1 = _floor_div(xb, inv_cx)
+        ky0 = max(_floor_div(ya - y0, inv_cy), 0); ky1 = min(_floor_div(yb - y0, inv_cy), ny - 1)
+        kz0 = _floor_div(za, inv_cz); kz1 = _floor_div(zb, inv_cz)
         out = (kx1 - kx0 > 1 or ky1 - ky0 > 1 or kz1 - kz0 > 1
                or kx0 < -1 or kx0 >= nx or kz0 < -1 or kz0 >= nz)
         if out:
@@ -184,7 +185,7 @@ def _box_pass_src(pos, vel, win, klo, khi, grid, nx, ny, nz, d0, d1, d2_, T, box
 @no_refcount
 def _fill_lattice(n, klo, khi, win, lat, nx, ny, nz):
     """The lattice of the n window boxes (a counting sort by the cell of the lower corner),
-    and the lowest and highest y of the boxes into grid[7], grid[8]."""
+    and the lowest and highest y of the boxes into grid[GRID_YBOX_LO], grid[GRID_YBOX_HI]."""
     cstart = lat.cstart; ent = lat.ent; ek = lat.ek
     wbox = win.wbox; outside = win.outside
     ncell = nx * ny * nz
@@ -198,8 +199,8 @@ def _fill_lattice(n, klo, khi, win, lat, nx, ny, nz):
         cstart[(_wrapk(klo[i, 0], nx) * ny + klo[i, 1]) * nz + _wrapk(klo[i, 2], nz) + 1] += 1
     for c in range(ncell):
         cstart[c + 1] += cstart[c]
-    lat.grid[7] = ybox_lo
-    lat.grid[8] = ybox_hi
+    lat.grid[GRID_YBOX_LO] = ybox_lo
+    lat.grid[GRID_YBOX_HI] = ybox_hi
     # fill (descending i, so a cell lists its entries in ascending order) with each entry's
     # lower corner and widths (bit 0, 1, 2: 2 cells in x, y, z; OUTSIDE_BIT); the serial
     # scan reads its window box through ``ent`` (a copy in cell order costs more than it

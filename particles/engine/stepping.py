@@ -28,6 +28,7 @@ Examples
 import math
 import threading
 import time
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -36,7 +37,7 @@ from . import compiling as _compiling
 from ffs.particles._kernels.cells import _min_dist_brute, _min_dist_cells, _place_random
 from ffs.particles._kernels.flowkernel import make_lut
 from ffs.particles._kernels.kicks import _initial_velocities, _kick_steps_parallel, _kick_steps_serial, kick_words, scheme_constants
-from ffs.particles._kernels.records import LEES_EDWARDS, Kick, Stepping, make_box
+from ffs.particles._kernels.records import LEES_EDWARDS, Kick, Stepping, Workspace, make_box
 from ffs.particles._kernels.stepper import (GROWN, SORT_EVERY, SORT_MIN, WINDOW_STEPS, _run_steps_parallel, _run_steps_serial,
                        new_workspace, workspace_nbytes)
 from ffs.particles._kernels.tuning import WindowTuner
@@ -97,6 +98,14 @@ _STATUS = {
 }
 
 
+class _Work(NamedTuple):
+    """The work arrays of a Stepper: for ``n`` particles, rows sorted every ``sort_every`` steps
+    (0: never), the :class:`~ffs.particles._kernels.records.Workspace` ``ws``."""
+    n: int
+    sort_every: int
+    ws: Workspace
+
+
 class Stepper:
     """:func:`advance` for many calls with the same parameters, keeping what can be kept.
 
@@ -147,7 +156,7 @@ class Stepper:
         self._tables = (knots, coef) + make_lut(knots)
         self._scheme = scheme_constants(params.scheme, params.dt, params.tau_v)
         self._kick_words = kick_words(params.threads)
-        self._ws = None
+        self._work = None          # the _Work of the last call's particle count
         self._last = None          # the state the last call returned
         self.tuner = WindowTuner(WINDOW_STEPS)
 
@@ -165,14 +174,15 @@ class Stepper:
     def work_nbytes(self):
         """Bytes of the work arrays this Stepper holds (0 before its first call); the State
         a call returns (pos and vel, 48 B per particle) comes on top."""
-        return 0 if self._ws is None else workspace_nbytes(self._ws[2]) + self._kick_words.nbytes
+        return 0 if self._work is None else workspace_nbytes(self._work.ws) + self._kick_words.nbytes
 
     def _workspace(self, n):
         p = self._params
-        sort_every = SORT_EVERY if n >= SORT_MIN else 0
-        if self._ws is None or self._ws[0] != n:
-            self._ws = (n, sort_every, new_workspace(n, p.collisions, p.lx, p.ly, p.lz, sort_every, p.threads > 1))
-        return self._ws[1:]
+        if self._work is None or self._work.n != n:
+            sort_every = SORT_EVERY if n >= SORT_MIN else 0
+            self._work = _Work(n, sort_every, new_workspace(n, p.collisions, p.lx, p.ly, p.lz, sort_every,
+                                                            p.threads > 1))
+        return self._work.sort_every, self._work.ws
 
     def advance(self, state, nsteps):
         """Advance ``state`` by ``nsteps`` time steps of length params.dt.
@@ -214,13 +224,13 @@ class Stepper:
             t0 = time.perf_counter()
             stepping = Stepping(p.dt, p.collisions, p.restitution, p.wall_restitution, max_events, sort_every,
                                 window)
-            status, offset, grown = run(pos, vel, kick, box, stepping, step, k, offset, resume, first, k == left,
-                                        counts, ws)
+            status, offset, grown = run(pos, vel, kick, box, stepping, step, k, offset, resume=resume,
+                                        in_state_order=first, to_state_order=k == left, counts=counts, ws=ws)
             if status != 0:
-                self._ws = None      # the work arrays may be left in any state
+                self._work = None    # the work arrays may be left in any state
                 raise EngineError(_STATUS.get(status, f"engine status {status}"))
             ws = ws._replace(**dict(zip(GROWN, grown)))
-            self._ws = (n, sort_every, ws)
+            self._work = _Work(n, sort_every, ws)
             resume = True
             first = False
             if tune and k > 0:

@@ -2,8 +2,8 @@
 
 The TOML file users write has the sections ``[box]``, ``[particles]``, ``[fluid]``,
 ``[run]`` and ``[output]`` (schema in docs/configuration.md); :class:`SimulationConfig`
-holds the keys of all sections as flat keyword fields and validates every one of them in
-``__post_init__``, raising :class:`ConfigError` (a ``ValueError``) that names the field as
+holds the keys of all sections as flat keyword fields and validates every one of them on
+construction, raising :class:`ConfigError` (a ``ValueError``) that names the field as
 ``[section] key`` and says why. Building the configuration also builds and checks the flow
 (``cfg.flow``): a profile that does not cover [0, ly] or a D that is not positive
 semi-definite at some y is a configuration error, found before any simulation work.
@@ -12,9 +12,7 @@ Wall units throughout (length nu/u*, time nu/u*^2, velocity u*).
 """
 from __future__ import annotations
 
-import contextvars
 import dataclasses
-import functools
 import json
 import math
 import os
@@ -39,8 +37,6 @@ __all__ = ["ConfigError", "SimulationConfig", "SECTIONS", "D_KEYS"]
 _SECTION_OF = {k: s for s, keys in SECTIONS.items() for k in keys}
 #: The paper's box 10 pi delta x 2 delta x 4 pi delta (section 4): the default box.
 _PAPER_LX, _PAPER_LY, _PAPER_LZ = paper_box()
-#: The flow a configuration read back from a result file takes as is (see from_toml_text).
-_STORED_FLOW = contextvars.ContextVar("stored_flow", default=None)
 
 
 def _rule(check, *args, name=None):
@@ -235,17 +231,34 @@ class SimulationConfig:
     core_bins: int = 8
     hist_bins: int = 60
     hist_width: float = 6.0
+    _profile_path: str | None = field(default=None, init=False, repr=False, compare=False)
+    _base_dir: str | None = field(default=None, init=False, repr=False, compare=False)
     _flow: object = field(default=None, init=False, repr=False, compare=False)
     _params: object = field(default=None, init=False, repr=False, compare=False)
 
     # ------------------------------------------------------------------ validation
-    def __post_init__(self):
+    def __init__(self, *, flow=None, base_dir=None, **fields):
+        """The fields as keywords (an unknown one is a ConfigError naming it, as an unknown key
+        of a TOML file), and two that are not fields: ``base_dir``, the folder a relative
+        ``profile`` path is taken relative to (default: the working folder), and ``flow``, the
+        :class:`ffs.flow.Flow` this configuration ran with (D_scale and turbulence applied), as
+        a result file stores it: with a profile file it is the configuration's flow and the file
+        is not opened."""
+        known = {f.name: f for f in dataclasses.fields(self) if f.init}
+        unknown = sorted(set(fields) - set(known))
+        if unknown:
+            raise config_error(unknown[0], f"unknown field (the fields are {', '.join(sorted(known))})")
+        for f in dataclasses.fields(self):
+            self._set(f.name, fields.get(f.name, f.default) if f.init else f.default)
+        if flow is not None and not isinstance(flow, Flow):
+            raise TypeError(f"flow must be an ffs.flow.Flow, got {type(flow).__name__}")
+        self._set("_base_dir", os.path.abspath(os.getcwd() if base_dir is None else os.fspath(base_dir)))
         self._check_box()
         self._check_particles()
         self._check_fluid()
         self._check_run()
         self._check_output()
-        self._build()
+        self._build(flow)
 
     def _set(self, name, value):
         object.__setattr__(self, name, value)
@@ -305,8 +318,8 @@ class SimulationConfig:
             if not isinstance(self.profile, str) or not self.profile:
                 raise config_error("profile", "must be 'couette' or the path of a CSV/netCDF file, "
                                               f"got {self.profile!r}")
-            if self.profile != "couette":  # absolute, so that a stored configuration reloads anywhere
-                self._set("profile", os.path.abspath(self.profile))
+            if self.profile != "couette":  # kept as given; read from the path it names from base_dir
+                self._set("_profile_path", os.path.normpath(os.path.join(self._base_dir, self.profile)))
             if self.D is not None:
                 raise config_error("D", "give either profile or the uniform form (shear_rate, D), not both")
             if self.shear_rate != 0.0:
@@ -350,9 +363,9 @@ class SimulationConfig:
         self._set("hist_bins", _int("hist_bins", self.hist_bins, lo=2, hi=BOUNDS["bins"]))
         self._set("hist_width", _real("hist_width", self.hist_width, lo=0.0, lo_open=True, hi=BOUNDS["hist_width"]))
 
-    def _build(self):
-        """The flow (validated at every y) and the engine parameters."""
-        stored = _STORED_FLOW.get()
+    def _build(self, stored):
+        """The flow (validated at every y; ``stored``, the flow of a result file, as is) and the
+        engine parameters."""
         try:
             self._set("_flow", flow_of(self) if stored is None or self.profile in (None, "couette")
                       else stored)
@@ -410,13 +423,21 @@ class SimulationConfig:
         return self._flow
 
     @property
+    def profile_path(self) -> str | None:
+        """The absolute path of the profile file (None for "couette" or the uniform form): the
+        ``profile`` as given, taken relative to the folder of the TOML file it came from (or the
+        working folder of its construction)."""
+        return self._profile_path
+
+    @property
     def engine_params(self) -> EngineParams:
         """The :class:`~ffs.particles.engine.params.EngineParams` of this configuration."""
         return self._params
 
     def replace(self, **changes) -> "SimulationConfig":
-        """A copy with some fields changed (validated again)."""
-        return SimulationConfig(**{**self.to_dict(), **changes})
+        """A copy with some fields changed (validated again; a relative profile is taken from
+        the same folder)."""
+        return SimulationConfig(**{**self.to_dict(), **changes}, base_dir=self._base_dir)
 
     # ------------------------------------------------------------------ TOML
     def to_dict(self) -> dict:
@@ -489,16 +510,12 @@ class SimulationConfig:
         """
         if not isinstance(text, str):
             raise ConfigError(f"from_toml_text needs TOML text (str), got {type(text).__name__}")
-        data = _parse_toml(text, "configuration text")
-        token = _STORED_FLOW.set(flow)
-        try:
-            return cls.from_mapping(data)
-        finally:
-            _STORED_FLOW.reset(token)
+        return cls.from_mapping(_parse_toml(text, "configuration text"), flow=flow)
 
     @classmethod
-    def from_mapping(cls, data: dict, base_dir=None) -> "SimulationConfig":
-        """Build from the nested {section: {key: value}} mapping of a parsed TOML file."""
+    def from_mapping(cls, data: dict, base_dir=None, flow=None) -> "SimulationConfig":
+        """Build from the nested {section: {key: value}} mapping of a parsed TOML file
+        (``base_dir`` and ``flow`` as the constructor)."""
         kwargs = {}
         for section, table in data.items():
             if section not in SECTIONS:
@@ -511,26 +528,9 @@ class SimulationConfig:
                     hint = f" (it belongs in [{where}])" if where else ""
                     raise ConfigError(f"[{section}] {key}: unknown key{hint}")
                 kwargs[key] = value
-        profile = kwargs.get("profile")
-        if base_dir is not None and isinstance(profile, str) and profile != "couette" and not os.path.isabs(profile):
-            kwargs["profile"] = os.path.normpath(os.path.join(base_dir, profile))
-        return cls(**kwargs)
+        return cls(**kwargs, base_dir=base_dir, flow=flow)
 
 
-def _named_unknown_fields(init):
-    """The dataclass __init__, with an unknown keyword a ConfigError naming it (not Python's
-    TypeError), like an unknown key of a TOML file."""
-    @functools.wraps(init)
-    def __init__(self, *args, **kwargs):
-        unknown = sorted(set(kwargs) - _INIT_FIELDS)
-        if unknown:
-            raise config_error(unknown[0], f"unknown field (the fields are {', '.join(sorted(_INIT_FIELDS))})")
-        init(self, *args, **kwargs)
-    return __init__
-
-
-_INIT_FIELDS = frozenset(f.name for f in dataclasses.fields(SimulationConfig) if f.init)
-SimulationConfig.__init__ = _named_unknown_fields(SimulationConfig.__init__)
 
 
 #: The largest configuration file read (a configuration is a few hundred bytes).
@@ -569,7 +569,7 @@ def flow_of(cfg):
         cols = {k: p[k] for k in ("y", "U") + tuple(f"D_{k}" for k in D_KEYS) if k in p}
         flow = Flow.from_arrays(**cols, ly=cfg.ly, source="profile 'couette'")
     else:
-        flow = Flow.from_file(cfg.profile, ly=cfg.ly)
+        flow = Flow.from_file(cfg.profile_path, ly=cfg.ly)
     if not cfg.turbulence:
         return flow.scaled({"xx": 0.0, "yy": 0.0, "zz": 0.0})
     if any(v != 1.0 for v in cfg.D_scale.values()):

@@ -165,8 +165,10 @@ def test_from_toml_file_resolves_relative_profile(tmp_path):
         '[box]\nlx = 40.0\nly = 20.0\nlz = 30.0\n[particles]\nn = 10\ndiameter = 1.0\n'
         '[fluid]\ntau_v = 3.0\nprofile = "p.csv"\n')
     cfg = SimulationConfig.from_toml(tmp_path / "c.toml")
-    assert pathlib.Path(cfg.profile) == tmp_path / "p.csv"
-    assert SimulationConfig.from_toml(cfg.to_toml()) == cfg
+    assert cfg.profile == "p.csv" and pathlib.Path(cfg.profile_path) == tmp_path / "p.csv"
+    assert 'profile = "p.csv"' in cfg.to_toml()            # the text does not depend on the working folder
+    assert SimulationConfig.from_toml_text(cfg.to_toml(), flow=cfg.flow) == cfg
+    assert cfg.replace(n=11).profile_path == cfg.profile_path
     assert float(cfg.flow.mean_velocity(20.0)) == pytest.approx(2.0)  # U = 0.1 y of _csv
 
 

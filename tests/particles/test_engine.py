@@ -563,8 +563,8 @@ def test_stepper_calls_give_the_bits_of_one_advance(ybc, g, sort, monkeypatch):
     np.testing.assert_array_equal(total, cref)
     assert s.le_offset == ref.le_offset
     if sort:    # the order of the last sort is kept for the next call
-        ids = stepper._ws[2].ids
-        assert stepper._ws[2].sorted_once[0] == 1 and not np.array_equal(ids, np.arange(ids.size))
+        ids = stepper._work.ws.ids
+        assert stepper._work.ws.sorted_once[0] == 1 and not np.array_equal(ids, np.arange(ids.size))
         np.testing.assert_array_equal(np.sort(ids), np.arange(ids.size))
     # another state of the same size: the kept arrays serve it too (no window to resume)
     other = initial_state(EngineParams(**{**{f: getattr(p, f) for f in p.__dataclass_fields__}, "seed": 9}),
@@ -585,7 +585,7 @@ def test_sorted_rows_without_collisions_give_the_same_bits(monkeypatch):
     stepper = Stepper(p, tab)
     s, c1 = stepper.advance(s0, 23)
     s, c2 = stepper.advance(s, 17)
-    assert stepper._ws[2].sorted_once[0] == 1 and cref[1] > 0
+    assert stepper._work.ws.sorted_once[0] == 1 and cref[1] > 0
     np.testing.assert_array_equal(s.pos, ref.pos)
     np.testing.assert_array_equal(s.vel, ref.vel)
     np.testing.assert_array_equal(c1 + c2, cref)
