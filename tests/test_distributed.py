@@ -87,7 +87,7 @@ def test_member_seeds_are_distinct_across_cases_and_members():
     assert [os.path.basename(t.path) for t in tasks] == ["table1_13_member0.nc"]
     assert tasks[0].config.seed == _documented_seed(13, "table1:13", 0)
     # the key does not depend on Python's string hashing
-    code = "from ffs.particles import runner; print(run_seeds.member_seed(13, 'table1:13', 1))"
+    code = "from ffs.particles.run import seeds; print(seeds.member_seed(13, 'table1:13', 1))"
     other = subprocess.run([sys.executable, "-c", code], env=dict(_env(), PYTHONHASHSEED="12345"),
                            capture_output=True, text=True, check=True).stdout
     assert int(other) == seeds["table1:13", 13, 1]

@@ -32,7 +32,7 @@ import warnings
 import numpy as np
 
 from . import checkpoint as checkpoint_io
-from ffs.particles import engine
+from ffs.particles.engine import stepping as engine
 from ffs.particles._files.io import package_version
 from .progress import progress_bar
 from .config import SimulationConfig

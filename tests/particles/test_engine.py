@@ -112,7 +112,7 @@ def test_initial_state_refuses_impossible_density():
         initial_state(p, tab, 800)           # phi = 0.42
     with pytest.raises(ValueError, match="^n: 640 particles .* cannot exceed about 0.29"):
         initial_state(p, tab, 640)           # phi = 0.335: more than the placement reaches (about 0.30)
-    with pytest.raises(ValueError, match="n must"):
+    with pytest.raises(ValueError, match="^n: must be >= 1"):
         initial_state(p, tab, 0)
 
 
@@ -542,7 +542,7 @@ def test_stepper_calls_give_the_bits_of_one_advance(ybc, g, sort, monkeypatch):
     each call starts from the order of the last sort; the reference is one call, one chunk,
     rows unsorted."""
     import ffs.particles._kernels.tuning as tuning
-    import ffs.particles.engine as engine
+    import ffs.particles.engine.stepping as engine
     p, tab = _channel(ybc=ybc, g=g)
     s0 = initial_state(p, tab, 1500)
     ref, cref = advance(s0, p, tab, 41)
@@ -576,7 +576,7 @@ def test_stepper_calls_give_the_bits_of_one_advance(ybc, g, sort, monkeypatch):
 def test_sorted_rows_without_collisions_give_the_same_bits(monkeypatch):
     """Rows are sorted without collisions too (N >= SORT_MIN): the sort's scratch rows exist
     then as well, and the wall bounces and kicks of each particle are those of unsorted rows."""
-    import ffs.particles.engine as engine
+    import ffs.particles.engine.stepping as engine
     p, tab = _channel()
     p = dataclasses.replace(p, collisions=False)
     s0 = initial_state(p, tab, 1500)

@@ -148,7 +148,7 @@ def test_same_seed_same_result_other_seed_differs():
 
 
 def test_engine_placement_error_becomes_config_error(monkeypatch):
-    from ffs.particles import engine
+    from ffs.particles.engine import stepping as engine
 
     def refuse(params, tables, n):
         raise ValueError("cannot place 50 particles")
