@@ -22,6 +22,7 @@ import os
 from ffs import particles
 from ffs.batch import outputs
 from ffs.batch import tasks as runner
+from ffs.particles import convert
 from ffs.particles.files import write_json
 
 from .cases import apply_overrides, canonical_case, case_config, case_stem
@@ -88,8 +89,7 @@ def run_config(config, out_dir, ensembles=1, workers=0, seed=None, force=False, 
     cfg, stem = resolve_config(config, **(overrides or {}))  # a bad file stops here, before any output
     if seed is not None:
         cfg = cfg.replace(seed=seed)
-    if isinstance(ensembles, bool) or not isinstance(ensembles, int) or ensembles < 1:
-        raise ValueError(f"--ensembles must be an integer >= 1, got {ensembles!r}")
+    ensembles = convert.count("--ensembles", ensembles)
     workers = runner.check_workers(workers)
     out_dir = os.fspath(out_dir)
     case = case_name(canonical_case(config))

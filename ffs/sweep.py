@@ -18,6 +18,7 @@ from __future__ import annotations
 import os
 
 from ffs.batch import tasks as runner
+from ffs.particles import convert
 
 from .cases import case_config, case_stem, expand_cases
 
@@ -51,8 +52,7 @@ def plan_sweep(cases, out_dir, ensembles=1, **overrides):
     -------
     list of particles.runner.Task
     """
-    if isinstance(ensembles, bool) or not isinstance(ensembles, int) or ensembles < 1:
-        raise ValueError(f"ensembles must be an integer >= 1, got {ensembles!r}")
+    ensembles = convert.count("ensembles", ensembles)
     names = expand_cases(cases)
     if not names:
         raise ValueError("cases: give at least one case")

@@ -15,7 +15,7 @@ Examples
 '[run] dt: must be < 2 tau_v'
 """
 
-__all__ = ["ConfigError", "ParameterError", "EngineError", "SECTIONS", "config_error", "field_location"]
+__all__ = ["ConfigError", "ParameterError", "EngineError", "SECTIONS", "SECTION_OF", "config_error", "field_location"]
 
 #: TOML section of every configuration field, in the order they are written.
 SECTIONS = {
@@ -25,7 +25,8 @@ SECTIONS = {
     "run": ("dt", "warmup", "sample", "seed", "scheme", "threads", "sample_every", "checkpoint_every"),
     "output": ("bins", "core_bins", "hist_bins", "hist_width"),
 }
-_SECTION_OF = {k: s for s, keys in SECTIONS.items() for k in keys}
+#: The section of each configuration field.
+SECTION_OF = {k: s for s, keys in SECTIONS.items() for k in keys}
 
 
 class ConfigError(ValueError):
@@ -51,7 +52,7 @@ class EngineError(RuntimeError):
 
 def field_location(name):
     """``"[section] name"`` for a configuration field (the name alone for any other)."""
-    return f"[{_SECTION_OF[name]}] {name}" if name in _SECTION_OF else name
+    return f"[{SECTION_OF[name]}] {name}" if name in SECTION_OF else name
 
 
 def config_error(name, reason):

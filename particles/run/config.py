@@ -26,7 +26,7 @@ from ffs.theory import paper_box
 from ffs.flow.tensor import KEYS as D_KEYS
 from ffs.flow.tensor import from_matrix
 from ffs.particles import convert
-from ffs.particles.errors import SECTIONS, ConfigError, ParameterError, config_error
+from ffs.particles.errors import SECTION_OF, SECTIONS, ConfigError, ParameterError, config_error
 from ffs.flow import Flow
 from ffs.flow.couette import couette_profile
 from ffs.particles.engine.params import (BOUNDS, MIN_PERIOD_DIAMETERS, SCHEMES, Y_BOUNDARIES, EngineParams, check_channel,
@@ -34,7 +34,6 @@ from ffs.particles.engine.params import (BOUNDS, MIN_PERIOD_DIAMETERS, SCHEMES, 
 
 __all__ = ["ConfigError", "SimulationConfig", "SECTIONS", "D_KEYS"]
 
-_SECTION_OF = {k: s for s, keys in SECTIONS.items() for k in keys}
 #: The paper's box 10 pi delta x 2 delta x 4 pi delta (section 4): the default box.
 _PAPER_LX, _PAPER_LY, _PAPER_LZ = paper_box()
 
@@ -524,7 +523,7 @@ class SimulationConfig:
                 raise ConfigError(f"[{section}]: must be a table, got {table!r}")
             for key, value in table.items():
                 if key not in SECTIONS[section]:
-                    where = _SECTION_OF.get(key)
+                    where = SECTION_OF.get(key)
                     hint = f" (it belongs in [{where}])" if where else ""
                     raise ConfigError(f"[{section}] {key}: unknown key{hint}")
                 kwargs[key] = value
