@@ -247,6 +247,8 @@ def _one_line(err):
 def main(argv=None):
     """Run the command line; returns the exit code (0, 1, 3; argparse exits with 2)."""
     args = build_parser().parse_args(argv)
+    if not args.debug:   # Dask's own error log (a lost scheduler: tracebacks) only with --debug
+        os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "critical")
     try:
         args.func(args)
     except (ValueError, tomllib.TOMLDecodeError) as err:

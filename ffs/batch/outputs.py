@@ -7,6 +7,11 @@
   naming the folder. Under the lock, temporary files that a killed write left beside the
   result files (``.NAME.XXXXXXXX.tmp``, :func:`ffs.particles._files.io.atomic_write`) are removed.
 * :func:`summary_path`: the ``.summary.json`` beside a result file.
+* :func:`lease` and :func:`check_lease`: while this process holds a folder's lock, the file
+  :data:`LEASE_NAME` there holds a random token; a task carries it, and a worker writes a
+  result only if the lock is still held and the token is still the one it was given. A worker
+  orphaned by a client that died or lost its scheduler thus writes nothing once the client is
+  gone, nor into a folder a new run has taken.
 * :func:`locked_outputs`: a decorator holding that lock for the call of a runner that takes
   its tasks (objects with ``path`` and ``summary_path``) as first argument.
 """
@@ -14,9 +19,10 @@ import contextlib
 import functools
 import os
 import re
+import uuid
 
 __all__ = ["LOCK_NAME", "OutputBusyError", "check_output_paths", "output_lock", "remove_stale_temporaries",
-           "locked_outputs", "summary_path"]
+           "locked_outputs", "summary_path", "LEASE_NAME", "LeaseLost", "lease", "check_lease"]
 
 def summary_path(path):
     """``<stem>.summary.json`` beside the result file ``<stem>.nc``: its summary, for people and scripts."""
@@ -25,13 +31,21 @@ def summary_path(path):
 
 #: The lock file in each output folder.
 LOCK_NAME = ".ffs.lock"
+#: The lease file in each locked output folder: the token of the run that holds the lock.
+LEASE_NAME = ".ffs.lease"
 #: Folders whose lock this process holds, with the number of holders (the lock is reentrant
 #: within a process: ``ffs run`` holds it around the runner, which takes it again).
 _HELD = {}
+#: The lease token of each folder in _HELD.
+_LEASES = {}
 
 
 class OutputBusyError(RuntimeError):
     """Another run holds the lock of an output folder."""
+
+
+class LeaseLost(RuntimeError):
+    """The run that started a task no longer holds its output folder; nothing was written."""
 
 
 def check_output_paths(paths):
@@ -88,16 +102,56 @@ def output_lock(paths):
                 except Timeout:
                     raise OutputBusyError(f"another ffs run is writing into {folder!r}; wait for it to end "
                                           "or choose another output folder") from None
+                _take_lease(folder)
             _HELD[folder] = _HELD.get(folder, 0) + 1
             stack.callback(_release, folder)
         remove_stale_temporaries(paths)
         yield
 
 
+def _take_lease(folder):
+    token = uuid.uuid4().hex
+    tmp = os.path.join(folder, f".{LEASE_NAME}.{token[:8]}.tmp")
+    with open(tmp, "w") as fh:
+        fh.write(token)
+    os.replace(tmp, os.path.join(folder, LEASE_NAME))
+    _LEASES[folder] = token
+
+
 def _release(folder):
     _HELD[folder] -= 1
     if not _HELD[folder]:
         del _HELD[folder]
+        with contextlib.suppress(OSError):
+            os.remove(os.path.join(folder, LEASE_NAME))
+        del _LEASES[folder]
+
+
+def lease(path):
+    """The lease token of the folder of ``path`` while this process holds its lock, else None."""
+    return _LEASES.get(os.path.dirname(os.path.abspath(os.fspath(path))))
+
+
+def check_lease(path, token):
+    """Return if the folder of ``path`` is still locked under the lease ``token``; else raise
+    :class:`LeaseLost` naming the path (the lock is free: its run is gone; or another token:
+    a new run holds the folder)."""
+    from filelock import FileLock, Timeout
+
+    folder = os.path.dirname(os.path.abspath(os.fspath(path)))
+    try:
+        with open(os.path.join(folder, LEASE_NAME)) as fh:
+            held_by = fh.read().strip()
+    except OSError:
+        held_by = None
+    if held_by == token:
+        probe = FileLock(os.path.join(folder, LOCK_NAME), timeout=0)
+        try:
+            probe.acquire()
+        except Timeout:
+            return            # held, by the run of the token
+        probe.release()       # free: the run of the token is gone
+    raise LeaseLost(f"{path}: the run that started this task no longer holds {folder!r}; not written")
 
 
 def locked_outputs(run):

@@ -36,6 +36,7 @@ or two local workers or on a remote cluster, files are identical apart from timi
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 import os
@@ -50,7 +51,7 @@ from ffs.particles.run import checkpoint as checkpoint_io
 from ffs.particles.run import seeds
 
 from ..cases import table1_run_number
-from .outputs import locked_outputs, remove_stale_temporaries, summary_path
+from .outputs import check_lease, lease, locked_outputs, remove_stale_temporaries, summary_path
 
 __all__ = ["Task", "Outcome", "RunError", "package_version", "config_hash", "stored_identity", "stored_hash", "is_finished",
            "run_task", "run_tasks", "member_path", "ensemble_path", "summary_path", "member_tasks", "check_workers",
@@ -102,13 +103,17 @@ class Task:
     case : str, optional
         A case name stored in the file's metadata and summary (``ffs report`` groups by it),
         with ``member``, the index of the member within its case, and ``base_seed``, the seed
-        the member's seed was drawn from (:func:`member_seed`).
+        the member's seed was drawn from (:func:`~ffs.particles.run.seeds.member_seed`).
+    lease : str, optional
+        The lease token of the run that holds the output folder (:func:`ffs.batch.outputs.lease`),
+        set by :func:`run_tasks`: the file is written only while that run holds the folder.
     """
     config: SimulationConfig
     path: str | None = None
     case: str | None = None
     member: int | None = None
     base_seed: int | None = None
+    lease: str | None = None
 
     def __post_init__(self):
         if not isinstance(self.config, SimulationConfig):
@@ -264,8 +269,9 @@ def run_task(task, progress=False, resume=None):
         return res
     res.metadata["config_sha256"] = task.sha256
     summary = _with_identity(res.summary(), res.metadata)
-    res.to_netcdf(task.path)
-    write_json(task.summary_path, summary)
+    held = None if task.lease is None else functools.partial(check_lease, token=task.lease)
+    res.to_netcdf(task.path, before_rename=held)
+    write_json(task.summary_path, summary, before_rename=held)
     checkpoint_io.remove(task.checkpoint_path)
     return res
 
@@ -389,6 +395,7 @@ def run_tasks(tasks, workers=0, progress=None, force=False, keep_going=False, on
     resume = False if force else resume
     remove_stale_temporaries([t.checkpoint_path for t in tasks if isinstance(t, Task) and t.path is not None])
     outcomes, todo = _split(tasks, force, on_done)
+    todo = [(i, t if t.path is None else dataclasses.replace(t, lease=lease(t.path))) for i, t in todo]
     bar = _RunBar(len(todo), progress if len(todo) > 1 else False, desc)
     failures = {}
 

@@ -17,8 +17,11 @@ def package_version(package):
         return "unknown"
 
 
-def atomic_write(path, write):
-    """Call write(tmp_path), then rename tmp_path to path (nothing half-written under path)."""
+def atomic_write(path, write, before_rename=None):
+    """Call write(tmp_path), then rename tmp_path to path (nothing half-written under path).
+
+    ``before_rename(path)``, when given, is called just before the rename: if it raises,
+    the temporary file is removed and nothing is written under ``path``."""
     path = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".tmp", dir=folder)
@@ -28,6 +31,8 @@ def atomic_write(path, write):
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes the file owner-only; give it the usual mode
+        if before_rename is not None:
+            before_rename(path)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -36,10 +41,10 @@ def atomic_write(path, write):
     return path
 
 
-def write_json(path, data):
-    """Write JSON (indent 2) atomically; returns the path."""
+def write_json(path, data, before_rename=None):
+    """Write JSON (indent 2) atomically (``before_rename`` as :func:`atomic_write`); returns the path."""
     def write(tmp):
         with open(tmp, "w") as fh:
             json.dump(data, fh, indent=2, allow_nan=False)
             fh.write("\n")
-    return atomic_write(path, write)
+    return atomic_write(path, write, before_rename)

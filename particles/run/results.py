@@ -120,15 +120,17 @@ class SimulationResult:
                 f"seed={c.seed}, {T}{flag})")
 
     # ------------------------------------------------------------------ files
-    def to_netcdf(self, path, final_state=True):
-        """Write one netCDF file (netCDF4, :mod:`._ncgroup`); returns the path.
-        ``final_state=False`` leaves the final particle state (6 float64 per particle) out of the file."""
+    def to_netcdf(self, path, final_state=True, before_rename=None):
+        """Write one netCDF file (netCDF4, :mod:`ffs.particles._files.ncgroup`) atomically; returns
+        the path. ``final_state=False`` leaves the final particle state (6 float64 per particle)
+        out of the file; ``before_rename(path)`` is called once the file is whole, before it
+        takes its name: if it raises, nothing is written under ``path``."""
         groups = self._groups(final_state)
 
         def write(tmp):
             _ncgroup.write(tmp, groups)
             _integrity.seal(tmp)
-        return atomic_write(path, write)
+        return atomic_write(path, write, before_rename)
 
     def _groups(self, final_state=True):
         """{group name: Group} of the file, "" the root."""
