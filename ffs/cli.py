@@ -150,6 +150,20 @@ def _reproduce(args):
     _emit(args, {"report": out})
 
 
+def _compile(args):
+    from ffs.particles.run.warm import compile_kernels
+
+    done = compile_kernels()
+    _echo(args)(f"kernels ready in {done['seconds']:.1f} s ({done['compiled']} compiled, the rest from numba's cache)")
+    _emit(args, done)
+
+
+def _add_compile(sub):
+    p = sub.add_parser("compile", help="fill numba's cache with the simulator's kernels (for images, clusters and CI)")
+    _add_common(p)
+    p.set_defaults(func=_compile)
+
+
 def _add_common(p, sets=False):
     """--json and --debug on every command; --set on those that run simulations."""
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
@@ -234,7 +248,7 @@ def build_parser():
     parser.add_argument("--version", action="version", version=f"ffs {__version__}")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_theory, _add_run, _add_sweep, _add_report, _add_reproduce):
+    for add in (_add_theory, _add_run, _add_sweep, _add_report, _add_reproduce, _add_compile):
         add(sub)
     return parser
 
