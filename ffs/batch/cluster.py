@@ -44,9 +44,12 @@ def dask_client(workers=None, scheduler=None, echo=None):
     (default: stderr). The cluster is closed on exit."""
     from distributed import Client, LocalCluster
 
+    from .plugins import WarmKernels
+
     echo = _echo_stderr if echo is None else echo
     if scheduler:
         with Client(scheduler, timeout="30s") as client:
+            client.register_plugin(WarmKernels())
             yield client
         return
     n = default_workers() if not workers else int(workers)
@@ -55,6 +58,7 @@ def dask_client(workers=None, scheduler=None, echo=None):
         has_board = "dashboard" in cluster.scheduler.services
         board = cluster.dashboard_link if has_board else "off (install bokeh for the Dask dashboard)"
         echo(f"Dask LocalCluster {cluster.scheduler_address}: {n} single-threaded worker(s); dashboard {board}")
+        client.register_plugin(WarmKernels())
         yield client
 
 
