@@ -1,7 +1,9 @@
 """The line that says numba is compiling: written when a kernel compiles, once, and
 not when the kernel is already compiled."""
 import io
+import json
 
+import pytest
 from numba import njit
 from numba.core import event
 
@@ -75,3 +77,22 @@ def test_importing_the_engine_leaves_the_thread_count_to_the_environment():
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["1", "1"]
+
+
+@pytest.mark.slow  # compiles every kernel into an empty cache: a minute or more
+def test_ffs_compile_leaves_the_cache_a_fresh_run_uses(tmp_path):
+    """``ffs compile`` into an empty NUMBA_CACHE_DIR, then a run in a fresh process with one and
+    two threads: numba broadcasts no compile event of ffs.particles there."""
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    first = subprocess.run([sys.executable, "-m", "ffs.cli", "compile", "--json"], env=env, capture_output=True,
+                           text=True, timeout=1800)
+    assert first.returncode == 0, first.stderr
+    assert json.loads(first.stdout)["compiled"] > 0
+    code = ("import json\nfrom ffs.particles.run.warm import compile_kernels\n"
+            "print(json.dumps(compile_kernels()))\n")
+    again = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+    assert json.loads(again.stdout.splitlines()[-1])["compiled"] == 0
