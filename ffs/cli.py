@@ -9,10 +9,14 @@ Exit codes (docs/configuration.md): 0 done; 1 a run failed (or output could not 
 2 a usage error (argparse); 3 bad input: a configuration, a flow profile or a result file.
 Each failure prints one line on stderr, ``ffs COMMAND: error: ...``; ``--debug`` adds the
 traceback. ``--json`` prints the summary as JSON on stdout (and the progress lines on stderr).
+SIGINT (Ctrl-C) and SIGTERM stop a command within a second or two with exit code 128 + the
+signal's number (130, 143) and one line naming the case and the checkpoints to resume from
+(:mod:`ffs.particles.run.interrupt`).
 """
 import argparse
 import json
 import os
+import signal
 import sys
 import time
 import tomllib
@@ -239,28 +243,92 @@ def build_parser():
     return parser
 
 
+class Stopped(KeyboardInterrupt):
+    """A signal received outside a run's own handling (module ffs.particles.run.interrupt)."""
+
+    def __init__(self, signum):
+        super().__init__(signum)
+        self.signum = signum
+
+
+_SIGNALLED = []     # the signal this command stops for
+
+
+def _on_signal(signum, frame):
+    """Raise Stopped at the first SIGINT or SIGTERM; later ones are ignored (the command is
+    stopping already). A run in progress replaces this handler with one that only records."""
+    run = sys.modules.get("ffs.particles.run.interrupt")
+    if _SIGNALLED or (run is not None and run.pending() is not None):
+        return
+    _SIGNALLED.append(signum)
+    raise Stopped(signum)
+
+
+_on_signal.ffs_signals = True    # a run may replace it for its duration
+
+
+def _catch_signals():
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        if signal.getsignal(sig) in (signal.SIG_DFL, signal.default_int_handler):
+            signal.signal(sig, _on_signal)
+
+
+def _interrupted(args, err):
+    """(exit code, the one line) of a command stopped by a signal."""
+    signum = getattr(err, "signum", None) or signal.SIGINT
+    _SIGNALLED.append(signum)
+    try:
+        name = signal.Signals(signum).name
+    except ValueError:
+        name = f"signal {signum}"
+    case = getattr(err, "case", None) or {"run": getattr(args, "config", None),
+                                          "sweep": " ".join(getattr(args, "cases", None) or ())}.get(args.command)
+    what = f"{case} stopped" if case else "stopped"
+    saved = getattr(err, "checkpoints", None)
+    if saved is None:
+        saved = [err.checkpoint] if getattr(err, "checkpoint", None) else []
+    if saved:
+        again = "ffs run --resume" if args.command == "run" else f"ffs {args.command} again"
+        where = f"; resume from {', '.join(saved)} ({again})"
+    elif args.command in ("run", "sweep", "reproduce"):
+        where = "; no checkpoint to resume from: a rerun starts afresh"
+    else:
+        where = ""
+    return 128 + signum, f"ffs {args.command}: interrupted by {name}: {what}{where}"
+
+
 def _one_line(err):
     text = str(err).strip() or type(err).__name__
     return text if isinstance(err, (ValueError, RuntimeError)) else f"{type(err).__name__}: {text}"
 
 
 def main(argv=None):
-    """Run the command line; returns the exit code (0, 1, 3; argparse exits with 2)."""
+    """Run the command line; returns the exit code (0, 1, 3, 128 + a signal; argparse exits with 2)."""
+    _catch_signals()
     args = build_parser().parse_args(argv)
+    line = None
     try:
         args.func(args)
+    except KeyboardInterrupt as err:
+        (code, line), trace = _interrupted(args, err), traceback.format_exc()
     except (ValueError, tomllib.TOMLDecodeError) as err:
         code, kind, failure = EXIT_INPUT, "error", err   # a configuration, profile or result file
         trace = traceback.format_exc()
     except Exception as err:  # noqa: BLE001 - a failed run (RunError lists its tasks), or output not written
         code, kind, failure = EXIT_FAILED, "failed", err
         trace = traceback.format_exc()
+    except BaseException as err:
+        if not hasattr(err, "signum"):     # not ffs.particles.run.interrupt.Interrupted
+            raise
+        (code, line), trace = _interrupted(args, err), traceback.format_exc()
     else:
         return EXIT_OK
     if args.debug:
         print(trace, file=sys.stderr, end="")
-    text = "; ".join(ln.strip() for ln in _one_line(failure).splitlines() if ln.strip())  # RunError: its tasks
-    print(f"ffs {args.command}: {kind}: {text.replace(':;', ':')}", file=sys.stderr)
+    if line is None:
+        text = "; ".join(ln.strip() for ln in _one_line(failure).splitlines() if ln.strip())  # RunError: its tasks
+        line = f"ffs {args.command}: {kind}: {text.replace(':;', ':')}"
+    print(line, file=sys.stderr)
     return code
 
 

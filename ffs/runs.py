@@ -25,7 +25,7 @@ from ffs.batch import tasks as runner
 from ffs.particles.run.results import write_json
 
 from .cases import apply_overrides, canonical_case, case_config, case_stem
-from .sweep import case_name
+from .sweep import case_name, stop_names
 
 __all__ = ["resolve_config", "run_config"]
 
@@ -98,7 +98,8 @@ def run_config(config, out_dir, ensembles=1, workers=0, seed=None, force=False, 
     tasks = runner.member_tasks(cfg, ensembles, case, out_dir, stem)
     ens_paths = [runner.ensemble_path(out_dir, stem)]
     ens_paths.append(os.path.splitext(ens_paths[0])[0] + ".summary.json")
-    with outputs.output_lock([t.path for t in tasks] + (ens_paths if ensembles > 1 else [])):  # checks, locks
+    with outputs.output_lock([t.path for t in tasks] + (ens_paths if ensembles > 1 else [])), \
+            stop_names(case, tasks):  # checks, locks
         outcomes = runner.run_tasks(tasks, workers=workers, progress=progress, force=force, scheduler=scheduler,
                                     on_done=lambda o: _report(o, echo), desc="ffs run", resume=resume)
         paths = [t.path for t in tasks]
@@ -109,3 +110,4 @@ def run_config(config, out_dir, ensembles=1, workers=0, seed=None, force=False, 
             paths.append(write_json(ens_paths[1], ens.summary()))
             echo(f"wrote {paths[-1]}")
     return paths
+

@@ -15,13 +15,14 @@ No physics here: configurations come from :mod:`ffs.cases`, runs from the partic
 """
 from __future__ import annotations
 
+import contextlib
 import os
 
 from ffs.batch import tasks as runner
 
 from .cases import case_config, case_stem, expand_cases
 
-__all__ = ["Task", "SweepError", "config_hash", "case_name", "plan_sweep", "run_sweep", "stored_hash"]
+__all__ = ["Task", "SweepError", "config_hash", "case_name", "plan_sweep", "run_sweep", "stored_hash", "stop_names"]
 
 #: One simulation of a sweep (the runner's task).
 Task = runner.Task
@@ -111,6 +112,21 @@ def run_sweep(cases, out_dir, workers=0, ensembles=1, progress=None, force=False
     workers = runner.resolve_workers(workers, processes)
     tasks = plan_sweep(cases, out_dir, ensembles, **overrides)
     os.makedirs(out_dir, exist_ok=True)
-    runner.run_tasks(tasks, workers=workers, progress=progress, force=force, keep_going=True, desc="ffs sweep",
-                     scheduler=scheduler, client=client)
+    with stop_names(" ".join(expand_cases(cases)), tasks):
+        runner.run_tasks(tasks, workers=workers, progress=progress, force=force, keep_going=True,
+                         desc="ffs sweep", scheduler=scheduler, client=client)
     return [t.path for t in tasks]
+
+
+@contextlib.contextmanager
+def stop_names(case, tasks):
+    """A stop by a signal (KeyboardInterrupt, or Interrupted of ffs.particles.run.interrupt)
+    leaves with ``case`` and ``checkpoints``, the checkpoint files of ``tasks`` a rerun goes on from."""
+    try:
+        yield
+    except BaseException as err:
+        if isinstance(err, KeyboardInterrupt) or hasattr(err, "signum"):
+            err.case = case
+            err.checkpoints = [t.checkpoint_path for t in tasks
+                               if t.checkpoint_path is not None and os.path.exists(t.checkpoint_path)]
+        raise

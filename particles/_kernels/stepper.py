@@ -189,7 +189,9 @@ def make_step_loop(passes):
     steps left), whether the rows come in State order (else in the order ``ws.ids`` gives,
     as the last call left them) and whether they go back to it at the end, the collision
     counters (added to) and the Workspace. It returns (status, Lees-Edwards offset, the
-    _records.Grown arrays). ``passes.flag_pass`` returns a constant; the flight gets
+    arrays of _records.Grown as a plain tuple: boxing a namedtuple for the caller runs Python
+    code (numba unpickles its class) whose failure, e.g. a KeyboardInterrupt raised there by a
+    signal, numba does not check, and the process crashes). ``passes.flag_pass`` returns a constant; the flight gets
     ``np.bool_`` of it, since a literal bool would compile the flight once per binding.
 
     The factories take a module, not the pass kernels themselves: numba caches a closure
@@ -237,7 +239,7 @@ def make_step_loop(passes):
                 if status != 0:
                     if sorting:
                         _permute_rows(ids, pos, vel, ws.wbox, np.bool_(True))
-                    return status, offset, Grown(pairs.pairs, pairs.adj, store.ev, store.evt, store.ht, store.hi)
+                    return status, offset, (pairs.pairs, pairs.adj, store.ev, store.evt, store.ht, store.hi)
                 counts[0] += npp
                 counts[1] += nwall
                 kicked = s + 1 < nsteps and not (sorting and (step + 1) % sort_every == 0)
@@ -255,7 +257,7 @@ def make_step_loop(passes):
         if sorting and to_state_order:
             _permute_rows(ids, pos, vel, ws.wbox, np.bool_(True))
             window[1] = 0       # the window's rows were those of the sorted order
-        return 0, offset, Grown(pairs.pairs, pairs.adj, store.ev, store.evt, store.ht, store.hi)
+        return 0, offset, (pairs.pairs, pairs.adj, store.ev, store.evt, store.ht, store.hi)
     return run_steps
 
 

@@ -155,6 +155,7 @@ class Stepper:
 
     CHUNK_PARTICLE_STEPS = 200_000   # per timed call of the step loop (a measurement of the
     CHUNK_MIN_STEPS = 10             # tuner): ~20 ms, the call itself costs ~20 us
+    FREE_CHUNK_PARTICLE_STEPS = 2_000_000   # per call without collisions, when advance has a stop
 
     def __init__(self, params, flow, max_events_per_step=None):
         if not isinstance(params, EngineParams):
@@ -196,8 +197,13 @@ class Stepper:
             self._ws = (n, sort_every, new_workspace(n, p.collisions, p.lx, p.ly, p.lz, sort_every, p.threads > 1))
         return self._ws[1:]
 
-    def advance(self, state, nsteps):
+    def advance(self, state, nsteps, stop=None):
         """Advance ``state`` by ``nsteps`` time steps of length params.dt.
+
+        ``stop``, a callable, is called between the calls of the compiled step loop (about
+        every CHUNK_PARTICLE_STEPS particle steps, FREE_CHUNK_PARTICLE_STEPS without
+        collisions): an exception it raises ends the call, ``state`` left as it was (a run
+        stopped by a signal, :mod:`ffs.particles.run.interrupt`).
 
         Returns
         -------
@@ -214,9 +220,9 @@ class Stepper:
         if state.le_offset >= p.lx:
             raise ValueError(f"state.le_offset must lie in [0, lx), got {state.le_offset}")
         with self._lock:
-            return self._advance(state, int(nsteps))
+            return self._advance(state, int(nsteps), stop)
 
-    def _advance(self, state, nsteps):
+    def _advance(self, state, nsteps, stop=None):
         p = self._params
         n = state.n
         max_events = 100 * n + 10000 if self._max_events is None else self._max_events
@@ -233,7 +239,10 @@ class Stepper:
         self._last = None                # re-armed only by a call that completes
         first = True                     # rows in State order; the chunks between keep the sorted order
         while True:
-            k = min(left, max(self.CHUNK_MIN_STEPS, -(-self.CHUNK_PARTICLE_STEPS // n))) if tune else left
+            if tune:
+                k = min(left, max(self.CHUNK_MIN_STEPS, -(-self.CHUNK_PARTICLE_STEPS // n)))
+            else:
+                k = left if stop is None else min(left, max(self.CHUNK_MIN_STEPS, -(-self.FREE_CHUNK_PARTICLE_STEPS // n)))
             window = self.tuner.next_k()
             t0 = time.perf_counter()
             stepping = Stepping(p.dt, p.collisions, p.restitution, p.wall_restitution, max_events, sort_every,
@@ -253,6 +262,8 @@ class Stepper:
             left -= k
             if left == 0:
                 break
+            if stop is not None:
+                stop()
         if p.y_boundary != "lees-edwards":
             offset = 0.0
         self._last = State._handed_over(pos, vel, step, offset)

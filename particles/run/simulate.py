@@ -32,6 +32,7 @@ import warnings
 import numpy as np
 
 from . import checkpoint as checkpoint_io
+from . import interrupt
 from ffs.particles import engine
 from ffs.particles._files.io import package_version
 from .progress import progress_bar
@@ -85,8 +86,10 @@ class _Steps:
 
     def advance(self, state, k):
         t = time.perf_counter()
-        state, counts = self.stepper.advance(state, k)
-        self.seconds += time.perf_counter() - t
+        try:
+            state, counts = self.stepper.advance(state, k, stop=interrupt.check)
+        finally:
+            self.seconds += time.perf_counter() - t
         if self.bar is not None:
             self.bar.update(k * self.n)
         return state, counts
@@ -170,7 +173,7 @@ class _Run:
         cfg, pilot = self.cfg, self.pilot
         pilot_from = cfg.warmup_steps // 2
         for i, k, done in _chunks(cfg.warmup_steps, cfg.sample_every, first):
-            state, _ = self.steps.advance(state, k)
+            state, _ = self._advance(state, k, "warmup", i)
             if done > pilot_from:
                 pilot.add(state.pos, state.vel)
             self._save(state, "warmup", i + 1)
@@ -182,19 +185,42 @@ class _Run:
     def sample(self, state, first=0):
         """The sampling period from chunk ``first``: a snapshot after every chunk."""
         for i, k, done in _chunks(self.cfg.sample_steps, self.cfg.sample_every, first):
-            state, c = self.steps.advance(state, k)
+            state, c = self._advance(state, k, "sampling", i)
             self.sampler.add(i, done, state, c)
             if done < self.cfg.sample_steps:
                 self._save(state, "sampling", i + 1)
+            elif interrupt.pending() is not None:
+                self._stop(state, "sampling", i + 1)
         return state
 
+    def _advance(self, state, k, phase, chunks):
+        """The next chunk of ``phase``, after ``chunks`` chunks; a signal received within it
+        stops the run at ``state``, the end of the last chunk."""
+        try:
+            return self.steps.advance(state, k)
+        except interrupt.Interrupted:
+            self._stop(state, phase, chunks)
+
     def _save(self, state, phase, chunks):
-        if self.writer is None or not self.writer.due(state):
-            return
+        if interrupt.pending() is not None:
+            self._stop(state, phase, chunks)
+        if self.writer is not None and self.writer.due(state):
+            self._write(state, phase, chunks)
+
+    def _write(self, state, phase, chunks):
         arrays = self.pilot.arrays("pilot.")
         if phase == "sampling":
             arrays.update(self.sampler.arrays())
         self.writer.write(state, phase, chunks, arrays, self.steps.seconds, self.wall(), self.initial_step)
+
+    def _stop(self, state, phase, chunks):
+        """Raise Interrupted for the signal received, after a checkpoint of ``state`` (the end of
+        chunk ``chunks`` of ``phase``) when the run writes checkpoints."""
+        path = None
+        if self.writer is not None:
+            self._write(state, phase, chunks)
+            path = self.writer.path
+        raise interrupt.Interrupted(interrupt.pending(), path)
 
 
 def simulate(cfg: SimulationConfig, progress=None, initial_state=None, checkpoint=None) -> SimulationResult:
@@ -237,7 +263,14 @@ def simulate(cfg: SimulationConfig, progress=None, initial_state=None, checkpoin
     """
     if not isinstance(cfg, SimulationConfig):
         raise TypeError(f"cfg must be a SimulationConfig, got {type(cfg).__name__}")
+    # SIGINT and SIGTERM are recorded, not raised, and read between chunks (module interrupt)
+    with interrupt.handling_signals(), interrupt.checked_while_compiling():
+        return _simulate(cfg, progress, initial_state, checkpoint)
+
+
+def _simulate(cfg, progress, initial_state, checkpoint):
     t0 = time.perf_counter()
+    interrupt.check()
     params = cfg.engine_params
     n = cfg.n_particles
     state, saved, start = _starting_state(cfg, params, initial_state, checkpoint)

@@ -1,0 +1,113 @@
+"""SIGINT (Ctrl-C: to the whole process group) and SIGTERM (to the process) at random moments
+of ``ffs run``, in process and on a Dask LocalCluster of two workers: the command ends within
+2 s with exit code 130 or 143 and one line on stderr naming the case and the checkpoint to
+resume from (never a traceback or a crash), leaves no temporary file, and ``--resume`` from
+the checkpoint written at the stop gives the file of a run never stopped, bit for bit.
+
+The moments are drawn at random (seed in $FFS_SIGNAL_SEED, else printed on failure) from
+0.2 s after the start (Python's own start-up, before any ffs code runs, aside) to well into
+the steps. Tiny runs: 300 spheres, a few seconds each.
+"""
+import os
+import random
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from killed_runs import assert_same_result, small_run
+
+SEED = int(os.environ.get("FFS_SIGNAL_SEED", random.SystemRandom().randrange(1 << 30)))
+CONFIG = small_run(1200.0, "checkpoint_every = 500")   # about 7 s
+STOP_SECONDS = 2.0
+LINE = re.compile(r"ffs run: interrupted by (SIGINT|SIGTERM): (?:sig|\S+/sig\.toml) stopped; "
+                  r"(resume from (\S+\.checkpoint\.npz(?:, \S+\.checkpoint\.npz)*) \(ffs run --resume\)"
+                  r"|no checkpoint to resume from: a rerun starts afresh)")
+
+
+def start(cfg, out, *extra):
+    """``ffs run`` in a session of its own, as a shell starts a job: its process group gets Ctrl-C."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+    return subprocess.Popen([sys.executable, "-c", "import sys; from ffs.cli import main; sys.exit(main())",
+                             "run", str(cfg), "--out", str(out), "--no-progress", *map(str, extra)],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+
+
+def interrupt(proc, sig, delay):
+    """Send ``sig`` ``delay`` seconds after the start (SIGINT to the group, SIGTERM to the process);
+    (exit code, stderr, seconds from the signal to the exit)."""
+    time.sleep(delay)
+    sent = time.monotonic()
+    if proc.poll() is None:
+        (os.killpg if sig == signal.SIGINT else os.kill)(proc.pid, sig)
+    try:
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    return proc.returncode, err.decode(errors="replace"), time.monotonic() - sent
+
+
+def check_stop(rc, err, took, sig, what):
+    """The exit code, the one line and the time of a stopped run; the checkpoints it names."""
+    assert rc == 128 + sig, f"{what}: exit {rc}, stderr:\n{err}"
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and LINE.fullmatch(lines[0]), f"{what}: stderr:\n{err}"
+    assert lines[0].startswith(f"ffs run: interrupted by {signal.Signals(sig).name}"), f"{what}: {lines[0]}"
+    assert took <= STOP_SECONDS, f"{what}: {took:.2f} s from the signal to the exit"
+    named = LINE.fullmatch(lines[0]).group(3)
+    return named.split(", ") if named else []
+
+
+def no_temporaries(out):
+    return [n for n in os.listdir(out) if n.endswith(".tmp")] if os.path.isdir(out) else []
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The configuration and the result file of its run never stopped."""
+    folder = tmp_path_factory.mktemp("signals")
+    cfg = folder / "sig.toml"
+    cfg.write_text(CONFIG)
+    proc = start(cfg, folder / "ref")
+    assert proc.wait(timeout=600) == 0, proc.stderr.read().decode()
+    return cfg, folder / "ref" / "sig_member0.nc"
+
+
+def test_signals_at_random_moments_stop_a_run_in_process(reference, tmp_path):
+    cfg, ref = reference
+    rnd = random.Random(SEED)
+    resumed = 0
+    for i in range(14):
+        sig = (signal.SIGINT, signal.SIGTERM)[i % 2]
+        delay = rnd.uniform(0.2, 5.0)
+        what = f"seed {SEED}, signal {i} ({signal.Signals(sig).name} at {delay:.2f} s)"
+        out = tmp_path / f"out{i}"
+        rc, err, took = interrupt(start(cfg, out), sig, delay)
+        named = check_stop(rc, err, took, sig, what)
+        assert not no_temporaries(out), what
+        if named and resumed < 2:       # two of them go on: the run never stopped, bit for bit
+            resumed += 1
+            proc = start(cfg, out, "--resume")
+            assert proc.wait(timeout=600) == 0, proc.stderr.read().decode()
+            assert_same_result(str(ref), str(out / "sig_member0.nc"))
+            assert sorted(os.listdir(out)) == [".ffs.lock", "sig_member0.nc", "sig_member0.summary.json"]
+    assert resumed, f"seed {SEED}: no stop fell where a checkpoint could be written"
+
+
+def test_signals_at_random_moments_stop_an_ensemble_on_dask(reference, tmp_path):
+    cfg, ref = reference
+    rnd = random.Random(SEED + 1)
+    for i in range(6):
+        sig = (signal.SIGINT, signal.SIGTERM)[i % 2]
+        delay = rnd.uniform(0.2, 8.0)
+        what = f"seed {SEED + 1}, signal {i} ({signal.Signals(sig).name} at {delay:.2f} s, Dask)"
+        out = tmp_path / f"out{i}"
+        rc, err, took = interrupt(start(cfg, out, "--ensembles", 2, "--workers", 2), sig, delay)
+        err = "\n".join(ln for ln in err.splitlines() if not ln.startswith("Dask LocalCluster "))
+        assert "leaked" not in err, f"{what}: {err}"
+        check_stop(rc, err, took, sig, what)
+        assert not no_temporaries(out), what
