@@ -114,9 +114,11 @@ def pending():
 
 
 def check(checkpoint=None):
-    """Raise :class:`Interrupted` when a signal is pending."""
+    """Raise :class:`Interrupted` when a signal is pending (and forget it: it is acted on)."""
+    global _received
     if _received is not None:
-        raise Interrupted(_received, checkpoint)
+        signum, _received = _received, None
+        raise Interrupted(signum, checkpoint)
 
 
 def request_stop(signum=signal.SIGINT):

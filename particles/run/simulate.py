@@ -190,7 +190,7 @@ class _Run:
             if done < self.cfg.sample_steps:
                 self._save(state, "sampling", i + 1)
             elif interrupt.pending() is not None:
-                self._stop(state, "sampling", i + 1)
+                self._stop(state, "sampling", i + 1, interrupt.pending())
         return state
 
     def _advance(self, state, k, phase, chunks):
@@ -198,12 +198,12 @@ class _Run:
         stops the run at ``state``, the end of the last chunk."""
         try:
             return self.steps.advance(state, k)
-        except interrupt.Interrupted:
-            self._stop(state, phase, chunks)
+        except interrupt.Interrupted as err:
+            self._stop(state, phase, chunks, err.signum)
 
     def _save(self, state, phase, chunks):
         if interrupt.pending() is not None:
-            self._stop(state, phase, chunks)
+            self._stop(state, phase, chunks, interrupt.pending())
         if self.writer is not None and self.writer.due(state):
             self._write(state, phase, chunks)
 
@@ -213,14 +213,15 @@ class _Run:
             arrays.update(self.sampler.arrays())
         self.writer.write(state, phase, chunks, arrays, self.steps.seconds, self.wall(), self.initial_step)
 
-    def _stop(self, state, phase, chunks):
-        """Raise Interrupted for the signal received, after a checkpoint of ``state`` (the end of
-        chunk ``chunks`` of ``phase``) when the run writes checkpoints."""
+    def _stop(self, state, phase, chunks, signum):
+        """Raise Interrupted for ``signum``, after a checkpoint of ``state`` (the end of chunk
+        ``chunks`` of ``phase``) when the run writes checkpoints."""
         path = None
         if self.writer is not None:
             self._write(state, phase, chunks)
             path = self.writer.path
-        raise interrupt.Interrupted(interrupt.pending(), path)
+        interrupt.clear()
+        raise interrupt.Interrupted(signum, path)
 
 
 def simulate(cfg: SimulationConfig, progress=None, initial_state=None, checkpoint=None) -> SimulationResult:
