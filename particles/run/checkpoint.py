@@ -24,6 +24,7 @@ import hashlib
 import json
 import os
 import time
+import zipfile
 from dataclasses import dataclass
 
 import numpy as np
@@ -84,8 +85,13 @@ class Checkpoint:
 
 
 def _read_meta(path):
-    """The JSON metadata of a checkpoint file (CheckpointError when it is not one)."""
+    """The JSON metadata of a checkpoint file (CheckpointError when it is not one, or when a
+    member of it fails its CRC-32: damaged as a cut file is)."""
     try:
+        with zipfile.ZipFile(path) as zf:
+            bad = zf.testzip()     # reads every member: a flipped byte anywhere is found here
+        if bad is not None:
+            raise zipfile.BadZipFile(f"{bad} fails its CRC-32 check")
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta_json"][()]))
     except FileNotFoundError:
@@ -135,8 +141,8 @@ def load(path, cfg, start="placed"):
         if phase not in PHASES or chunks < 0:
             raise ValueError(f"phase {phase!r}, chunks {chunks}")
         info = {k: meta[k] for k in ("step_seconds", "wall_seconds", "initial_step", "resumes")}
-    except (KeyError, TypeError, ValueError) as err:
-        raise CheckpointError(f"checkpoint {path!r} is not whole: {err}") from None
+    except Exception as err:  # noqa: BLE001 - a member cut or damaged (zipfile.BadZipFile) as well
+        raise CheckpointError(f"checkpoint {path!r} is not whole: {type(err).__name__}: {err}") from None
     if state.n != cfg.n_particles:
         raise CheckpointError(f"checkpoint {path!r} has {state.n} particles, the configuration {cfg.n_particles}")
     return Checkpoint(path, state, phase, chunks, arrays, info)
