@@ -48,7 +48,11 @@ BOUNDS = {
     "magnitude": 1e100,       # |D_ij|, |U| (and a simulation's shear_rate ly/2, D_scale factors): products
                               # of three components (the minors of D) stay finite
     "profile_rows": 20_000,   # rows of a profile file: its PSD check takes ~3 s at the bound
+    "profile_line_bytes": 1024,   # bytes of a line of a CSV profile (8 numbers take ~200)
 }
+#: Bytes of a CSV profile: the rows, a header and as many comment lines, each of at most
+#: BOUNDS["profile_line_bytes"] (about 41 MB), checked before the file is read.
+PROFILE_BYTES = 2 * (BOUNDS["profile_rows"] + 1) * BOUNDS["profile_line_bytes"]
 
 
 def _polyval(coef, x):
@@ -354,10 +358,16 @@ def _data_lines(path, name):
     BOUNDS["profile_rows"] data rows (UTF-8; a regular file, not a device or a pipe)."""
     if not os.path.isfile(path):
         raise ValueError(f"profile {name}: not a regular file")
+    size, line_bytes = os.path.getsize(path), BOUNDS["profile_line_bytes"]
+    if size > PROFILE_BYTES:
+        raise ValueError(f"profile {name}: {size} bytes, more than the {PROFILE_BYTES} of "
+                         f"{BOUNDS['profile_rows']} rows (docs/configuration.md, Bounds)")
     lines = []
     try:
         with open(path, newline="", encoding="utf-8") as fh:
-            for ln in fh:
+            for number, ln in enumerate(iter(lambda: fh.readline(line_bytes + 1), ""), start=1):
+                if len(ln) > line_bytes:
+                    raise ValueError(f"profile {name}: line {number} is longer than {line_bytes} characters")
                 if ln.strip() and not ln.lstrip().startswith("#"):
                     lines.append(ln)
                     if len(lines) > BOUNDS["profile_rows"] + 1:

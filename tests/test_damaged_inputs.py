@@ -53,3 +53,19 @@ def test_a_checkpoint_with_a_bad_crc_is_named_or_discarded(tmp_path, capsys):
     assert str(ckpt) in err and "CRC-32" in err, err
     assert main(args) == 0                        # a rerun discards it, as a cut one
     assert sorted(os.listdir(out)) == [".ffs.lock", "crc_member0.nc", "crc_member0.summary.json"]
+
+
+def test_a_huge_profile_is_refused_before_it_is_read(tmp_path):
+    import pytest
+
+    from ffs.particles import ConfigError, SimulationConfig
+
+    big, wide = tmp_path / "big.csv", tmp_path / "wide.csv"
+    with open(big, "wb") as fh:     # 2 GB of NUL bytes, sparse: nothing of it is on disk
+        fh.truncate(2 << 30)
+    wide.write_text("y, U, D_xx, D_yy, D_zz, D_xy  # " + "x" * 5000 + "\n0, 0, 1, 1, 1, 0\n")
+    for path, why in ((big, "bytes, more than"), (wide, "line 1 is longer than")):
+        t = time.perf_counter()
+        with pytest.raises(ConfigError, match=r"^\[fluid\] profile: .*" + why):
+            SimulationConfig(lx=100.0, ly=50.0, lz=100.0, n=10, diameter=1.0, tau_v=10.0, profile=str(path))
+        assert time.perf_counter() - t < 1.0
