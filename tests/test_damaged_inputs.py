@@ -69,3 +69,27 @@ def test_a_huge_profile_is_refused_before_it_is_read(tmp_path):
         with pytest.raises(ConfigError, match=r"^\[fluid\] profile: .*" + why):
             SimulationConfig(lx=100.0, ly=50.0, lz=100.0, n=10, diameter=1.0, tau_v=10.0, profile=str(path))
         assert time.perf_counter() - t < 1.0
+
+
+def tiny_result(folder, name="tiny", **changes):
+    """A result file of a tiny run (written as ffs run writes it)."""
+    from ffs.runs import run_config
+
+    cfg = folder / f"{name}.toml"
+    cfg.write_text(small_run(5.0))
+    return run_config(str(cfg), str(folder / "runs"), progress=False, echo=lambda line: None,
+                      overrides=changes)[0]
+
+
+def test_a_result_file_missing_a_variable_is_refused_naming_it(tmp_path, capsys):
+    import h5py
+
+    from ffs.particles._files import integrity
+
+    path = tiny_result(tmp_path)
+    with h5py.File(path, "r+") as f:
+        del f["moment_xx"]
+    integrity.seal(path)             # re-sealed: the checksum holds, the variable is gone
+    assert main(["report", os.path.dirname(path), "--out", str(tmp_path / "report")]) == 3
+    err = capsys.readouterr().err
+    assert path in err and "'moment_xx'" in err and "missing" in err and "KeyError" not in err, err

@@ -29,6 +29,7 @@ from ffs.particles._files.ncgroup import Group
 from ffs.particles._files.io import atomic_write, package_version, write_json
 from .config import SimulationConfig
 from ffs.flow.profiles import COMPONENTS, as_flow
+from ffs.flow.tensor import KEYS as MOMENT_KEYS
 from ffs.particles.engine.state import State, load_checkpoint
 
 __all__ = ["SimulationResult", "EnsembleResult", "SUMMARY_KEYS", "atomic_write", "write_json"]
@@ -38,6 +39,14 @@ FORMAT = "ffs.SimulationResult/1"
 STATE_GROUP = "final_state"
 #: netCDF group of a result file that holds the flow's tables (table_knots, table_coef).
 FLOW_GROUP = "flow"
+#: Variables every result file holds, by group (None: the root); a file without one is refused.
+REQUIRED_VARIABLES = {
+    None: ("y", "y_edge", "concentration", "density", "counts", "mean_vx", "mean_vy", "mean_vz", "fluid_U",
+           *(f"moment_{k}" for k in MOMENT_KEYS), "time", *(f"core_moment_{k}" for k in MOMENT_KEYS), "core_mean_vx",
+           "collisions_pp", "collisions_pw", "concentration_wall_lower", "concentration_wall_upper"),
+    "histograms": ("vx", "vy", "vz", "vr", *(f"pdf_{c}" for c in ("vx", "vy", "vz", "vr", "vr_2d")),
+                   *(f"counts_{c}" for c in ("vx", "vy", "vz", "vr")), "outside", "core_samples"),
+}
 #: The summary keys of the public contract (API.md); summary() may hold more.
 SUMMARY_KEYS = ("core_moments", "mean_velocity_core", "shear_rate_core", "collisions", "collision_times",
                 "particle_steps", "wall_seconds", "min_gap_over_d")
@@ -185,6 +194,12 @@ class SimulationResult:
             raise ValueError(f"{where} holds no flow tables (group {FLOW_GROUP!r}); write it again")
         with xr.open_dataset(path, engine="h5netcdf", group=FLOW_GROUP) as ds:
             flow = as_flow((ds["table_knots"].values, ds["table_coef"].values))
+        for group, ds in ((None, root), ("histograms", hist)):
+            missing = [name for name in REQUIRED_VARIABLES[group] if name not in ds.variables]
+            if missing:
+                inside = f" of the group {group!r}" if group else ""
+                raise _integrity.IntegrityError(f"{where}: the variable {missing[0]!r}{inside} is missing; not a "
+                                                "whole ffs simulation result")
         root.attrs = {}
         config = SimulationConfig.from_toml_text(attrs["config_toml"], flow=flow)
         state = None
