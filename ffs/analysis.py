@@ -29,10 +29,11 @@ import numpy as np
 
 from ffs import particles, theory
 from ffs.flow.couette import DEFAULT_MODEL
+from ffs.particles.errors import field_location
 
 from .cases import REGIMES, modified_fields, parse_case
 
-__all__ = ["MOMENTS", "CaseData", "load_cases", "by_variant", "in_regime", "tau_f", "printed_core",
+__all__ = ["MOMENTS", "CaseData", "MixedEnsembleError", "load_cases", "by_variant", "in_regime", "tau_f", "printed_core",
            "collisionless_core", "f_factors",
            "fig21_law", "fig21_points", "fig22_points", "section5_rows", "gaussian_1d", "radial_curves",
            "runs_rows", "collision_rows", "table2_rows", "table3_rows", "table4_rows", "check_rows",
@@ -166,9 +167,55 @@ def _read_result(path):
                          f"{first})") from None
 
 
-def load_cases(paths):
+class MixedEnsembleError(ValueError):
+    """Members of one case that were run differently (configuration, ffs version or metadata version)."""
+
+
+def _identity(res):
+    """What members of one case share: the configuration but its seed (and checkpoint_every,
+    which changes no result), the flow's tables, the ffs version and the metadata version."""
+    cfg = res.config.replace(seed=0, checkpoint_every=None)
+    ident = {field_location(k): v for k, v in cfg.to_dict().items()}
+    ident["the flow tables"] = tuple(np.asarray(t).tobytes() for t in cfg.flow.tables())
+    ident["ffs_version"] = res.metadata.get("ffs_version")
+    ident["metadata_version"] = res.metadata.get("metadata_version")
+    return ident
+
+
+def _first_difference(a, b):
+    return next((k for k in a if a[k] != b.get(k)), None)
+
+
+def _split_mixed(case, members, allow_mixed):
+    """The members of ``case`` ([(path, result)]) in groups run alike; without ``allow_mixed``
+    a MixedEnsembleError names two files run differently and the first key where they differ."""
+    groups = []
+    for path, res in members:
+        ident = _identity(res)
+        for group in groups:
+            key = _first_difference(group[0], ident)
+            if key is None:
+                group[1].append((path, res))
+                break
+            if not allow_mixed:
+                shown = "" if key == "the flow tables" else f" ({group[0][key]!r} and {ident[key]!r})"
+                raise MixedEnsembleError(
+                    f"case {case}: {group[1][0][0]} and {path} were run differently, first in {key}{shown}; "
+                    "their members cannot be averaged (ffs report --allow-mixed reports them apart)")
+        else:
+            groups.append((ident, [(path, res)]))
+    return [g[1] for g in groups]
+
+
+def load_cases(paths, allow_mixed=False):
     """Read result files (a folder, a glob, or a list of paths) into {case: CaseData}; the
-    ensemble mean files of ``ffs run --ensembles`` are skipped (their members are averaged)."""
+    ensemble mean files of ``ffs run --ensembles`` are skipped (their members are averaged).
+
+    Members of a case must have been run alike: the same configuration but the seed, ffs
+    version and metadata version; else a :class:`MixedEnsembleError` (a ValueError) names two
+    of the files and the first difference, or with ``allow_mixed`` each set of members run
+    alike is a case of its own, the second and later named ``CASE (2)``, ... (and compared
+    with no Table-1 run)."""
     if isinstance(paths, (str, os.PathLike)):
         p = os.fspath(paths)
         paths = sorted(glob.glob(os.path.join(p, "*.nc"))) if os.path.isdir(p) else sorted(glob.glob(p))
@@ -182,10 +229,15 @@ def load_cases(paths):
         if res is None:
             continue
         case = res.metadata.get("case") or os.path.splitext(os.path.basename(path))[0]
-        groups.setdefault(case, []).append(res)
+        groups.setdefault(case, []).append((os.fspath(path), res))
     if not groups:
         raise ValueError("no simulation result files to report on (only ensemble means)")
-    return {case: _case_data(case, results) for case, results in groups.items()}
+    out = {}
+    for case, members in groups.items():
+        for k, part in enumerate(_split_mixed(case, members, allow_mixed)):
+            name = case if k == 0 else f"{case} ({k + 1})"
+            out[name] = _case_data(name, [res for _, res in part])
+    return out
 
 
 def modified_cases(cases):

@@ -140,7 +140,8 @@ def _sweep(args):
 def _report(args):
     from .report import write_report
 
-    out = write_report(args.results, os.path.join(args.out, args.name), figures=args.figures, title=args.title)
+    out = write_report(args.results, os.path.join(args.out, args.name), figures=args.figures, title=args.title,
+                       allow_mixed=args.allow_mixed)
     _echo(args)(f"wrote {out}")
     _emit(args, {"report": out})
 
@@ -213,6 +214,9 @@ def _add_report(sub):
     p.add_argument("--name", default="report.md", help="markdown file name (default: %(default)s)")
     p.add_argument("--figures", default=None, help="figure folder (default: OUT/figures)")
     p.add_argument("--title", default="ffs report", help="report heading")
+    p.add_argument("--allow-mixed", action="store_true",
+                   help="report the members of a case run differently (configuration, ffs or metadata version) "
+                        "as separate cases instead of refusing them")
     _add_common(p)
     p.set_defaults(func=_report)
 

@@ -356,7 +356,7 @@ def _table_sections(cases, turb, F, dxx0, s5, nc=frozenset(), nc_names=frozenset
     return md
 
 
-def write_report(paths, report, figures=None, title="ffs report", note=None):
+def write_report(paths, report, figures=None, title="ffs report", note=None, allow_mixed=False):
     """Write the markdown report (and its PNG figures) for the results in ``paths``.
 
     Parameters
@@ -369,13 +369,16 @@ def write_report(paths, report, figures=None, title="ffs report", note=None):
         Folder of the figures (default ``figures`` beside the report); linked relatively.
     title, note : str
         Heading and a line under it (how the results were made).
+    allow_mixed : bool
+        Members of a case run differently are reported as separate cases instead of refused
+        (:func:`ffs.analysis.load_cases`).
 
     Returns
     -------
     str : the report path.
     """
     t0 = time.perf_counter()
-    cases = load_cases(paths)
+    cases = load_cases(paths, allow_mixed=allow_mixed)
     report = os.fspath(report)
     base = os.path.dirname(os.path.abspath(report))
     figures = os.path.join(base, "figures") if figures is None else os.fspath(figures)

@@ -93,3 +93,28 @@ def test_a_result_file_missing_a_variable_is_refused_naming_it(tmp_path, capsys)
     assert main(["report", os.path.dirname(path), "--out", str(tmp_path / "report")]) == 3
     err = capsys.readouterr().err
     assert path in err and "'moment_xx'" in err and "missing" in err and "KeyError" not in err, err
+
+
+def test_members_run_differently_are_refused_or_reported_apart(tmp_path, capsys):
+    import shutil
+
+    from ffs.runs import run_config
+
+    cfg = tmp_path / "mix.toml"
+    cfg.write_text(small_run(5.0))
+    quiet = dict(progress=False, echo=lambda line: None, ensembles=2)
+    a = run_config(str(cfg), str(tmp_path / "A"), **quiet)
+    b = run_config(str(cfg), str(tmp_path / "B"), overrides={"dt": 0.1}, **quiet)
+    mixed = tmp_path / "M"
+    mixed.mkdir()
+    for src in (a[0], b[1]):        # member 0 of one ensemble, member 1 of the other
+        shutil.copy(src, mixed)
+    args = ["report", str(mixed), "--out", str(tmp_path / "R")]
+    assert main(args) == 3
+    err = capsys.readouterr().err
+    assert "mix_member0.nc" in err and "mix_member1.nc" in err and "[run] dt (0.05 and 0.1)" in err, err
+    assert main(args + ["--allow-mixed"]) == 0
+    text = (tmp_path / "R" / "report.md").read_text()
+    assert "| mix |" in text and "| mix (2) |" in text
+    shutil.copy(a[1], mixed)        # both members of one run alike: averaged, the other apart
+    assert main(args + ["--allow-mixed"]) == 0
