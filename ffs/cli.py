@@ -315,6 +315,9 @@ def main(argv=None):
         args.func(args)
     except KeyboardInterrupt as err:
         (code, line), trace = _interrupted(args, err), traceback.format_exc()
+    except OSError as err:  # output that cannot be written (OutputError is a ValueError too)
+        code, kind, failure = EXIT_FAILED, "failed", err
+        trace = traceback.format_exc()
     except (ValueError, tomllib.TOMLDecodeError) as err:
         code, kind, failure = EXIT_INPUT, "error", err   # a configuration, profile or result file
         trace = traceback.format_exc()

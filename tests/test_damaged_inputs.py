@@ -118,3 +118,18 @@ def test_members_run_differently_are_refused_or_reported_apart(tmp_path, capsys)
     assert "| mix |" in text and "| mix (2) |" in text
     shutil.copy(a[1], mixed)        # both members of one run alike: averaged, the other apart
     assert main(args + ["--allow-mixed"]) == 0
+
+
+def test_an_output_path_that_is_not_utf8_is_refused_before_work(tmp_path, capsys):
+    from ffs.particles import SimulationResult
+
+    cfg = tmp_path / "utf.toml"
+    cfg.write_text(small_run(5.0))
+    bad = os.fsdecode(os.fsencode(str(tmp_path)) + b"/bad\xff")
+    t = time.perf_counter()
+    assert main(["run", str(cfg), "--out", bad, "--no-progress"]) == 1     # output that cannot be written
+    assert time.perf_counter() - t < 5.0 and not os.path.exists(bad)
+    err = capsys.readouterr().err
+    assert "bad\\xff" in err and "not UTF-8" in err, err
+    path = tiny_result(tmp_path)
+    assert SimulationResult.from_netcdf(os.fsencode(path)).config.n_particles == 300   # a bytes path is a path

@@ -1,7 +1,7 @@
 """Output folders of the runner: checked before any work, locked while written, tidied.
 
-* :func:`check_output_paths`: every result path can be written (its folder is a folder or
-  can be made, the path is not a folder); a ValueError naming the path otherwise.
+* :func:`check_output_paths`: every result path can be written (UTF-8 text, its folder is a
+  folder or can be made, the path is not a folder); an :class:`OutputError` naming the path otherwise.
 * :func:`output_lock`: an exclusive lock (``filelock``) on the file :data:`LOCK_NAME` of each
   output folder; a second run into a folder in use is refused with :class:`OutputBusyError`
   naming the folder. Under the lock, temporary files that a killed write left beside the
@@ -14,7 +14,7 @@ import functools
 import os
 import re
 
-__all__ = ["LOCK_NAME", "OutputBusyError", "check_output_paths", "output_lock", "remove_stale_temporaries",
+__all__ = ["LOCK_NAME", "OutputBusyError", "OutputError", "check_output_paths", "output_lock", "remove_stale_temporaries",
            "locked_outputs"]
 
 #: The lock file in each output folder.
@@ -28,19 +28,38 @@ class OutputBusyError(RuntimeError):
     """Another run holds the lock of an output folder."""
 
 
+class OutputError(OSError, ValueError):
+    """An output path that cannot be written (exit code 1 of the command line); a ValueError too,
+    as it was before it had a type of its own."""
+
+
+def _shown(path):
+    """The path as a message shows it: its bytes where it is not UTF-8 text."""
+    try:
+        path.encode("utf-8")
+        return repr(path)
+    except UnicodeEncodeError:
+        return repr(os.fsencode(path))
+
+
 def check_output_paths(paths):
-    """ValueError naming the first path that cannot be written as a file."""
+    """OutputError naming the first path that cannot be written as a file: not UTF-8 text (the
+    names netCDF stores), a folder, under a file, or in a folder this process cannot write."""
     for p in paths:
-        p = os.path.abspath(os.fspath(p))
+        p = os.path.abspath(os.fsdecode(os.fspath(p)))
+        try:
+            p.encode("utf-8")
+        except UnicodeEncodeError:
+            raise OutputError(f"output {_shown(p)}: the path is not UTF-8 text; choose another") from None
         if os.path.isdir(p):
-            raise ValueError(f"output {p!r} is a folder; a result file cannot be written there")
+            raise OutputError(f"output {p!r} is a folder; a result file cannot be written there")
         folder = os.path.dirname(p)
         while not os.path.exists(folder):
             folder = os.path.dirname(folder)
         if not os.path.isdir(folder):
-            raise ValueError(f"output folder of {p!r}: {folder!r} is a file, not a folder")
+            raise OutputError(f"output folder of {p!r}: {folder!r} is a file, not a folder")
         if not os.access(folder, os.W_OK | os.X_OK):
-            raise ValueError(f"output folder {folder!r} is not writable")
+            raise OutputError(f"output folder {folder!r} is not writable")
 
 
 def remove_stale_temporaries(paths):

@@ -165,7 +165,8 @@ class SimulationResult:
         the flow stored in the file. A damaged file, a foreign one, or one that refers to other
         files raises a ValueError naming the file.
         """
-        where = repr(os.fspath(path))
+        path = os.fsdecode(os.fspath(path))    # a bytes path is a path, not the file's content
+        where = repr(path)
         fmt = _integrity.root_attribute(path, "format", where)
         if fmt != FORMAT:
             raise _integrity.IntegrityError(f"{where} is not an ffs simulation result (format {fmt!r})")
