@@ -57,12 +57,11 @@ def test_resume_refuses_a_checkpoint_of_another_configuration_and_a_rerun_discar
 
     real = checkpoint.CheckpointWriter.write
 
-    def write_then_stop(*args, **kwargs):   # the run stops after its first checkpoint (^C: main lets it through)
+    def write_then_stop(*args, **kwargs):   # the run stops after its first checkpoint (^C: exit code 130)
         real(*args, **kwargs)
         raise KeyboardInterrupt
     monkeypatch.setattr(checkpoint.CheckpointWriter, "write", write_then_stop)
-    with pytest.raises(KeyboardInterrupt):
-        main(["run", first, "--out", str(tmp_path / "out"), "--no-progress"])
+    assert main(["run", first, "--out", str(tmp_path / "out"), "--no-progress"]) == 130
     monkeypatch.undo()
     ckpt = tmp_path / "out" / "small_member0.checkpoint.npz"
     assert ckpt.is_file()
