@@ -13,6 +13,9 @@ a solver takes its output grid after the initial state
 has the same name in both, so keyword calls never depend on the order; a matrix where tau_v
 belongs (the solver order given to a closed form) is refused with a message.
 """
+from .esbgk import (
+    ESBGK_B, enskog_chi, esbgk_homogeneous, esbgk_relaxation_rate, hard_sphere_collision_frequency,
+)
 from .gaussian import gaussian_pdf, temperature
 from .ou import ou_covariance, ou_mean, ou_step_covariance, propagator, shear_temperature
 from .radial import (
@@ -31,6 +34,7 @@ from .units import (
 )
 
 __all__ = [
+    "ESBGK_B", "enskog_chi", "esbgk_homogeneous", "esbgk_relaxation_rate", "hard_sphere_collision_frequency",
     "gaussian_pdf", "temperature",
     "ou_covariance", "ou_mean", "ou_step_covariance", "propagator", "shear_temperature",
     "collision_frequency", "collision_parameter", "radial_gaussian_pdf", "radial_influx", "radial_loss_rate",
