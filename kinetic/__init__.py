@@ -8,6 +8,7 @@ Built on scikit-fem; ffs.theory is its oracle. Wall units throughout.
 1.0
 """
 from .channel import ChannelSolution, channel_solution, solve_channel
+from .collisions import HardSpheres
 from .mesh import VelocityMesh, build_mesh
 from .radial import RadialSolution, solve_radial
 from .solution import KineticSolution
@@ -15,4 +16,5 @@ from .steady import solve_steady
 from .transient import solve_transient
 
 __all__ = ["VelocityMesh", "build_mesh", "KineticSolution", "solve_steady", "solve_transient",
-           "RadialSolution", "solve_radial", "ChannelSolution", "channel_solution", "solve_channel"]
+           "RadialSolution", "solve_radial", "ChannelSolution", "channel_solution", "solve_channel",
+           "HardSpheres"]

@@ -145,13 +145,14 @@ def _interpolated(src, y):
 def _collisional_start(flow, tau_v, y_cells, v_cells, extent, v_max, spheres, options):
     """Start and v_y scale of the collisional fixed point: the profiles of a coarse collisional solve
     (a quarter of the y cells, an eighth of the v_y cells) that itself starts from the coarse
-    collisionless solution, and sd = sqrt(max_y max(T_yy, Lambda_yy)). The coarse v_y range is
-    extent sd of the collisionless max_i T_ii, redone once with the collisional sd when the two
-    differ by more than 25 %."""
+    collisionless solution, and sd = sqrt(max_y max(T_yy, Lambda_yy)). The first coarse v_y range
+    is extent (max T_yy max_i T_ii)^(1/4) of the collisionless solution (collisions move T_yy toward
+    T_iso), redone (at most twice) with the collisional sd while the two differ by more than 25 %."""
     coarse = dict(options, y_cells=max(16, y_cells // 4), v_cells=max(32, 2 * (v_cells // 8)), extent=extent)
     src = _cell_profiles(channel_solution(flow, tau_v, marginal="xyz", **coarse))
-    sd = float(np.sqrt(np.max(np.diagonal(src[1][2], axis1=1, axis2=2))))
-    for _ in range(2):
+    T = src[1][2]
+    sd = float((np.max(T[:, 1, 1]) * np.max(np.diagonal(T, axis1=1, axis2=2))) ** 0.25)
+    for _ in range(3):
         sol = channel_solution(flow, tau_v, **coarse, v_max=extent * sd if v_max is None else v_max, collisions=spheres,
                                _start=src[1])
         src = _cell_profiles(sol)

@@ -124,6 +124,14 @@ def _profile_change(grid, a, b):
                np.max(np.abs(pa[2] - pb[2])) / Tscale)
 
 
+def _sanitised(n, mean, T):
+    """A start that a Gaussian can take: n >= 1e-3 of its mean, T's eigenvalues >= 1e-3 of its largest
+    (a coarse collisionless start can dip below 0 in the wall cells)."""
+    w, Q = np.linalg.eigh(0.5 * (T + np.swapaxes(T, 1, 2)))
+    w = np.maximum(w, 1e-3 * np.max(w))
+    return np.maximum(n, 1e-3 * np.mean(np.abs(n))), mean, np.einsum("yik,yk,yjk->yij", Q, w, Q)
+
+
 def _physical(grid, x):
     """True when the state ``x`` (6, ny, nv) has n > 0 and a positive definite T in every y cell."""
     n, _, T = coll.cell_statistics(grid, dict(zip(coll.ORDERS, x)))
@@ -153,7 +161,7 @@ def solve_collisional(grid, tau_v, U, D, widths, kappa, boundary, jump, switch, 
     channel problem; ``start`` = (n (ny,), mean (ny, 3), T (ny, 3, 3)) at the cell centres, the initial
     Gaussian. info: iterations, factorisations, change (last sweep's profile change), history, nu (ny,)."""
     P = _Problem(grid, tau_v, U, D, widths, kappa, boundary, jump, switch, spheres, ly)
-    g = coll.gaussian_moments(grid, *start)
+    g = coll.gaussian_moments(grid, *_sanitised(*start))
     n0, _, T0 = coll.cell_statistics(grid, g)
     P.factor(P.frequency(n0, T0))
     x = np.stack([g[o] for o in coll.ORDERS])

@@ -86,8 +86,11 @@ def collision_frequency(spheres, local_density, T_iso):
 def discrete_normal(grid, mean, var, iterations=30):
     """(ny, nv) N_j = exp(eta_0 + eta_1 s_j + eta_2 s_j^2), s = (v_j - mean) / sqrt(var), whose midpoint
     sums over the v_y cells of ``grid`` give exactly 1, mean and mean^2 + var, per y cell (Newton from
-    the continuous Gaussian)."""
+    the continuous Gaussian). var is first clipped into [(min dv / 2)^2, (v_max / 4)^2], the widths the
+    cells can represent (only intermediate iterates on a poorly sized grid reach the bounds)."""
     w = grid.weights
+    mean = np.clip(mean, -0.5 * grid.faces[-1], 0.5 * grid.faces[-1])
+    var = np.clip(var, (0.5 * np.min(w)) ** 2, (grid.faces[-1] / 4.0) ** 2)     # what the cells can represent
     sd = np.sqrt(var)[:, None]
     s = (grid.nodes[None, :] - mean[:, None]) / sd
     eta = np.stack([np.full_like(mean, -0.5 * np.log(2.0 * np.pi)), np.zeros_like(mean),
@@ -95,13 +98,18 @@ def discrete_normal(grid, mean, var, iterations=30):
     target = np.array([1.0, 0.0, 1.0])
     powers = np.stack([np.ones_like(s), s, s * s, s ** 3, s ** 4])
     for _ in range(iterations):
-        N = np.exp(eta[:, 0:1] + eta[:, 1:2] * s + eta[:, 2:3] * s * s)
+        N = np.exp(np.minimum(eta[:, 0:1] + eta[:, 1:2] * s + eta[:, 2:3] * s * s, 700.0))
         m = np.einsum("kij,ij,j->ik", powers, N, w) / sd        # midpoint sums in dv = sd ds
         F = m[:, :3] - target
         if np.max(np.abs(F)) < 1e-14:
             break
         J = np.stack([m[:, k:k + 3] for k in range(3)], 1)
-        eta = eta - np.linalg.solve(J, F[..., None])[..., 0]
+        step = np.linalg.solve(J, F[..., None])[..., 0]
+        eta = eta - step / np.maximum(1.0, np.max(np.abs(step), axis=1, keepdims=True))   # damped
+    bad = ~np.all(np.isfinite(N), axis=1) | (np.max(np.abs(F), axis=1) > 1e-8)
+    if np.any(bad):                             # not representable: the normalised cell values
+        G = np.exp(-0.5 * s[bad] ** 2)
+        N[bad] = G / (G @ w)[:, None] * sd[bad]
     return N / sd
 
 

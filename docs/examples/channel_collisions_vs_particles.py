@@ -1,0 +1,107 @@
+"""Colliding particles across the channel: the simulator against the kinetic solution with ES-BGK collisions.
+
+For each Table 1 run an ensemble of independent simulations with hard-sphere collisions (the
+``table1:N`` case, elastic) gives n(y), U_p(y), <v'_i v'_j>(y) per bin with the standard error of
+the ensemble mean; ``kinetic.solve_channel(..., collisions=kinetic.HardSpheres(n, d))`` gives them
+on the same flow, tau_v, bins and excluded layer d/2. Each member starts from a state drawn from
+the kinetic solution (the collisionless wall layer fills in ~20 tau_v from the simulator's own
+start, docs/kinetic.md), warms up, then samples.
+
+Sizes (environment): FFS_CC_CASES (comma-separated run numbers, default 1,7,10,13), FFS_CC_K
+members, FFS_CC_WARMUP and FFS_CC_SAMPLE (in tau_v), FFS_CC_BINS, FFS_CC_YCELLS, FFS_CC_VCELLS (the
+kinetic grid), FFS_CC_OUT (a JSON file for the per-bin table). Run on one thread:
+``NUMBA_NUM_THREADS=1 python docs/examples/channel_collisions_vs_particles.py``.
+"""
+import json
+import os
+import time
+
+import numpy as np
+
+from ffs import cases, kinetic, particles
+
+RUNS = [int(r) for r in os.environ.get("FFS_CC_CASES", "1,7,10,13").split(",")]
+K = int(os.environ.get("FFS_CC_K", "6"))
+WARMUP = float(os.environ.get("FFS_CC_WARMUP", "2"))
+SAMPLE = float(os.environ.get("FFS_CC_SAMPLE", "16"))
+BINS = int(os.environ.get("FFS_CC_BINS", "20"))
+GRID = dict(y_cells=int(os.environ.get("FFS_CC_YCELLS", "150")), v_cells=int(os.environ.get("FFS_CC_VCELLS", "384")))
+VARIABLES = ("density", "mean_vx", "moment_xx", "moment_yy", "moment_zz", "moment_xy")
+
+
+def config(run, seed):
+    tau = cases.table1_run(run)["tau_v"]
+    return cases.case_config(f"table1:{run}", seed=seed, warmup=WARMUP * tau, sample=SAMPLE * tau, bins=BINS)
+
+
+def spheres(cfg):
+    """The collision model's particles: N / (lx ly lz) per unit volume, diameter d."""
+    return kinetic.HardSpheres(cfg.n_particles / (cfg.lx * cfg.ly * cfg.lz), cfg.diameter)
+
+
+def kinetic_start(sol, cfg, seed):
+    """A particles.State drawn from the kinetic solution: y and v_y from the (y, v_y) marginal, v_x
+    Gaussian about its conditional mean given v_y, v_z Gaussian. Overlaps are left to the engine's
+    first collisions (the volume fraction is below 1e-3)."""
+    rng = np.random.default_rng([seed, 2025])
+    p = np.maximum(sol.widths[:, None] * sol.grid.weights[None, :] * sol.F, 0.0).ravel()
+    cell = rng.choice(p.size, size=cfg.n_particles, p=p / p.sum())
+    i, j = np.divmod(cell, sol.grid.size)
+    y = sol.edges[i] + rng.random(i.size) * sol.widths[i]
+    vy = sol.grid.faces[j] + rng.random(j.size) * sol.grid.weights[j]
+    _, mean, cov = sol.cell_moments()
+    slope = cov[i, 3] / cov[i, 1]
+    vx = mean[i, 0] + slope * vy + rng.standard_normal(i.size) * np.sqrt(np.maximum(cov[i, 0] - slope * cov[i, 3], 0.0))
+    vz = rng.standard_normal(i.size) * np.sqrt(cov[i, 2])
+    pos = np.column_stack([rng.random(i.size) * cfg.lx, y, rng.random(i.size) * cfg.lz])
+    return particles.State(pos=pos, vel=np.column_stack([vx, vy, vz]))
+
+
+def compare(run):
+    cfg = config(run, 1)
+    t = time.perf_counter()
+    sol = kinetic.channel_solution(cfg.flow, cfg.tau_v, gap=cfg.diameter, ly=cfg.ly, collisions=spheres(cfg), **GRID)
+    kin_seconds = time.perf_counter() - t
+    kin = sol.profiles(BINS, cfg.n_particles)
+    t = time.perf_counter()
+    members = [particles.simulate(config(run, s), initial_state=kinetic_start(sol, cfg, s)) for s in range(1, K + 1)]
+    sim_seconds = time.perf_counter() - t
+    ens = particles.EnsembleResult(members)
+    sim, sem = ens.profiles_mean, ens.profiles_sem
+    out = {"run": run, "tau_v": cfg.tau_v, "members": K, "particles": cfg.n_particles, "warmup_tau": WARMUP,
+           "sample_tau": SAMPLE, "bins": BINS, "kinetic_seconds": kin_seconds, "simulation_seconds": sim_seconds,
+           "iterations": sol.info["iterations"], "y": kin.y.values.tolist(),
+           "collision_time_kinetic_centre": float(1.0 / np.interp(cfg.ly / 2, sol.y, sol.info["nu"])),
+           "collision_time_simulated": float(np.mean([m.summary()["collision_times"]["particle_particle"] for m in members]))}
+    for v in VARIABLES:
+        out[v] = {"kinetic": kin[v].values.tolist(), "simulated": sim[v].values.tolist(), "sem": sem[v].values.tolist()}
+    return out
+
+
+def summary(r, core=slice(2, -2)):
+    """Per variable: largest |sim - kin| / max|kin| over the core bins (away from the two bins at each
+    wall), that over all bins, the largest |z| = |sim - kin| / s.e. in the core, and the median s.e.
+    relative to max|kin| in the core."""
+    rows = {}
+    for v in VARIABLES:
+        k, s, e = (np.asarray(r[v][key]) for key in ("kinetic", "simulated", "sem"))
+        scale = np.max(np.abs(k))
+        rows[v] = {"core_dev": float(np.max(np.abs(s - k)[core]) / scale), "all_dev": float(np.max(np.abs(s - k)) / scale),
+                   "core_z": float(np.max(np.abs((s - k) / e)[core])), "core_se": float(np.median(e[core]) / scale)}
+    return rows
+
+
+if __name__ == "__main__":
+    results = []
+    for run in RUNS:
+        r = compare(run)
+        results.append(r)
+        print(f"run {run}: kinetic {r['kinetic_seconds']:.0f} s ({r['iterations']} sweeps), simulation "
+              f"{r['simulation_seconds']:.0f} s; collision time centre kinetic {r['collision_time_kinetic_centre']:.0f}, "
+              f"simulated (whole channel) {r['collision_time_simulated']:.0f}", flush=True)
+        for v, row in summary(r).items():
+            print(f"  {v:10s} core dev {row['core_dev']:.3f}  all-bins dev {row['all_dev']:.3f}  core max|z| "
+                  f"{row['core_z']:.1f}  core s.e. {row['core_se']:.3f}", flush=True)
+        if "FFS_CC_OUT" in os.environ:
+            with open(os.environ["FFS_CC_OUT"], "w") as fh:
+                json.dump(results, fh)
