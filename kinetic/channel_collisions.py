@@ -32,7 +32,7 @@ from . import collisions as coll
 __all__ = ["solve_collisional", "DEFAULT_TOL", "DEFAULT_MEMORY", "DEFAULT_MAX_ITER", "DEFAULT_REFACTOR"]
 
 DEFAULT_TOL = 1e-9          #: stop when one sweep changes n, u, T_ij by less than this (of each group's max)
-DEFAULT_MEMORY = 6          #: Anderson memory
+DEFAULT_MEMORY = 10         #: Anderson memory
 DEFAULT_MAX_ITER = 300      #: sweeps
 DEFAULT_REFACTOR = 0.25     #: |nu - nu_ref| / (nu_ref + 1/tau_v) that triggers new factors
 

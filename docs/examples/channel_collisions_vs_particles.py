@@ -41,8 +41,9 @@ def spheres(cfg):
 
 def kinetic_start(sol, cfg, seed):
     """A particles.State drawn from the kinetic solution: y and v_y from the (y, v_y) marginal, v_x
-    Gaussian about its conditional mean given v_y, v_z Gaussian. Overlaps are left to the engine's
-    first collisions (the volume fraction is below 1e-3)."""
+    Gaussian about its conditional mean given v_y, v_z Gaussian; x and z uniform, redrawn for one
+    sphere of every overlapping pair until none overlap."""
+    from scipy.spatial import cKDTree
     rng = np.random.default_rng([seed, 2025])
     p = np.maximum(sol.widths[:, None] * sol.grid.weights[None, :] * sol.F, 0.0).ravel()
     cell = rng.choice(p.size, size=cfg.n_particles, p=p / p.sum())
@@ -54,6 +55,12 @@ def kinetic_start(sol, cfg, seed):
     vx = mean[i, 0] + slope * vy + rng.standard_normal(i.size) * np.sqrt(np.maximum(cov[i, 0] - slope * cov[i, 3], 0.0))
     vz = rng.standard_normal(i.size) * np.sqrt(cov[i, 2])
     pos = np.column_stack([rng.random(i.size) * cfg.lx, y, rng.random(i.size) * cfg.lz])
+    for _ in range(100):
+        pairs = cKDTree(pos, boxsize=[cfg.lx, 4 * cfg.ly, cfg.lz]).query_pairs(cfg.diameter * (1 + 1e-6), output_type="ndarray")
+        if pairs.size == 0:
+            break
+        redo = np.unique(pairs[:, 1])
+        pos[redo, 0], pos[redo, 2] = rng.random(redo.size) * cfg.lx, rng.random(redo.size) * cfg.lz
     return particles.State(pos=pos, vel=np.column_stack([vx, vy, vz]))
 
 
