@@ -159,7 +159,8 @@ def solve_collisional(grid, tau_v, U, D, widths, kappa, boundary, jump, switch, 
                       tol=DEFAULT_TOL, memory=DEFAULT_MEMORY, max_iter=DEFAULT_MAX_ITER, refactor=DEFAULT_REFACTOR):
     """(g (dict over :data:`ffs.kinetic.collisions.ORDERS`, g_00 of mass 1), info) of the collisional
     channel problem; ``start`` = (n (ny,), mean (ny, 3), T (ny, 3, 3)) at the cell centres, the initial
-    Gaussian. info: iterations, factorisations, change (last sweep's profile change), history, nu (ny,)."""
+    Gaussian. info: iterations, factorisations, change (last sweep's profile change), history, nu (ny,),
+    converged, rejected (Anderson steps replaced by plain ones), g."""
     P = _Problem(grid, tau_v, U, D, widths, kappa, boundary, jump, switch, spheres, ly)
     g = coll.gaussian_moments(grid, *_sanitised(*start))
     n0, _, T0 = coll.cell_statistics(grid, g)
@@ -191,5 +192,5 @@ def solve_collisional(grid, tau_v, U, D, widths, kappa, boundary, jump, switch, 
     n, _, T = coll.cell_statistics(grid, new)
     info = {"iterations": it, "factorisations": P.factorisations, "change": float(change), "history": history,
             "nu": P.frequency(n, T), "converged": bool(change < tol),
-            "rejected": rejected}
+            "rejected": rejected, "g": new}
     return new, info

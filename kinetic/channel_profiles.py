@@ -191,6 +191,14 @@ class ChannelSolution:
         ds = xr.Dataset({k: xr.Variable(*v) for k, v in data.items()}, coords=coords)
         ds.attrs = {"Conventions": cf.CONVENTIONS, "source": "ffs.kinetic.solve_channel", "tau_v": self.tau_v,
                     "marginal": self.info.get("marginal", ""), "y_cells": self.F.shape[0], "n_dofs": int(self.F.size)}
+        spheres = self.info.get("collisions")
+        if spheres is not None:
+            ds.attrs.update({"collisions": "ES-BGK hard spheres", "number_density": spheres.number_density,
+                             "diameter": spheres.diameter, "restitution": spheres.restitution,
+                             "iterations": int(self.info["iterations"]),
+                             "factorisations": int(self.info["factorisations"]),
+                             "fixed_point_change": float(self.info["change"]),
+                             "converged": int(self.info["converged"])})
         return cf.decorate(ds)
 
 

@@ -104,7 +104,7 @@ def discrete_normal(grid, mean, var, iterations=30):
         if np.max(np.abs(F)) < 1e-14:
             break
         J = np.stack([m[:, k:k + 3] for k in range(3)], 1)
-        step = np.linalg.solve(J, F[..., None])[..., 0]
+        step = np.linalg.solve(J + 1e-14 * np.eye(3), F[..., None])[..., 0]     # J = 0 where N underflows
         eta = eta - step / np.maximum(1.0, np.max(np.abs(step), axis=1, keepdims=True))   # damped
     bad = ~np.all(np.isfinite(N), axis=1) | (np.max(np.abs(F), axis=1) > 1e-8)
     if np.any(bad):                             # not representable: the normalised cell values
