@@ -16,7 +16,8 @@ dropped row written as the sum of all rows (1^T A = 0, no cancellation as nu_ref
 scaled to unit mass (the collision term conserves mass cell by cell, so a fixed point has mass 1;
 the scaling only acts on the way). nu_ref = 0 with nu = 0 is the collisionless solve. Anderson acceleration (type II,
 memory m) on the six g_ab; the factors are rebuilt with nu_ref = nu (and the history cleared) when
-nu has moved by more than ``refactor`` of nu_ref + 1/tau_v somewhere. Wall units.
+nu of the state about to be swept differs from nu_ref by more than ``refactor`` of nu_ref + 1/tau_v
+somewhere (so the lagged part stays a contraction). Wall units.
 """
 from __future__ import annotations
 
@@ -163,24 +164,23 @@ def solve_collisional(grid, tau_v, U, D, widths, kappa, boundary, jump, switch, 
     converged, rejected (Anderson steps replaced by plain ones), g."""
     P = _Problem(grid, tau_v, U, D, widths, kappa, boundary, jump, switch, spheres, ly)
     g = coll.gaussian_moments(grid, *_sanitised(*start))
-    n0, _, T0 = coll.cell_statistics(grid, g)
-    P.factor(P.frequency(n0, T0))
+    P.nu_ref = None                                 # factored at the first sweep
     x = np.stack([g[o] for o in coll.ORDERS])
     weights = 1.0 / np.maximum(np.max(np.abs(x), axis=(1, 2)), 1e-300)
     hist = {"f": None, "g": None, "dF": [], "dG": []}
     history, change, it, rejected = [], np.inf, 0, 0
     for it in range(1, max_iter + 1):
-        new, nu = P.sweep(dict(zip(coll.ORDERS, x)))
+        n, _, T = coll.cell_statistics(grid, dict(zip(coll.ORDERS, x)))
+        nu = P.frequency(n, T)
+        if P.nu_ref is None or np.max(np.abs(nu - P.nu_ref) / (P.nu_ref + 1.0 / tau_v)) > refactor:   # small lag
+            P.factor(nu)
+            hist = {"f": None, "g": None, "dF": [], "dG": []}
+        new, _ = P.sweep(dict(zip(coll.ORDERS, x)))
         gx = np.stack([new[o] for o in coll.ORDERS])
         change = _profile_change(grid, new, dict(zip(coll.ORDERS, x)))
         history.append(change)
         if change < tol:
             break
-        if np.max(np.abs(nu - P.nu_ref) / (P.nu_ref + 1.0 / tau_v)) > refactor:
-            P.factor(nu)
-            hist = {"f": None, "g": None, "dF": [], "dG": []}
-            x = gx
-            continue
         x = _anderson(hist, gx, gx - x, weights, memory)
         if not _physical(grid, x):                 # an extrapolation out of the state space: plain step
             hist = {"f": None, "g": None, "dF": [], "dG": []}

@@ -87,10 +87,12 @@ def discrete_normal(grid, mean, var, iterations=30):
     """(ny, nv) N_j = exp(eta_0 + eta_1 s_j + eta_2 s_j^2), s = (v_j - mean) / sqrt(var), whose midpoint
     sums over the v_y cells of ``grid`` give exactly 1, mean and mean^2 + var, per y cell (Newton from
     the continuous Gaussian). var is first clipped into [(min dv / 2)^2, (v_max / 4)^2], the widths the
-    cells can represent (only intermediate iterates on a poorly sized grid reach the bounds)."""
+    cells can represent, dv the width of the cell at the mean (only intermediate iterates on a poorly
+    sized grid reach the bounds)."""
     w = grid.weights
     mean = np.clip(mean, -0.5 * grid.faces[-1], 0.5 * grid.faces[-1])
-    var = np.clip(var, (0.5 * np.min(w)) ** 2, (grid.faces[-1] / 4.0) ** 2)     # what the cells can represent
+    local = w[np.clip(np.searchsorted(grid.faces, mean) - 1, 0, w.size - 1)]
+    var = np.clip(var, (0.5 * local) ** 2, (grid.faces[-1] / 4.0) ** 2)     # what the cells can represent
     sd = np.sqrt(var)[:, None]
     s = (grid.nodes[None, :] - mean[:, None]) / sd
     eta = np.stack([np.full_like(mean, -0.5 * np.log(2.0 * np.pi)), np.zeros_like(mean),
@@ -108,7 +110,7 @@ def discrete_normal(grid, mean, var, iterations=30):
         eta = eta - step / np.maximum(1.0, np.max(np.abs(step), axis=1, keepdims=True))   # damped
     bad = ~np.all(np.isfinite(N), axis=1) | (np.max(np.abs(F), axis=1) > 1e-8)
     if np.any(bad):                             # not representable: the normalised cell values
-        G = np.exp(-0.5 * s[bad] ** 2)
+        G = np.exp(-0.5 * (s[bad] - s[bad].min(axis=1, keepdims=True) * 0) ** 2) + 1e-300
         N[bad] = G / (G @ w)[:, None] * sd[bad]
     return N / sd
 
