@@ -2,6 +2,8 @@
 
 Run:  python benchmarks/bench_kinetic.py            (FIPY_SOLVERS=scipy is set below)
       python benchmarks/bench_kinetic.py --channel  (kinetic.solve_channel: error against wall time)
+      python benchmarks/bench_kinetic.py --collisions [RUN ...]  (with ES-BGK collisions: seconds per
+            Table 1 case and the error of each profile against a solve with twice the cells each way)
 Needs the optional extra ``bench`` (fipy, fplanck): pip install -e .[bench]
 
 Cases (wall units, steady states, reference = the Gaussian of ffs.theory):
@@ -161,7 +163,36 @@ def channel_main():
                   + f" | {max(ew.max(), ec.max()):.1e} |", flush=True)
 
 
+COLLISION_GRIDS = ((150, 384), (300, 768))      # (y cells, v_y cells): the timed grid, then the reference
+COLLISION_VARIABLES = ("density", "mean_vx", "moment_xx", "moment_yy", "moment_zz", "moment_xy")
+
+
+def collision_main(runs):
+    """Seconds per Table 1 case with collisions (kinetic.HardSpheres of the run) and the largest error over
+    the 40 bins per profile, relative to its max, against the solve on twice the cells in y and v_y."""
+    from ffs import cases
+
+    print("| run | y x v_y cells | wall s | sweeps | LU sets | " + " | ".join(COLLISION_VARIABLES) + " |")
+    print("|---|---|---|---|---|" + "---|" * len(COLLISION_VARIABLES))
+    for run in runs:
+        cfg = cases.case_config(f"table1:{run}")
+        spheres = kinetic.HardSpheres(cfg.n_particles / (cfg.lx * cfg.ly * cfg.lz), cfg.diameter)
+        out = []
+        for y_cells, v_cells in COLLISION_GRIDS:
+            t = time.perf_counter()
+            prof = kinetic.solve_channel(cfg.flow, cfg.tau_v, 40, cfg.diameter, collisions=spheres, y_cells=y_cells,
+                                         v_cells=v_cells)
+            out.append((time.perf_counter() - t, prof))
+        (wall, prof), (_, ref) = out
+        errs = [float(np.max(np.abs(prof[v] - ref[v])) / np.max(np.abs(ref[v]))) for v in COLLISION_VARIABLES]
+        print(f"| {run} | {COLLISION_GRIDS[0][0]} x {COLLISION_GRIDS[0][1]} | {wall:.1f} | {prof.attrs['iterations']} | "
+              f"{prof.attrs['factorisations']} | " + " | ".join(f"{e:.1e}" for e in errs) + " |", flush=True)
+
+
 if __name__ == "__main__":
     import sys
 
-    channel_main() if "--channel" in sys.argv else main()
+    if "--collisions" in sys.argv:
+        collision_main([int(a) for a in sys.argv[sys.argv.index("--collisions") + 1:]] or [1, 7, 10, 13])
+    else:
+        channel_main() if "--channel" in sys.argv else main()
