@@ -1,4 +1,6 @@
-"""Collisionless particles across the channel: the simulator against the deterministic kinetic solution.
+"""
+Collisionless particles across the channel: simulator against kinetic solution
+==============================================================================
 
 For each case an ensemble of independent collisionless simulations (``collisions = false``) gives
 the profiles n(y), U_p(y), <v'_i v'_j>(y) with a standard error per bin (``EnsembleResult``); the
@@ -6,17 +8,19 @@ steady collisionless kinetic equation, solved by ``kinetic.solve_channel`` on th
 bins and excluded layer d/2, gives them without noise. ``results[case]["z"]`` holds, per variable,
 the largest |simulated - kinetic| / standard error over the bins, wall bins included.
 
-Cases: ``bump`` (default), a strongly inhomogeneous user profile (D_yy(y) varying fortyfold, U(y)
+Cases: ``bump``, a strongly inhomogeneous user profile (D_yy(y) varying fortyfold, U(y)
 of the Couette shape) in a narrow channel, whose steady state the particles reach in a few tau_v;
 ``table1:1`` and ``table1:13``, the embedded Couette flow at the tau_v of runs 1 and 13 (Table 1)
-with their diameters, the ``:nocoll`` variant.
+with their diameters, the ``:nocoll`` variant. The short form (the default) runs ``bump`` alone,
+12 members of 250 particles, 12 bins; ``FFS_EXAMPLES_LONG=1`` runs the three cases, 8 members of
+4000 particles, 20 bins.
 
 Sizes (environment): FFS_CH_CASES (comma-separated), FFS_CH_N particles per member, FFS_CH_K
 members, FFS_CH_WARMUP and FFS_CH_SAMPLE (in tau_v), FFS_CH_BINS, FFS_CH_DT (the time step of the
 Couette runs; their case's otherwise), FFS_CH_START ("kinetic", the default for the Couette runs,
 or "own": the simulator's initial state), FFS_CH_YCELLS and FFS_CH_VCELLS (the
-kinetic grid; the solver's defaults otherwise). Run:
-``python docs/examples/channel_kinetic_vs_particles.py`` (writes docs/figures/channel_kinetic_vs_particles.png).
+kinetic grid; the solver's defaults otherwise). ``FFS_EXAMPLES_LONG=1 python
+docs/examples/channel_kinetic_vs_particles.py`` writes docs/figures/channel_kinetic_vs_particles.png.
 """
 import os
 
@@ -24,16 +28,17 @@ import numpy as np
 
 from ffs import cases, kinetic, particles
 
-CASES = os.environ.get("FFS_CH_CASES", "bump,table1:1,table1:13").split(",")
-N = int(os.environ.get("FFS_CH_N", "4000"))
-K = int(os.environ.get("FFS_CH_K", "8"))
-TIMES = {"bump": (10.0, 20.0), "table1": (4.0, 6.0)}      # warm-up and sampling in tau_v, by case kind
+LONG = os.environ.get("FFS_EXAMPLES_LONG", "") == "1"
+CASES = os.environ.get("FFS_CH_CASES", "bump,table1:1,table1:13" if LONG else "bump").split(",")
+N = int(os.environ.get("FFS_CH_N", "4000" if LONG else "250"))
+K = int(os.environ.get("FFS_CH_K", "8" if LONG else "12"))
+TIMES = {"bump": (10.0, 20.0) if LONG else (8.0, 16.0), "table1": (4.0, 6.0)}   # warm-up and sampling in tau_v
 
 
 def times(case):
     warm, sample = TIMES[case.split(":")[0]]
     return float(os.environ.get("FFS_CH_WARMUP", warm)), float(os.environ.get("FFS_CH_SAMPLE", sample))
-BINS = int(os.environ.get("FFS_CH_BINS", "20"))
+BINS = int(os.environ.get("FFS_CH_BINS", "20" if LONG else "12"))
 GRID = {k: int(os.environ[e]) for k, e in (("y_cells", "FFS_CH_YCELLS"), ("v_cells", "FFS_CH_VCELLS")) if e in os.environ}
 VARIABLES = ("density", "mean_vx", "moment_xx", "moment_yy", "moment_zz", "moment_xy")
 
@@ -103,9 +108,7 @@ def compare(case):
 results = {case: compare(case) for case in CASES}
 
 
-def draw(path):
-    import matplotlib
-    matplotlib.use("Agg")
+def draw():
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(len(results), len(VARIABLES), figsize=(3.0 * len(VARIABLES), 2.6 * len(results)),
@@ -117,7 +120,7 @@ def draw(path):
             ax.set_title(f"{case}: {var}", fontsize=8)
             ax.set_xlabel("y")
         row[0].legend(fontsize=6)
-    fig.savefig(path, dpi=110)
+    return fig
 
 
 if __name__ == "__main__":
@@ -125,5 +128,7 @@ if __name__ == "__main__":
         over = sum(int(np.sum(np.abs(zb) > 3.0)) for zb in r["z_bins"].values())
         print(case, "max |z| per variable", {k: round(v, 2) for k, v in r["z"].items()},
               f"bins beyond 3 s.e.: {over} of {BINS * len(VARIABLES)}")
-    here = os.path.dirname(os.path.abspath(__file__))
-    draw(os.path.join(here, "..", "figures", "channel_kinetic_vs_particles.png"))
+    fig = draw()
+    if LONG:
+        fig.savefig(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "figures",
+                                 "channel_kinetic_vs_particles.png"), dpi=110)

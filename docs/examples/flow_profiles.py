@@ -1,17 +1,22 @@
-"""Profiles of the embedded Couette flow (ffs.flow.couette) and a round trip through
-particles.eulerian: synthetic signals built to carry the model's second moments and integral
+"""
+Profiles of the embedded Couette flow
+=====================================
+
+The model's profiles (ffs.flow.couette) and a round trip through ffs.flow.eulerian: synthetic signals built to carry the model's second moments and integral
 times are turned back into D_ij(y) by diffusion_from_signals.
 
-Run ``python docs/examples/flow_profiles.py`` to write docs/figures/flow_*.png. The module-level
-numbers (``profile``, ``centre``) are checked by tests/particles/test_couette.py; the figures
-and the round trip run only under ``__main__``.
+The module-level numbers (``profile``, ``centre``) are checked by tests/flow/test_couette.py; the
+figures and the round trip run only under ``__main__``, with 4 signal ensembles of 2^15 samples
+(16 of 2^17 with ``FFS_EXAMPLES_LONG=1``, which also writes docs/figures/flow_*.png).
 """
+import os
 import pathlib
 
 import numpy as np
 
 from ffs.flow.couette import DELTA, couette_profile
 
+LONG = os.environ.get("FFS_EXAMPLES_LONG", "") == "1"
 TAU_V = 223.2                      # run 1 of Table 1; K_ij = tau_v^2 D_ij does not depend on it
 profile = couette_profile(TAU_V)
 c = profile["y"].size // 2
@@ -66,13 +71,10 @@ def round_trip(y, n_ensembles=16, n_times=2 ** 17, dt=1.0, cutoff=600.0, seed=1)
 
 
 if __name__ == "__main__":
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     out = pathlib.Path(__file__).resolve().parents[1] / "figures"
-    out.mkdir(exist_ok=True)
+    save = (lambda fig, name: fig.savefig(out / name, dpi=120)) if LONG else (lambda fig, name: None)
     y = profile["y"]
     yd = y / DELTA
     for k, v in centre.items():
@@ -87,7 +89,7 @@ if __name__ == "__main__":
     ax[1].set(xlabel=r"$y/\delta$", title="stress balance")
     ax[1].legend(frameon=False)
     fig.tight_layout()
-    fig.savefig(out / "flow_mean_velocity.png", dpi=120)
+    save(fig, "flow_mean_velocity.png")
 
     fig, ax = plt.subplots(figsize=(5, 3.4))
     for k, ls, lab in (("uu", "-", r"$u'_{rms}$"), ("vv", "-.", r"$v'_{rms}$"), ("ww", "--", r"$w'_{rms}$")):
@@ -96,7 +98,7 @@ if __name__ == "__main__":
     ax.set(xlabel=r"$y/\delta$", ylabel="wall units", title="Reynolds stresses (model)")
     ax.legend(frameon=False, ncol=2)
     fig.tight_layout()
-    fig.savefig(out / "flow_reynolds_stresses.png", dpi=120)
+    save(fig, "flow_reynolds_stresses.png")
 
     fig, ax = plt.subplots(figsize=(5, 3.4))
     for k, ls in (("xx", "-"), ("yy", "-."), ("zz", "--"), ("xy", ":")):
@@ -104,10 +106,10 @@ if __name__ == "__main__":
     ax.set(xlabel=r"$y/\delta$", ylabel=r"$\Theta^+$", title="Eulerian integral times (model)")
     ax.legend(frameon=False)
     fig.tight_layout()
-    fig.savefig(out / "flow_integral_times.png", dpi=120)
+    save(fig, "flow_integral_times.png")
 
     yr = np.linspace(0.05, 1.0, 9) * DELTA
-    rt = round_trip(yr)
+    rt = round_trip(yr) if LONG else round_trip(yr, n_ensembles=4, n_times=2 ** 15)
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
     for k, (i, j), ls, mk in (("xx", (0, 0), "-", "o"), ("yy", (1, 1), "-.", "s"), ("zz", (2, 2), "--", "^"),
                               ("xy", (0, 1), ":", "d")):
@@ -118,7 +120,7 @@ if __name__ == "__main__":
     ax.set(xlabel=r"$y/\delta$", ylabel=r"$\tau_v^2 D_{ij}$", title="velocity-space diffusion (cf. fig. 2)")
     ax.legend(frameon=False, fontsize=8, ncol=2, loc="center", bbox_to_anchor=(0.62, 0.40))
     fig.tight_layout()
-    fig.savefig(out / "flow_diffusion.png", dpi=120)
+    save(fig, "flow_diffusion.png")
     model = couette_profile(TAU_V, y=yr)
     for k, (i, j) in (("xx", (0, 0)), ("yy", (1, 1)), ("zz", (2, 2)), ("xy", (0, 1))):
         z = (rt.D[:, i, j] - model[f"D_{k}"]) / rt.D_standard_error[:, i, j]

@@ -1,5 +1,8 @@
-"""The transient Fokker-Planck solution of kinetic/ against simulator histograms, from the same
-Gaussian start.
+"""
+Transient Fokker-Planck solution against simulator histograms
+=============================================================
+
+The transient solution of kinetic/ and the simulator's histograms, from the same Gaussian start.
 
 Homogeneous shear: uniform mean velocity U = shear_rate (y - ly/2), constant anisotropic D with
 D_xy != 0, no collisions (the left-hand side of eq. 2.1 with the shear term; the particles obey
@@ -18,8 +21,9 @@ covariance S0 below (narrower than the steady state, so the distribution spreads
 Results at module level: ``sim`` (covariances and histograms at TIMES), ``theory_cov``,
 ``kin`` (None while kinetic has no solve_transient), ``chi2`` (per time and axis: the
 simulator's histogram against the kinetic marginal or, without it, the exact Gaussian).
-Sizes from the environment: FFS_KP_N (particles, default 20000).
-``python docs/examples/kinetic_vs_particles.py`` writes docs/figures/kinetic_vs_particles.png.
+Sizes from the environment: FFS_KP_N (particles; 4000, or 20000 with ``FFS_EXAMPLES_LONG=1``).
+``FFS_EXAMPLES_LONG=1 python docs/examples/kinetic_vs_particles.py`` writes
+docs/figures/kinetic_vs_particles.png.
 Wall units are not needed: tau_v = 1 sets the time unit.
 """
 import math
@@ -33,7 +37,8 @@ from ffs import kinetic
 from ffs import theory
 from ffs.particles.engine import EngineParams, Flow, State, advance, initial_state
 
-N = int(os.environ.get("FFS_KP_N", "20000"))
+LONG = os.environ.get("FFS_EXAMPLES_LONG", "") == "1"
+N = int(os.environ.get("FFS_KP_N", "20000" if LONG else "4000"))
 SEED = 7
 TAU_V = 1.0
 SHEAR_RATE = 0.8
@@ -118,9 +123,6 @@ for i, r in enumerate(sim):
 
 
 if __name__ == "__main__":
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(2, len(sim), figsize=(3.2 * len(sim), 5.5), squeeze=False)
@@ -144,6 +146,7 @@ if __name__ == "__main__":
             ax[axis, i].set_xlabel(name)
     ax[0, 0].legend(fontsize=6)
     fig.tight_layout()
-    out = pathlib.Path(__file__).resolve().parents[1] / "figures" / "kinetic_vs_particles.png"
-    fig.savefig(out, dpi=110)
-    print(f"wrote {out}")
+    if LONG:
+        out = pathlib.Path(__file__).resolve().parents[1] / "figures" / "kinetic_vs_particles.png"
+        fig.savefig(out, dpi=110)
+        print(f"wrote {out}")

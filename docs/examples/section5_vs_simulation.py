@@ -1,4 +1,8 @@
-"""Section 5.1 against the simulator, in the regime the analysis is derived for.
+"""
+Section 5.1 against the simulator
+=================================
+
+The radial distribution of section 5.1 and the simulator, in the regime the analysis is derived for.
 
 A homogeneous periodic box, no mean shear, fluctuating force along x (D_xx), elastic hard
 spheres, tau_v short compared with the collision time (eps << 1). Without collisions the
@@ -8,8 +12,8 @@ v_y = v_z = 0. Collisions turn streamwise into radial velocity, drag takes it aw
 (theory.radial_pdf) and <v_r^2> = 2 T_xx eps / (3 (2 + eps)) (theory.radial_mean_square), with
 eps = 2 tau_v n d^2 sqrt(pi T_xx) of eq. (5.15) (theory.collision_parameter).
 
-What the simulation shows (numbers from ``python docs/examples/section5_vs_simulation.py``,
-N = 4000, 40 tau_v of sampling; they are the module-level ``results`` and ``strict``):
+What the simulation shows (numbers from ``FFS_EXAMPLES_LONG=1 python
+docs/examples/section5_vs_simulation.py``, N = 4000, 40 tau_v of sampling; they are the module-level ``results`` and ``strict``):
 
 1. With D_yy = D_zz = 0 exactly (``strict``) the molecular-chaos collision rate eps / tau_v that
    eqs. (5.13)-(5.15) assume is never reached, and the deficit grows with time and as eps -> 0
@@ -44,9 +48,9 @@ Units: tau_v = 1, D_xx = 1 (T_xx = 1 without collisions), d = 0.05 (so that a pa
 after a collision, ~ tau_v sqrt(T_xx), spans many diameters); n follows from eps.
 
 Sizes come from the environment so that tests can run it small:
-FFS_S5_N (particles, default 4000), FFS_S5_SAMPLE (sampling time in tau_v, default 40),
-FFS_S5_EPS (comma-separated eps, default "0.05,0.1,0.2"). ``python
-docs/examples/section5_vs_simulation.py`` also writes docs/figures/section5_vs_simulation.png.
+FFS_S5_N (particles), FFS_S5_SAMPLE (sampling time in tau_v), FFS_S5_EPS (comma-separated eps);
+by default 1000, 12 and "0.05,0.2", with ``FFS_EXAMPLES_LONG=1`` 4000, 40 and "0.05,0.1,0.2", and
+then the script also writes docs/figures/section5_vs_simulation.png.
 """
 import math
 import os
@@ -58,9 +62,10 @@ from scipy.integrate import quad
 from ffs import theory
 from ffs.particles.engine import EngineParams, Flow, advance, initial_state
 
-N = int(os.environ.get("FFS_S5_N", "4000"))
-SAMPLE = float(os.environ.get("FFS_S5_SAMPLE", "40"))
-EPS = tuple(float(e) for e in os.environ.get("FFS_S5_EPS", "0.05,0.1,0.2").split(","))
+LONG = os.environ.get("FFS_EXAMPLES_LONG", "") == "1"
+N = int(os.environ.get("FFS_S5_N", "4000" if LONG else "1000"))
+SAMPLE = float(os.environ.get("FFS_S5_SAMPLE", "40" if LONG else "12"))
+EPS = tuple(float(e) for e in os.environ.get("FFS_S5_EPS", "0.05,0.1,0.2" if LONG else "0.05,0.2").split(","))
 TAU_V, D_XX, DIAMETER = 1.0, 1.0, 0.05
 D_PERP = 1e-3             # weak transverse forcing that restores molecular chaos (notes, point 2)
 DT = 0.05                 # exact OU kicks for uniform D: dt only sets the sampling interval
@@ -135,9 +140,6 @@ for r in list(results.values()) + [strict]:
 
 
 if __name__ == "__main__":
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     print("eps    T_xx    <v_r^2> sim         theory (5.16)  ratio-1   rate sim/theory")
@@ -164,6 +166,7 @@ if __name__ == "__main__":
     ax[1].set_ylabel("probability per unit v_r / sqrt(T_xx)")
     ax[1].legend(fontsize=7, title="lines: eq. (5.16)", title_fontsize=7)
     fig.tight_layout()
-    out = pathlib.Path(__file__).resolve().parents[1] / "figures" / "section5_vs_simulation.png"
-    fig.savefig(out, dpi=110)
-    print(f"wrote {out}")
+    if LONG:
+        out = pathlib.Path(__file__).resolve().parents[1] / "figures" / "section5_vs_simulation.png"
+        fig.savefig(out, dpi=110)
+        print(f"wrote {out}")
