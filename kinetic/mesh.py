@@ -67,7 +67,7 @@ def graded_nodes(cells, extent, grading):
 
 @dataclass(frozen=True, eq=False)
 class VelocityMesh:
-    """A structured mesh of the box |z| <= extent mapped to velocity space by v = c + L z.
+    """A structured mesh of the box abs(z) <= extent mapped to velocity space by v = c + L z.
 
     Attributes
     ----------

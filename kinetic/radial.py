@@ -93,7 +93,7 @@ class RadialSolution:
         return out
 
     def relative_l1(self, reference=None):
-        """2 pi int |f_h - f_ref| v dv / (2 pi int |f_ref| v dv); f_ref = theory.radial_pdf by default."""
+        """2 pi int abs(f_h - f_ref) v dv / (2 pi int abs(f_ref) v dv); f_ref = theory.radial_pdf by default."""
         b = self.basis
         x = np.asarray(b.global_coordinates())[0]
         ref = (theory.radial_pdf(x, self.T_xx, self.eps) if reference is None

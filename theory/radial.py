@@ -115,7 +115,7 @@ def collision_frequency(number_density, d, T_xx):
     """Collision frequency 2 n d^2 sqrt(pi T_xx) of a particle in the streamwise gas (5.1).
 
     The rate n d^2 int dk (w.k)_+ of eq. (5.13) with the relative velocity w = w_x e_x,
-    w_x Gaussian of variance 2 T_xx: n pi d^2 <|w_x|> = 2 n d^2 sqrt(pi T_xx), n the number
+    w_x Gaussian of variance 2 T_xx: n pi d^2 <abs(w_x)> = 2 n d^2 sqrt(pi T_xx), n the number
     density.
 
     Parameters

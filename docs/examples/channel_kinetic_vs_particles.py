@@ -6,7 +6,7 @@ For each case an ensemble of independent collisionless simulations (``collisions
 the profiles n(y), U_p(y), <v'_i v'_j>(y) with a standard error per bin (``EnsembleResult``); the
 steady collisionless kinetic equation, solved by ``kinetic.solve_channel`` on the same flow, tau_v,
 bins and excluded layer d/2, gives them without noise. ``results[case]["z"]`` holds, per variable,
-the largest |simulated - kinetic| / standard error over the bins, wall bins included.
+the largest abs(simulated - kinetic) / standard error over the bins, wall bins included.
 
 Cases: ``bump``, a strongly inhomogeneous user profile (D_yy(y) varying fortyfold, U(y)
 of the Couette shape) in a narrow channel, whose steady state the particles reach in a few tau_v;
@@ -18,17 +18,21 @@ with their diameters, the ``:nocoll`` variant. The short form (the default) runs
 Sizes (environment): FFS_CH_CASES (comma-separated), FFS_CH_N particles per member, FFS_CH_K
 members, FFS_CH_WARMUP and FFS_CH_SAMPLE (in tau_v), FFS_CH_BINS, FFS_CH_DT (the time step of the
 Couette runs; their case's otherwise), FFS_CH_START ("kinetic", the default for the Couette runs,
-or "own": the simulator's initial state), FFS_CH_YCELLS and FFS_CH_VCELLS (the
-kinetic grid; the solver's defaults otherwise). ``FFS_EXAMPLES_LONG=1 python
-docs/examples/channel_kinetic_vs_particles.py`` writes docs/figures/channel_kinetic_vs_particles.png.
+or "own": the simulator's initial state), FFS_CH_YCELLS and FFS_CH_VCELLS (the kinetic grid;
+100 x 256 cells in the short form, the solver's defaults in the long form).
+``FFS_EXAMPLES_LONG=1 python docs/examples/channel_kinetic_vs_particles.py`` writes
+docs/figures/channel_kinetic_vs_particles.png.
 """
 import os
+import pathlib
 
 import numpy as np
 
 from ffs import cases, kinetic, particles
 
 LONG = os.environ.get("FFS_EXAMPLES_LONG", "") == "1"
+#: docs/figures (sphinx-gallery runs the examples in this folder, without __file__)
+FIGURES = (pathlib.Path(__file__).resolve().parent if "__file__" in globals() else pathlib.Path.cwd()).parent / "figures"
 CASES = os.environ.get("FFS_CH_CASES", "bump,table1:1,table1:13" if LONG else "bump").split(",")
 N = int(os.environ.get("FFS_CH_N", "4000" if LONG else "250"))
 K = int(os.environ.get("FFS_CH_K", "8" if LONG else "12"))
@@ -39,7 +43,9 @@ def times(case):
     warm, sample = TIMES[case.split(":")[0]]
     return float(os.environ.get("FFS_CH_WARMUP", warm)), float(os.environ.get("FFS_CH_SAMPLE", sample))
 BINS = int(os.environ.get("FFS_CH_BINS", "20" if LONG else "12"))
-GRID = {k: int(os.environ[e]) for k, e in (("y_cells", "FFS_CH_YCELLS"), ("v_cells", "FFS_CH_VCELLS")) if e in os.environ}
+GRID = {} if LONG else {"y_cells": 100, "v_cells": 256}          # kinetic grid: the solver's defaults in the long form
+GRID.update({k: int(os.environ[e]) for k, e in (("y_cells", "FFS_CH_YCELLS"), ("v_cells", "FFS_CH_VCELLS"))
+             if e in os.environ})
 VARIABLES = ("density", "mean_vx", "moment_xx", "moment_yy", "moment_zz", "moment_xy")
 
 
@@ -130,5 +136,4 @@ if __name__ == "__main__":
               f"bins beyond 3 s.e.: {over} of {BINS * len(VARIABLES)}")
     fig = draw()
     if LONG:
-        fig.savefig(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "figures",
-                                 "channel_kinetic_vs_particles.png"), dpi=110)
+        fig.savefig(FIGURES / "channel_kinetic_vs_particles.png", dpi=110)

@@ -17,6 +17,8 @@ import numpy as np
 from ffs.flow.couette import DELTA, couette_profile
 
 LONG = os.environ.get("FFS_EXAMPLES_LONG", "") == "1"
+#: docs/figures (sphinx-gallery runs the examples in this folder, without __file__)
+FIGURES = (pathlib.Path(__file__).resolve().parent if "__file__" in globals() else pathlib.Path.cwd()).parent / "figures"
 TAU_V = 223.2                      # run 1 of Table 1; K_ij = tau_v^2 D_ij does not depend on it
 profile = couette_profile(TAU_V)
 c = profile["y"].size // 2
@@ -73,8 +75,7 @@ def round_trip(y, n_ensembles=16, n_times=2 ** 17, dt=1.0, cutoff=600.0, seed=1)
 if __name__ == "__main__":
     import matplotlib.pyplot as plt
 
-    out = pathlib.Path(__file__).resolve().parents[1] / "figures"
-    save = (lambda fig, name: fig.savefig(out / name, dpi=120)) if LONG else (lambda fig, name: None)
+    save = (lambda fig, name: fig.savefig(FIGURES / name, dpi=120)) if LONG else (lambda fig, name: None)
     y = profile["y"]
     yd = y / DELTA
     for k, v in centre.items():

@@ -38,6 +38,8 @@ from ffs import theory
 from ffs.particles.engine import EngineParams, Flow, State, advance, initial_state
 
 LONG = os.environ.get("FFS_EXAMPLES_LONG", "") == "1"
+#: docs/figures (sphinx-gallery runs the examples in this folder, without __file__)
+FIGURES = (pathlib.Path(__file__).resolve().parent if "__file__" in globals() else pathlib.Path.cwd()).parent / "figures"
 N = int(os.environ.get("FFS_KP_N", "20000" if LONG else "4000"))
 SEED = 7
 TAU_V = 1.0
@@ -147,6 +149,6 @@ if __name__ == "__main__":
     ax[0, 0].legend(fontsize=6)
     fig.tight_layout()
     if LONG:
-        out = pathlib.Path(__file__).resolve().parents[1] / "figures" / "kinetic_vs_particles.png"
+        out = FIGURES / "kinetic_vs_particles.png"
         fig.savefig(out, dpi=110)
         print(f"wrote {out}")

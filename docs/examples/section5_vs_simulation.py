@@ -63,6 +63,8 @@ from ffs import theory
 from ffs.particles.engine import EngineParams, Flow, advance, initial_state
 
 LONG = os.environ.get("FFS_EXAMPLES_LONG", "") == "1"
+#: docs/figures (sphinx-gallery runs the examples in this folder, without __file__)
+FIGURES = (pathlib.Path(__file__).resolve().parent if "__file__" in globals() else pathlib.Path.cwd()).parent / "figures"
 N = int(os.environ.get("FFS_S5_N", "4000" if LONG else "1000"))
 SAMPLE = float(os.environ.get("FFS_S5_SAMPLE", "40" if LONG else "12"))
 EPS = tuple(float(e) for e in os.environ.get("FFS_S5_EPS", "0.05,0.1,0.2" if LONG else "0.05,0.2").split(","))
@@ -167,6 +169,6 @@ if __name__ == "__main__":
     ax[1].legend(fontsize=7, title="lines: eq. (5.16)", title_fontsize=7)
     fig.tight_layout()
     if LONG:
-        out = pathlib.Path(__file__).resolve().parents[1] / "figures" / "section5_vs_simulation.png"
+        out = FIGURES / "section5_vs_simulation.png"
         fig.savefig(out, dpi=110)
         print(f"wrote {out}")

@@ -1,0 +1,71 @@
+"""Sphinx configuration: the markdown pages (myst-parser), the API reference from the docstrings
+(autodoc, autosummary, numpydoc) and the gallery of docs/examples/ (sphinx-gallery).
+
+Build: ``python -m sphinx -W --keep-going -b html docs docs/_build/html`` (CONTRIBUTING.md).
+The examples run in their short form; ``FFS_EXAMPLES_LONG=1`` runs the long one.
+"""
+import os
+
+import ffs
+
+project = "ffs"
+author = "the ffs developers"
+copyright = "the ffs developers"
+release = ffs.__version__
+version = ".".join(release.split(".")[:2])
+
+extensions = [
+    "myst_parser",
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.mathjax",
+    "numpydoc",
+    "sphinx_gallery.gen_gallery",
+]
+
+source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
+root_doc = "index"
+templates_path = ["_templates"]
+exclude_patterns = ["_build", "examples", "figures/reproduction/*.md", "auto_examples/*.ipynb",
+                    "auto_examples/*.py", "auto_examples/*.zip", "**.codeobj.json"]
+suppress_warnings = []
+
+# markdown: the pages stay plain markdown; anchors for the "page.md#section" links
+myst_enable_extensions = ["dollarmath", "colon_fence"]
+myst_heading_anchors = 3
+
+# API reference
+autosummary_generate = True
+autosummary_imported_members = True
+autodoc_default_options = {"members": True, "inherited-members": False}
+autodoc_typehints = "none"
+numpydoc_show_class_members = False
+numpydoc_class_members_toctree = False
+numpydoc_xref_param_type = False
+numpydoc_validation_checks = set()
+
+# gallery: every example runs (short form unless FFS_EXAMPLES_LONG=1) and its figures are kept
+sphinx_gallery_conf = {
+    "examples_dirs": "examples",
+    "gallery_dirs": "auto_examples",
+    "filename_pattern": r"\.py$",
+    "within_subsection_order": "FileNameSortKey",
+    "download_all_examples": False,
+    "abort_on_example_error": True,
+    "reset_modules": ("matplotlib",),
+    "capture_repr": (),
+    "show_memory": False,
+    "show_signature": False,
+    "remove_config_comments": True,
+    "min_reported_time": 1,
+}
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+html_theme = "pydata_sphinx_theme"
+html_title = f"ffs {release}"
+html_theme_options = {
+    "navigation_with_keys": False,
+    "show_toc_level": 2,
+    "secondary_sidebar_items": ["page-toc"],
+}
+html_show_sourcelink = False
