@@ -6,6 +6,8 @@ The examples run in their short form; ``FFS_EXAMPLES_LONG=1`` runs the long one.
 """
 import os
 
+import sphinx.ext.autosummary as _autosummary
+
 import ffs
 
 project = "ffs"
@@ -35,6 +37,9 @@ myst_enable_extensions = ["dollarmath", "colon_fence"]
 myst_heading_anchors = 3
 
 # API reference
+# the summaries end at the first sentence; "eq. (2.8)" and "fig. 21" do not end one
+_autosummary.WELL_KNOWN_ABBREVIATIONS = (*_autosummary.WELL_KNOWN_ABBREVIATIONS, " eq.", " eqs.", " fig.", " figs.",
+                                         "(eq.", "(eqs.", "(fig.", "(figs.")
 autosummary_generate = True
 autosummary_imported_members = True
 autodoc_default_options = {"members": True, "inherited-members": False}
@@ -61,11 +66,6 @@ sphinx_gallery_conf = {
 }
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-html_theme = "pydata_sphinx_theme"
+html_theme = "furo"
 html_title = f"ffs {release}"
-html_theme_options = {
-    "navigation_with_keys": False,
-    "show_toc_level": 2,
-    "secondary_sidebar_items": ["page-toc"],
-}
 html_show_sourcelink = False

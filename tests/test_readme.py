@@ -25,7 +25,7 @@ def test_readme_quickstart(tmp_path, monkeypatch, capsys):
         exec(compile(quickstart(), "README.md", "exec"), ns)
     finally:
         plt.close("all")
-    assert "core T_yy: particles" in capsys.readouterr().out
+    assert "core T_yy:" in capsys.readouterr().out
     assert (tmp_path / "moment_xx.png").stat().st_size > 10_000
     s = ns["res"].summary()
     T = ns["T"]

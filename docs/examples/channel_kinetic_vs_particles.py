@@ -129,6 +129,10 @@ def draw():
     return fig
 
 
+# %%
+# The largest standard-error distances per case, and the profiles: simulated (3 standard errors)
+# against kinetic.
+
 if __name__ == "__main__":
     for case, r in results.items():
         over = sum(int(np.sum(np.abs(zb) > 3.0)) for zb in r["z_bins"].values())

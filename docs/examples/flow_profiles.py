@@ -72,6 +72,9 @@ def round_trip(y, n_ensembles=16, n_times=2 ** 17, dt=1.0, cutoff=600.0, seed=1)
     return diffusion_from_signals(ens, dt, TAU_V, cutoff=cutoff)
 
 
+# %%
+# The profiles, and D_ij(y) recovered from synthetic signals by ``diffusion_from_signals``.
+
 if __name__ == "__main__":
     import matplotlib.pyplot as plt
 

@@ -124,6 +124,10 @@ for i, r in enumerate(sim):
     chi2.append(row)
 
 
+# %%
+# Covariances at each time, and the histograms of v'_x and v'_y against the kinetic marginals
+# and the exact Gaussian.
+
 if __name__ == "__main__":
     import matplotlib.pyplot as plt
 

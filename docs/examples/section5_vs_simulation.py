@@ -141,6 +141,10 @@ for r in list(results.values()) + [strict]:
     r["rate_ratio"] = r["collision_rate"] / r["collision_rate_theory"]
 
 
+# %%
+# The measured <v_r^2> and collision rate against section 5, and the radial speed
+# distribution against eq. (5.16).
+
 if __name__ == "__main__":
     import matplotlib.pyplot as plt
 
