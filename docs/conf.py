@@ -69,3 +69,5 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 html_theme = "furo"
 html_title = f"ffs {release}"
 html_show_sourcelink = False
+html_static_path = ["_static"]
+html_css_files = ["ffs.css"]
