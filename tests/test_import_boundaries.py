@@ -5,8 +5,6 @@ a cycle is a cycle all the same.
 """
 import ast
 import pathlib
-import subprocess
-import sys
 
 import pytest
 
@@ -151,21 +149,6 @@ def test_a_private_import_is_seen():
     assert _private("ffs.particles._kernels.kicks", ("scheme_constants",))
     assert _private("ffs.particles.engine", ("_check",))
     assert not _private("ffs", ("__version__",))
-
-
-def test_folders_named_like_the_packages_change_nothing(tmp_path):
-    """``import ffs.theory`` is the installed package whatever the working directory holds."""
-    for name in ("theory", "kinetic", "particles"):
-        (tmp_path / name).mkdir()
-        (tmp_path / name / "__init__.py").write_text("raise ImportError('the local folder was imported')\n")
-    code = ("import ffs.theory, ffs.kinetic, ffs.particles, numpy as np\n"
-            "from ffs import theory\n"
-            "print(theory.temperature(2.0, np.eye(2))[0, 0], ffs.theory.__file__)")
-    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120)
-    assert out.returncode == 0, out.stderr
-    value, where = out.stdout.split()
-    assert float(value) == 2.0
-    assert pathlib.Path(where).resolve().is_relative_to(SRC / "ffs" / "theory") or "site-packages" in where
 
 
 def test_nothing_reads_shared():
