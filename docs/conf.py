@@ -71,3 +71,14 @@ html_title = f"ffs {release}"
 html_show_sourcelink = False
 html_static_path = ["_static"]
 html_css_files = ["ffs.css"]
+
+
+def _drop_type_docstrings(app, what, name, obj, options, lines):
+    """A module constant has no docstring of its own: show the text of its page, not its type's."""
+    doc = type(obj).__doc__
+    if what == "data" and doc and lines and lines[0].strip() == doc.strip().splitlines()[0].strip():
+        lines.clear()
+
+
+def setup(app):
+    app.connect("autodoc-process-docstring", _drop_type_docstrings, priority=100)

@@ -9,8 +9,8 @@ import numpy as np
 
 from .validation import finite, positive
 
-RHO_AIR = 1.18  #: kg/m^3, ambient air (the fluid of the paper)
-RE_TAU = 52.7   #: channel half-width delta in wall units (section 4)
+RHO_AIR = 1.18  # kg/m^3, ambient air (the fluid of the paper)
+RE_TAU = 52.7   # channel half-width delta in wall units (section 4)
 
 
 def relaxation_time(rho_p, d, rho_f=RHO_AIR):
