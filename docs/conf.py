@@ -4,6 +4,7 @@
 Build: ``python -m sphinx -W --keep-going -b html docs docs/_build/html`` (CONTRIBUTING.md).
 The examples run in their short form; ``FFS_EXAMPLES_LONG=1`` runs the long one.
 """
+import logging
 import os
 
 import sphinx.ext.autosummary as _autosummary
@@ -20,7 +21,6 @@ extensions = [
     "myst_parser",
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
-    "sphinx.ext.mathjax",
     "numpydoc",
     "sphinx_gallery.gen_gallery",
 ]
@@ -28,12 +28,11 @@ extensions = [
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 root_doc = "index"
 templates_path = ["_templates"]
-exclude_patterns = ["_build", "examples", "figures/reproduction/*.md", "auto_examples/*.ipynb",
-                    "auto_examples/*.py", "auto_examples/*.zip", "**.codeobj.json"]
-suppress_warnings = []
+exclude_patterns = ["_build", "examples", "auto_examples/*.ipynb", "auto_examples/*.py", "auto_examples/*.zip",
+                    "**.codeobj.json"]
 
 # markdown: the pages stay plain markdown; anchors for the "page.md#section" links
-myst_enable_extensions = ["dollarmath", "colon_fence"]
+myst_enable_extensions = ["colon_fence"]
 myst_heading_anchors = 3
 
 # API reference
@@ -65,6 +64,13 @@ sphinx_gallery_conf = {
     "min_reported_time": 1,
 }
 os.environ.setdefault("MPLBACKEND", "Agg")
+# accessible-pygments (a dependency of furo) sets the root logger to INFO when it is imported;
+# import it first and undo that, so that the libraries the examples use do not log into the build
+try:
+    import a11y_pygments  # noqa: F401
+except ImportError:
+    pass
+logging.getLogger().setLevel(logging.WARNING)
 
 html_theme = "furo"
 html_title = f"ffs {release}"
