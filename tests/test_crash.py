@@ -52,7 +52,7 @@ def test_kill_9_at_random_moments_then_rerun(tmp_path):
     moments, killed = [], []
     for _ in range(KILLS):
         proc = ffs_run(cfg, out)
-        moments.append(rng.uniform(0.45, 0.95) * duration)   # after the imports, while members run
+        moments.append(rng.uniform(0.3, 0.7) * duration)   # while members run (the reference may have been slower)
         try:
             proc.wait(timeout=moments[-1])
         except subprocess.TimeoutExpired:
