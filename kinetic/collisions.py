@@ -48,8 +48,8 @@ class HardSpheres:
 
     Only elastic collisions (e = 1) are modelled; e < 1 is refused.
 
-    >>> HardSpheres(6.9e-5, 2.682).volume_fraction    # run 13 of Table 1: phi = 7.0e-4
-    0.0006999...
+    >>> round(HardSpheres(6.9e-5, 2.682).volume_fraction, 6)    # run 13 of Table 1: phi = 7.0e-4
+    0.000697
     """
     number_density: float
     diameter: float

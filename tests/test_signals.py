@@ -32,12 +32,19 @@ LINE = re.compile(r"ffs run: interrupted by (SIGINT|SIGTERM): (?:sig|\S+/sig\.to
                   r"|no checkpoint to resume from: a rerun starts afresh)")
 
 
+def _as_a_job():
+    """SIGINT as an interactive shell leaves it to a job: a test run started in the background
+    (``cmd &`` ignores SIGINT, and children inherit that) would otherwise pass it on ignored."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start(cfg, out, *extra):
     """``ffs run`` in a session of its own, as a shell starts a job: its process group gets Ctrl-C."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
     return subprocess.Popen([sys.executable, "-c", "import sys; from ffs.cli import main; sys.exit(main())",
                              "run", str(cfg), "--out", str(out), "--no-progress", *map(str, extra)],
-                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True,
+                            preexec_fn=_as_a_job)
 
 
 def interrupt(proc, sig, delay, group=True):

@@ -296,7 +296,7 @@ def _run_raw(p, tab, s0, nsteps, sort_every, window_steps, event_rows=None):
     """The step loop called directly, with a chosen row sorting and collision window, and
     optionally an event store (ev, evt, ht, hi) of ``event_rows`` rows to begin with.
     Returns pos, vel, counts, the Lees-Edwards offset and the grown work arrays."""
-    from ffs.particles._kernels.stepper import _run_steps_serial, new_workspace
+    from ffs.particles._kernels.stepper import GROWN, _run_steps_serial, new_workspace
     pos, vel = np.array(s0.pos), np.array(s0.vel)
     counts = np.zeros(2, dtype=np.int64)
     ws = new_workspace(s0.n, True, p.lx, p.ly, p.lz, sort_every)
@@ -307,7 +307,7 @@ def _run_raw(p, tab, s0, nsteps, sort_every, window_steps, event_rows=None):
     status, off, grown = _run_steps_serial(pos, vel, _kick(p, tab), _box(p), run, 0, nsteps, 0.0, False, True, True,
                                            counts, ws)
     assert status == 0 and counts[0] > 0
-    return pos, vel, counts, off, grown._asdict()
+    return pos, vel, counts, off, dict(zip(GROWN, grown))
 
 
 def _kick(p, tab):
