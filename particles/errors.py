@@ -23,7 +23,7 @@ SECTIONS = {
     "particles": ("n", "volume_fraction", "diameter", "collisions", "restitution", "wall_restitution"),
     "fluid": ("tau_v", "profile", "shear_rate", "D", "turbulence", "D_scale"),
     "run": ("dt", "warmup", "sample", "seed", "scheme", "threads", "sample_every", "checkpoint_every"),
-    "output": ("bins", "core_bins", "hist_bins", "hist_width"),
+    "output": ("bins", "core_bins", "hist_bins", "hist_width", "trajectory_every"),
 }
 #: The section of each configuration field.
 SECTION_OF = {k: s for s, keys in SECTIONS.items() for k in keys}

@@ -194,6 +194,10 @@ class SimulationConfig:
         the core moments, mean velocity and shear rate.
     hist_bins, hist_width : int, float
         Bins of each core velocity histogram and its half-width in standard deviations.
+    trajectory_every : int, optional
+        Steps between the frames of a GSD trajectory of the sampling period
+        (:mod:`ffs.particles.run.trajectory`; ``simulate(cfg, trajectory=PATH)``); None
+        (default): no trajectory.
 
     Examples
     --------
@@ -230,6 +234,7 @@ class SimulationConfig:
     core_bins: int = 8
     hist_bins: int = 60
     hist_width: float = 6.0
+    trajectory_every: int | None = None
     _profile_path: str | None = field(default=None, init=False, repr=False, compare=False)
     _base_dir: str | None = field(default=None, init=False, repr=False, compare=False)
     _flow: object = field(default=None, init=False, repr=False, compare=False)
@@ -361,6 +366,8 @@ class SimulationConfig:
         self._set("core_bins", _int("core_bins", self.core_bins, lo=2, hi=BOUNDS["bins"]))
         self._set("hist_bins", _int("hist_bins", self.hist_bins, lo=2, hi=BOUNDS["bins"]))
         self._set("hist_width", _real("hist_width", self.hist_width, lo=0.0, lo_open=True, hi=BOUNDS["hist_width"]))
+        if self.trajectory_every is not None:
+            self._set("trajectory_every", _int("trajectory_every", self.trajectory_every, lo=1, hi=BOUNDS["steps"]))
 
     def _build(self, stored):
         """The flow (validated at every y; ``stored``, the flow of a result file, as is) and the

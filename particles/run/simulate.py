@@ -32,6 +32,7 @@ import warnings
 import numpy as np
 
 from . import checkpoint as checkpoint_io
+from . import trajectory as trajectory_io
 from ffs.particles.engine import stepping as engine
 from ffs.particles._files.io import package_version
 from .progress import progress_bar
@@ -147,9 +148,9 @@ class _Run:
     """The phases of one run (warm-up with its pilot, then sampling), each advanced in chunks
     of ``sample_every`` steps, with a checkpoint after a chunk when the writer says one is due."""
 
-    def __init__(self, cfg, steps, writer, initial_step, t0, wall_before=0.0):
+    def __init__(self, cfg, steps, writer, initial_step, t0, wall_before=0.0, trajectory=None):
         self.cfg, self.steps, self.writer, self.initial_step = cfg, steps, writer, initial_step
-        self.pilot, self.sampler = _new_pilot(cfg), None
+        self.pilot, self.sampler, self.traj = _new_pilot(cfg), None, trajectory
         self.t0, self.wall_before = t0, wall_before   # wall time: this call's since t0, and before
 
     def wall(self):
@@ -180,24 +181,42 @@ class _Run:
         return state
 
     def sample(self, state, first=0):
-        """The sampling period from chunk ``first``: a snapshot after every chunk."""
+        """The sampling period from chunk ``first``: a snapshot after every chunk (and the
+        trajectory's frames, the chunks cut at them)."""
+        if self.traj is not None and first == 0:
+            self.traj.write(state, 0)
         for i, k, done in _chunks(self.cfg.sample_steps, self.cfg.sample_every, first):
-            state, c = self.steps.advance(state, k)
+            state, c = self._advance(state, done - k, done)
             self.sampler.add(i, done, state, c)
             if done < self.cfg.sample_steps:
                 self._save(state, "sampling", i + 1)
         return state
 
+    def _advance(self, state, lo, hi):
+        """Sampling steps lo to hi, cut at the trajectory's frames (the bits of one advance)."""
+        if self.traj is None:
+            return self.steps.advance(state, hi - lo)
+        counts, frames = np.zeros(2, dtype=np.int64), self.traj.due(lo, hi)
+        for stop in sorted(set(frames) | {hi}):
+            state, c = self.steps.advance(state, stop - lo)
+            counts, lo = counts + c, stop
+            if stop in frames:
+                self.traj.write(state, stop)
+        return state, counts
+
     def _save(self, state, phase, chunks):
         if self.writer is None or not self.writer.due(state):
             return
+        if self.traj is not None:
+            self.traj.sync()   # the frames are on disk before the checkpoint that follows them
         arrays = self.pilot.arrays("pilot.")
         if phase == "sampling":
             arrays.update(self.sampler.arrays())
         self.writer.write(state, phase, chunks, arrays, self.steps.seconds, self.wall(), self.initial_step)
 
 
-def simulate(cfg: SimulationConfig, progress=None, initial_state=None, checkpoint=None) -> SimulationResult:
+def simulate(cfg: SimulationConfig, progress=None, initial_state=None, checkpoint=None, *,
+             trajectory=None) -> SimulationResult:
     """Run warm-up then sampling for one configuration.
 
     Parameters
@@ -220,6 +239,11 @@ def simulate(cfg: SimulationConfig, progress=None, initial_state=None, checkpoin
         ``cfg.checkpoint_every`` set, checkpoints are written to it as the run goes. The
         result is that of a run never stopped, bit for bit (timing fields aside). The file is
         left in place: remove it once the result is saved (the runner does).
+    trajectory : str or path, optional
+        GSD file of the sampling period, a frame every ``cfg.trajectory_every`` steps
+        (:mod:`ffs.particles.run.trajectory`): written to ``PATH.part`` and renamed to ``PATH``
+        after the last frame (the final state); a run continued from a checkpoint keeps the
+        frames up to it. A ValueError when ``trajectory_every`` is not set.
 
     Returns
     -------
@@ -240,6 +264,7 @@ def simulate(cfg: SimulationConfig, progress=None, initial_state=None, checkpoin
     t0 = time.perf_counter()
     params = cfg.engine_params
     n = cfg.n_particles
+    _check_trajectory(cfg, trajectory)
     state, saved, start = _starting_state(cfg, params, initial_state, checkpoint)
     first_step = saved.info["initial_step"] if saved else state.step
     n_warm, n_samp = cfg.warmup_steps, cfg.sample_steps
@@ -251,13 +276,20 @@ def simulate(cfg: SimulationConfig, progress=None, initial_state=None, checkpoin
     resumes = saved.info["resumes"] + 1 if saved else 0
     writer = (checkpoint_io.CheckpointWriter(checkpoint, cfg, start, state, resumes)
               if checkpoint is not None and cfg.checkpoint_every is not None else None)
-    run = _Run(cfg, steps, writer, first_step, t0, saved.info["wall_seconds"] if saved else 0.0)
     phase, chunks = ("warmup", 0) if saved is None else (saved.phase, saved.chunks)
+    traj = _trajectory_writer(cfg, trajectory, first_step + n_warm, phase, chunks)
+    run = _Run(cfg, steps, writer, first_step, t0, saved.info["wall_seconds"] if saved else 0.0, traj)
     if saved is not None:
         run.restore(saved)
-    if phase == "warmup":
-        state, chunks = run.warmup(state, chunks), 0
-    state = run.sample(state, chunks)
+    try:
+        if phase == "warmup":
+            state, chunks = run.warmup(state, chunks), 0
+        state = run.sample(state, chunks)
+        if traj is not None:
+            traj.finish()
+    finally:
+        if traj is not None:
+            traj.close()
     if bar is not None:
         bar.close()
     min_gap = engine.min_gap_over_d(state, params)
@@ -281,6 +313,25 @@ def simulate(cfg: SimulationConfig, progress=None, initial_state=None, checkpoin
     for name, value in _run_coords(cfg).items():
         profiles.add(name, (), value, coord=True)
     return SimulationResult(cfg, _cf.decorate(profiles), out.hist.to_group(), summary, metadata, final_state=state)
+
+
+def _check_trajectory(cfg, path):
+    """A trajectory asks for ``trajectory_every``; its size is announced when large."""
+    if path is None:
+        return
+    if cfg.trajectory_every is None:
+        raise ValueError("trajectory: set [output] trajectory_every (steps between frames) to write one")
+    trajectory_io.check_path(path)
+    trajectory_io.check_size(cfg, path)
+
+
+def _trajectory_writer(cfg, path, sampling_start, phase, chunks):
+    """The trajectory's writer (None without one), with the frames an interrupted run wrote
+    before its checkpoint kept."""
+    if path is None:
+        return None
+    return trajectory_io.TrajectoryWriter(path, cfg, sampling_start,
+                                          trajectory_io.TrajectoryWriter.kept_frames(cfg, phase, chunks))
 
 
 def _starting_state(cfg, params, initial_state, checkpoint):
