@@ -14,9 +14,11 @@ import argparse
 import json
 import os
 import sys
+import contextlib
 import time
 import tomllib
 import traceback
+import warnings
 
 from . import __version__
 from .batch.outputs import summary_path
@@ -258,13 +260,27 @@ def _one_line(err):
     return text if isinstance(err, (ValueError, RuntimeError)) else f"{type(err).__name__}: {text}"
 
 
+@contextlib.contextmanager
+def one_line_warnings(command, debug=False):
+    """Warnings shown as one line each, ``ffs COMMAND: warning: MESSAGE`` (the runner leads a
+    run's warnings with its case and member), without source lines; ``debug`` keeps Python's form."""
+    with warnings.catch_warnings():
+        if not debug:
+            def show(message, category, filename, lineno, file=None, line=None):
+                text = " ".join(str(message).split())
+                print(f"ffs {command}: warning: {text}", file=sys.stderr if file is None else file)
+            warnings.showwarning = show
+        yield
+
+
 def main(argv=None):
     """Run the command line; returns the exit code (0, 1, 3; argparse exits with 2)."""
     args = build_parser().parse_args(argv)
     if not args.debug:   # Dask's own error log (a lost scheduler: tracebacks) only with --debug
         os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "critical")
     try:
-        args.func(args)
+        with one_line_warnings(args.command, args.debug):
+            args.func(args)
     except (ValueError, tomllib.TOMLDecodeError) as err:
         code, kind, failure = EXIT_INPUT, "error", err   # a configuration, profile or result file
         trace = traceback.format_exc()

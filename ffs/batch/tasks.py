@@ -31,15 +31,24 @@ a rerun goes on from there (``resume`` of :func:`run_tasks`), with the result of
 stopped, bit for bit, and the checkpoint is removed once the result file is written.
 ``checkpoint_every`` is left out of the configuration hash: it changes no result.
 
+Trajectories: a task with a path whose configuration sets ``trajectory_every`` writes the GSD
+trajectory ``<stem>.gsd`` beside its file (:mod:`ffs.particles.run.trajectory`): as
+``<stem>.gsd.part`` while it runs, renamed to ``<stem>.gsd`` after its last frame and before
+the result file is written, so a finished result has its finished trajectory beside it; a
+task whose trajectory is missing is not finished. ``trajectory_every`` is part of the
+configuration hash (another K asks for another file).
+
 Results do not depend on where they run (counter-based random numbers): serially, on one
 or two local workers or on a remote cluster, files are identical apart from timing fields.
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import json
 import os
+import warnings
 from dataclasses import dataclass, field
 
 
@@ -48,6 +57,7 @@ from ffs.particles import files
 from ffs.particles.files import is_intact, write_json
 from ffs.particles.run.progress import progress_bar
 from ffs.particles.run import checkpoint as checkpoint_io
+from ffs.particles.run import trajectory as trajectory_io
 from ffs.particles.run import seeds
 
 from ..cases import table1_run_number
@@ -55,7 +65,7 @@ from .outputs import check_lease, lease, locked_outputs, remove_stale_temporarie
 
 __all__ = ["Task", "Outcome", "RunError", "package_version", "config_hash", "stored_identity", "stored_hash", "is_finished",
            "run_task", "run_tasks", "member_path", "ensemble_path", "summary_path", "member_tasks", "check_workers",
-           "run_on_worker"]
+           "run_on_worker", "WorkerReply", "named_warnings"]
 
 
 def package_version():
@@ -142,6 +152,18 @@ class Task:
         return None if self.path is None else os.path.splitext(self.path)[0] + ".checkpoint.npz"
 
     @property
+    def trajectory_path(self):
+        """``<stem>.gsd`` beside the result file when ``trajectory_every`` is set, else None."""
+        if self.path is None or self.config.trajectory_every is None:
+            return None
+        return os.path.splitext(self.path)[0] + ".gsd"
+
+    @property
+    def name(self):
+        """``CASE member K`` (or the label): how warnings of its run name the task."""
+        return f"{self.case} member {self.member}" if self.case is not None else self.label
+
+    @property
     def label(self):
         if self.path is not None:
             return self.path
@@ -153,7 +175,7 @@ def is_finished(task):
     and its payload checksum holds. A finished file's summary is written again when it is
     missing or differs from the one stored in the file."""
     finished = (task.path is not None and os.path.isfile(task.path) and stored_hash(task.path) == task.sha256
-                and is_intact(task.path))
+                and is_intact(task.path) and (task.trajectory_path is None or os.path.isfile(task.trajectory_path)))
     if finished:
         _repair_summary(task)
     return finished
@@ -250,9 +272,36 @@ def _checkpoint(task, resume):
     False removes any; True keeps it (simulate refuses one that cannot continue the run)."""
     path = task.checkpoint_path
     if path is not None and os.path.exists(path) and resume is not True:
-        if resume is False or checkpoint_io.identity_problem(path, task.config) is not None:
+        if resume is False or checkpoint_io.identity_problem(path, task.config) is not None \
+                or _trajectory_problem(task) is not None:
             checkpoint_io.remove(path)
     return path
+
+
+def _trajectory_problem(task):
+    """Why the trajectory left beside a task's checkpoint cannot go on with it, or None."""
+    if task.trajectory_path is None:
+        return None
+    try:
+        saved = checkpoint_io.load(task.checkpoint_path, task.config)
+        trajectory_io.TrajectoryWriter.problem(task.trajectory_path, task.config, saved)
+    except checkpoint_io.CheckpointError as err:
+        return str(err)
+    return None
+
+
+@contextlib.contextmanager
+def named_warnings(task):
+    """Warnings raised inside as they are raised, their text led by the task's :attr:`Task.name`
+    (a warning's ``text`` attribute, when it has one, is its message without the seed)."""
+    with warnings.catch_warnings():
+        shown = warnings.showwarning
+
+        def show(message, category, filename, lineno, file=None, line=None):
+            text = getattr(message, "text", None) or str(message)
+            shown(category(f"{task.name}: {text}"), category, filename, lineno, file, line)
+        warnings.showwarning = show
+        yield
 
 
 def run_task(task, progress=False, resume=None):
@@ -263,7 +312,9 @@ def run_task(task, progress=False, resume=None):
     one of its configuration and ffs version, and writes checkpoints there with
     ``checkpoint_every`` set; ``resume`` as :func:`run_tasks`. ``progress``: the run's own
     progress bar (:func:`~ffs.particles.run.simulate`)."""
-    res = simulate(task.config, progress=progress, checkpoint=_checkpoint(task, resume))
+    with named_warnings(task):
+        res = simulate(task.config, progress=progress, checkpoint=_checkpoint(task, resume),
+                       trajectory=task.trajectory_path)
     _stamp(res, task)
     if task.path is None:
         return res
@@ -277,12 +328,35 @@ def run_task(task, progress=False, resume=None):
 
 
 def run_on_worker(task, resume=None):
-    """:func:`run_task` as a Dask task: a task with a path writes its file and returns None
-    (nothing but the outcome travels back), one without returns its result. The file is
+    """:func:`run_task` as a Dask task, returning a :class:`WorkerReply`: a task with a path
+    writes its file (only the outcome and the warnings travel back), one without returns its
+    result. The file is
     written with netCDF4 (:mod:`._ncgroup`), so no lock of the cluster's scheduler guards it
     (xarray's writer asked the scheduler for one per variable)."""
-    res = run_task(task, resume=resume)
-    return res if task.path is None else None
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = run_task(task, resume=resume)
+    return WorkerReply(res if task.path is None else None,
+                       [(w.category, str(w.message)) for w in caught if issubclass(w.category, Warning)])
+
+
+@dataclass(frozen=True)
+class WorkerReply:
+    """What :func:`run_on_worker` sends back: the result of a task without a path (else None)
+    and its warnings, (category, message), shown again by the caller."""
+    result: SimulationResult | None
+    warnings: list
+
+
+def _from_worker(finish):
+    """``finish`` for replies of :func:`run_on_worker`: their warnings shown here, once each."""
+    def done(i, reply, err):
+        if err is None:
+            for category, text in reply.warnings:
+                if not issubclass(category, trajectory_io.TrajectorySizeWarning):   # stated before the run
+                    warnings.warn(category(text), stacklevel=2)
+        finish(i, None if err is not None else reply.result, err)
+    return done
 
 
 def _run_serial(todo, finish, progress, resume):
@@ -338,6 +412,8 @@ def _split(tasks, force, on_done):
     for i, t in enumerate(tasks):
         if not force and is_finished(t):
             checkpoint_io.remove(t.checkpoint_path)
+            if t.trajectory_path is not None:
+                checkpoint_io.remove(trajectory_io.partial_path(t.trajectory_path))
             outcomes[i] = Outcome(t, "kept")
             if on_done is not None:
                 on_done(outcomes[i])
@@ -393,7 +469,9 @@ def run_tasks(tasks, workers=0, progress=None, force=False, keep_going=False, on
     if force and resume:
         raise ValueError("give force or resume, not both (force runs from the start)")
     resume = False if force else resume
-    remove_stale_temporaries([t.checkpoint_path for t in tasks if isinstance(t, Task) and t.path is not None])
+    remove_stale_temporaries([p for t in tasks if isinstance(t, Task) and t.path is not None
+                              for p in (t.checkpoint_path, t.trajectory_path and trajectory_io.partial_path(t.trajectory_path))
+                              if p is not None])
     outcomes, todo = _split(tasks, force, on_done)
     todo = [(i, t if t.path is None else dataclasses.replace(t, lease=lease(t.path))) for i, t in todo]
     bar = _RunBar(len(todo), progress if len(todo) > 1 else False, desc)
@@ -418,8 +496,12 @@ def run_tasks(tasks, workers=0, progress=None, force=False, keep_going=False, on
         elif todo:
             from .cluster import run_on_dask
 
-            run_on_dask(todo, functools.partial(run_on_worker, resume=resume), finish, workers=workers,
-                        scheduler=scheduler, client=client, echo=echo)
+            for _, t in todo:   # before the runs, here: the workers' warnings come back at their end
+                if t.trajectory_path is not None:
+                    with named_warnings(t):
+                        trajectory_io.check_size(t.config, t.trajectory_path)
+            run_on_dask(todo, functools.partial(run_on_worker, resume=resume), _from_worker(finish),
+                        workers=workers, scheduler=scheduler, client=client, echo=echo)
     finally:
         bar.close()
     if failures:

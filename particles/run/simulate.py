@@ -57,7 +57,17 @@ EQUILIBRATION_SERIES = ("core_moment_xx", "core_moment_yy", "core_moment_zz", "c
 
 
 class EquilibrationWarning(UserWarning):
-    """The two halves of the sampling period disagree: the run was not in its steady state."""
+    """The two halves of the sampling period disagree: the run was not in its steady state.
+    ``text`` is the message without the run's seed (the runner names the case and member)."""
+
+    @classmethod
+    def of(cls, seed, z, worst):
+        """The warning of a run whose halves differ by ``z`` standard errors in ``worst``."""
+        text = f"not in the steady state (|z| = {z:.1f} in {worst}); lengthen the warm-up"
+        w = cls(f"seed {seed}: {text} (the two halves of sampling differ by more than {EQUILIBRATION_K:g} "
+                "standard errors)")
+        w.text = text
+        return w
 
 
 def _chunks(nsteps, every, first=0):
@@ -302,9 +312,7 @@ def simulate(cfg: SimulationConfig, progress=None, initial_state=None, checkpoin
     summary["equilibrated"] = summary["equilibration"]["equilibrated"]
     if not summary["equilibrated"]:
         eq = summary["equilibration"]
-        warnings.warn(f"seed {cfg.seed}: the two halves of sampling differ by {eq['max_abs_z'] or math.inf:.1f} standard "
-                      f"errors in {eq['worst']} (> {EQUILIBRATION_K:g}): not in the steady state; lengthen "
-                      f"the warm-up", EquilibrationWarning, stacklevel=2)
+        warnings.warn(EquilibrationWarning.of(cfg.seed, eq['max_abs_z'] or math.inf, eq['worst']), stacklevel=2)
     metadata = _metadata(cfg, wall)
     metadata["initial_step"] = first_step   # > 0: continued from a given state
     metadata["resumed"] = initial_state is not None

@@ -155,6 +155,36 @@ def _sync(path):
         os.close(folder)
 
 
+def _source(path, cfg, steps, kept):
+    """The trajectory an interrupted run left (``PATH.part``, or ``PATH`` when it was
+    finished), checked to hold its first ``kept`` frames at ``steps``; CheckpointError otherwise."""
+    import gsd.hoomd
+
+    src = next((p for p in (partial_path(path), path) if os.path.isfile(p)), None)
+    if src is None:
+        raise CheckpointError(f"trajectory {partial_path(path)!r} is missing, so the frames written before the "
+                              "checkpoint are lost; remove the checkpoint to start afresh")
+    try:
+        with gsd.hoomd.open(src, "r") as old:
+            problem = _mismatch(old, cfg, steps, kept)
+    except (OSError, RuntimeError, KeyError, ValueError) as err:
+        problem = f"cannot be read ({type(err).__name__}: {err})"
+    if problem is not None:
+        raise CheckpointError(f"trajectory {src!r} {problem}; remove the checkpoint to start afresh")
+    return src
+
+
+def _mismatch(old, cfg, steps, kept):
+    if len(old) < kept:
+        return f"holds {len(old)} frames, the checkpoint follows frame {kept}"
+    if log_text(old[0].log, "ffs/config_sha256") != config_hash(cfg):
+        return "is of another configuration"
+    for i in range(kept):
+        if int(old[i].configuration.step) != steps[i]:
+            return f"has frame {i} at step {int(old[i].configuration.step)}, not {steps[i]}"
+    return None
+
+
 class TrajectoryWriter:
     """The frames of one run, written to ``partial_path(path)`` and renamed to ``path`` by
     :meth:`finish`.
@@ -184,48 +214,31 @@ class TrajectoryWriter:
             return 0
         return int(np.count_nonzero(frame_offsets(cfg) <= chunks * cfg.sample_every))
 
-    def _source(self):
-        for p in (self.part, self.path):
-            if os.path.isfile(p):
-                return p
-        raise CheckpointError(f"trajectory {self.part!r}: not found, so the frames written before the "
-                              "checkpoint are lost; remove the checkpoint to start afresh")
+    @classmethod
+    def problem(cls, path, cfg, saved):
+        """None when the trajectory at ``path`` (or ``PATH.part``) can go on from the
+        :class:`~ffs.particles.run.checkpoint.Checkpoint` ``saved``; else a CheckpointError."""
+        kept = cls.kept_frames(cfg, saved.phase, saved.chunks)
+        if kept:
+            _source(os.fspath(path), cfg, saved.info["initial_step"] + cfg.warmup_steps + frame_offsets(cfg), kept)
 
     def _keep(self, kept):
         """Copy the first ``kept`` frames of the interrupted run's trajectory into a new PATH.part."""
         import gsd.hoomd
 
-        src = self._source()
-        problem = None
-        try:
-            with gsd.hoomd.open(src, "r") as old:
-                problem = self._mismatch(old, kept)
-                if problem is None:
-                    def copy(tmp):
-                        first_only = set(_first_log(self.cfg))
-                        with gsd.hoomd.open(tmp, "w") as new:
-                            for i in range(kept):
-                                f = old[i]
-                                if i:   # gsd.hoomd gives every frame the first frame's log entries
-                                    f.log = {k: v for k, v in f.log.items() if k not in first_only}
-                                new.append(f)
-                    atomic_write(self.part, copy)
-        except (OSError, RuntimeError, KeyError, ValueError) as err:
-            problem = f"cannot be read ({type(err).__name__}: {err})"
-        if problem is not None:
-            raise CheckpointError(f"trajectory {src!r} {problem}; remove the checkpoint to start afresh")
+        src = _source(self.path, self.cfg, self.steps, kept)
+        first_only = set(_first_log(self.cfg))
+
+        def copy(tmp):
+            with gsd.hoomd.open(src, "r") as old, gsd.hoomd.open(tmp, "w") as new:
+                for i in range(kept):
+                    f = old[i]
+                    if i:   # gsd.hoomd gives every frame the first frame's log entries
+                        f.log = {k: v for k, v in f.log.items() if k not in first_only}
+                    new.append(f)
+        atomic_write(self.part, copy)
         if src == self.path:
             os.remove(self.path)
-
-    def _mismatch(self, old, kept):
-        if len(old) < kept:
-            return f"holds {len(old)} frames, the checkpoint follows frame {kept}"
-        if log_text(old[0].log, "ffs/config_sha256") != config_hash(self.cfg):
-            return "is of another configuration"
-        for i in range(kept):
-            if int(old[i].configuration.step) != self.steps[i]:
-                return f"has frame {i} at step {int(old[i].configuration.step)}, not {self.steps[i]}"
-        return None
 
     def due(self, lo, hi):
         """The sampling offsets in (lo, hi] at which frames are written."""
