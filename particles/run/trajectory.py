@@ -26,8 +26,9 @@ every frame.
 While the run is under way the frames go to ``PATH.part`` (:func:`partial_path`); the file
 gets its final name, flushed and synced, once the last frame is written, so a file with the
 final name is complete. A run continued from a checkpoint keeps the frames written up to the
-checkpoint (copied into a new ``.part``, frames past it dropped) and goes on; before every
-checkpoint the frames are synced to disk, so they are never behind it.
+checkpoint (copied into a new ``.part``, frames past it dropped) and goes on. Each frame is
+handed to the OS when written (``PATH.part`` can be read while the run goes on), and the file
+is synced to disk before every checkpoint, so the frames are never behind it.
 """
 from __future__ import annotations
 
@@ -254,6 +255,7 @@ class TrajectoryWriter:
         if self._file is None:
             self._file = gsd.hoomd.open(self.part, "r+" if self.written else "w")
         self._file.append(_frame(self.cfg, state, offset, self.written == 0))
+        self._file.flush()   # to the OS at once: PATH.part can be read while the run goes on
         self.written += 1
 
     def sync(self):
