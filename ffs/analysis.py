@@ -36,7 +36,8 @@ __all__ = ["MOMENTS", "CaseData", "load_cases", "by_variant", "in_regime", "tau_
            "collisionless_core", "f_factors",
            "fig21_law", "fig21_points", "fig22_points", "section5_rows", "gaussian_1d", "radial_curves",
            "runs_rows", "collision_rows", "table2_rows", "table3_rows", "table4_rows", "check_rows",
-           "difference_ranges", "modified_cases", "not_equilibrated", "ENSEMBLE_FORMAT"]
+           "difference_ranges", "modified_cases", "not_equilibrated", "ENSEMBLE_FORMAT", "Snapshot", "snapshot",
+           "SNAPSHOT_PARTICLES"]
 
 MOMENTS = ("xx", "yy", "zz", "xy")
 
@@ -444,3 +445,66 @@ def difference_ranges(turb, F, dxx0, s5):
         "dxx0": [c.core("xx") / c.centre_tau_D()[1, 1] / fig21_law(c.St_gamma) - 1 for c in dxx0.values()],
         "radial_mean_square": [v["measured"] / v["predicted"] - 1 for v in s5.values()],
     }
+
+
+# ---------------------------------------------------------------------------- snapshots
+#: Particles a snapshot's slab holds on average when its width is left to :meth:`Snapshot.slab`.
+SNAPSHOT_PARTICLES = 600
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """One state of the particles: ``pos`` in the engine's coordinates (origin at the corner
+    of the box, y = 0 and ly the walls), ``vel``, the box, ``diameter``, ``y_boundary``, the
+    step counter and where it came from."""
+    pos: np.ndarray
+    vel: np.ndarray
+    box: tuple
+    diameter: float
+    y_boundary: str
+    step: int
+    source: str
+
+    def slab(self, width=None):
+        """(mask, z0, width) of the slab z0 +- width/2 about the spanwise centre z0 = lz/2;
+        ``width`` (wall units) by default the larger of 2 d and the width that holds about
+        SNAPSHOT_PARTICLES particles on average, at most lz."""
+        lz, n = self.box[2], len(self.pos)
+        if width is None:
+            width = max(2.0 * self.diameter, lz * SNAPSHOT_PARTICLES / max(n, 1))
+        if not width > 0:
+            raise ValueError(f"--slab must be > 0, got {width!r}")
+        width, z0 = min(float(width), lz), 0.5 * lz
+        return np.abs(self.pos[:, 2] - z0) <= 0.5 * width, z0, width
+
+
+def snapshot(path, frame=None):
+    """The :class:`Snapshot` of a result file's final state (``.nc``; ``frame`` must be None) or
+    of frame ``frame`` (default the last; negative from the end) of a GSD trajectory (``.gsd``)."""
+    path = os.fspath(path)
+    if path.endswith(".gsd"):
+        from ffs.particles.run import trajectory
+
+        f, log = trajectory.read_frame(path, -1 if frame is None else frame)
+        pos = log.get("particles/ffs/position")
+        if pos is None:   # another program's file: HOOMD's box-centred float32 positions
+            pos = np.asarray(f.particles.position, dtype=float) + np.asarray(f.configuration.box[:3]) / 2.0
+        vel = log.get("particles/ffs/velocity", f.particles.velocity)
+        d = float(f.particles.diameter[0]) if f.particles.N else 1.0
+        return Snapshot(np.asarray(pos, dtype=float), np.asarray(vel, dtype=float),
+                        tuple(float(x) for x in f.configuration.box[:3]), d,
+                        trajectory.log_text(log, "ffs/y_boundary") or "periodic", int(f.configuration.step),
+                        f"{os.path.basename(path)}, frame {frame if frame is not None else 'last'}")
+    if frame is not None:
+        raise ValueError(f"--frame: {path!r} is a result file, whose one state is its final state "
+                         "(frames are for .gsd trajectories)")
+    res = _read_result(path)
+    if res is None:
+        raise ValueError(f"{path}: an ensemble mean file holds no particles; give a member's file")
+    return _snapshot_of(res, f"{os.path.basename(path)}, final state")
+
+
+def _snapshot_of(res, source):
+    c, s = res.config, res.final_state
+    return Snapshot(np.asarray(s.pos), np.asarray(s.vel), (c.lx, c.ly, c.lz), c.diameter, c.y_boundary,
+                    int(s.step), source)

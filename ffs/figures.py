@@ -15,7 +15,7 @@ from . import analysis
 from .cases import REGIMES
 
 __all__ = ["LABEL", "REGIME_TEXT", "COLUMN", "PAGE", "STYLE", "use_style", "fig_profiles", "fig_core", "fig_distributions", "fig_f", "fig21", "fig22",
-           "fig23", "fig24"]
+           "fig23", "fig24", "fig_snapshot"]
 
 #: Figure widths (inches): one journal column, one page.
 COLUMN, PAGE = 3.4, 7.0
@@ -287,3 +287,57 @@ def fig24(plt, turb, s5, figures, made):
     a.set_ylabel(r"$T_{xx} f(v_r)$  ($2\pi\int v_r f\,dv_r = 1$)")
     a.legend(loc="upper right")
     return _save(fig, figures, "fig24_radial_pdf.png", made)
+
+
+#: A snapshot is cut along x into strips (at most SNAPSHOT_STRIPS) of about this length / ly.
+SNAPSHOT_ASPECT, SNAPSHOT_STRIPS = 5.0, 6
+LENGTH = r"($\nu/u_*$)"
+
+
+def fig_snapshot(plt, snap, path, made=None, slab=None):
+    """The particles of a thin slab about z = lz/2 (:meth:`ffs.analysis.Snapshot.slab`) in the
+    x-y plane, drawn at their diameter and coloured by v_x on a scale symmetric about 0 that
+    holds every particle's v_x; a long box is cut along x into strips of equal aspect; the
+    walls drawn when there are walls. Writes ``path`` (PNG) and returns it."""
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.collections import EllipseCollection
+    from matplotlib.colors import Normalize
+
+    mask, z0, width = snap.slab(slab)
+    lx, ly, _ = snap.box
+    d = snap.diameter
+    strips = int(min(SNAPSHOT_STRIPS, max(1, np.ceil(lx / (SNAPSHOT_ASPECT * ly)))))
+    seg = lx / strips
+    w = PAGE if seg > 2.0 * ly else COLUMN
+    # equal aspect: each strip as high as its width (less labels and colour bar) times ly / seg
+    fig, axes = plt.subplots(strips, 1, figsize=(w, strips * (w - 0.9) * ly / seg + 0.1 * strips + 0.8),
+                             squeeze=False)
+    x, y, vx = snap.pos[mask, 0], snap.pos[mask, 1], snap.vel[mask, 0]
+    top = float(np.max(np.abs(vx))) if vx.size else 0.0
+    norm, cmap = Normalize(-(top or 1.0), top or 1.0), plt.get_cmap("RdBu_r")
+    for k, ax in enumerate(axes[:, 0]):
+        lo, hi = k * seg, (k + 1) * seg
+        sel = (x >= lo - d) & (x <= hi + d)   # a sphere across a strip's edge shows in both
+        circles = EllipseCollection(d, d, 0.0, units="xy", offsets=np.column_stack([x[sel], y[sel]]),
+                                    offset_transform=ax.transData, cmap=cmap, norm=norm, lw=0.2, edgecolor="0.2")
+        circles.set_array(vx[sel])
+        ax.add_collection(circles)
+        ax.set_xlim(lo, hi)
+        ax.set_ylim(0.0, ly)
+        ax.set_aspect("equal")
+        if snap.y_boundary == "walls":
+            for yw in (0.0, ly):
+                ax.axhline(yw, color="k", lw=1.5)
+        ax.set_ylabel(f"$y$ {LENGTH}")
+    axes[-1, 0].set_xlabel(f"$x$ {LENGTH}")
+    fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=axes[:, 0], label="$v_x$ ($u_*$)",
+                 fraction=0.05 if strips > 1 else 0.08, pad=0.01)
+    fig.suptitle(f"{snap.source}, step {snap.step}\n{int(mask.sum())} of {len(snap.pos)} particles, slab "
+                 f"$|z - {z0:.4g}| \\leq {width / 2:.3g}$ ({width / d:.3g} $d$); walls: black lines"
+                 if snap.y_boundary == "walls" else f"{snap.source}, step {snap.step}\n{int(mask.sum())} of "
+                 f"{len(snap.pos)} particles, slab $|z - {z0:.4g}| \\leq {width / 2:.3g}$ ({width / d:.3g} $d$); "
+                 f"{snap.y_boundary} in y")
+    fig.savefig(path)
+    if made is not None:
+        made.append(path)
+    return path
