@@ -37,7 +37,7 @@ __all__ = ["MOMENTS", "CaseData", "load_cases", "by_variant", "in_regime", "tau_
            "fig21_law", "fig21_points", "fig22_points", "section5_rows", "gaussian_1d", "radial_curves",
            "runs_rows", "collision_rows", "table2_rows", "table3_rows", "table4_rows", "check_rows",
            "difference_ranges", "modified_cases", "not_equilibrated", "ENSEMBLE_FORMAT", "Snapshot", "snapshot",
-           "SNAPSHOT_PARTICLES"]
+           "snapshot_of", "SNAPSHOT_PARTICLES"]
 
 MOMENTS = ("xx", "yy", "zz", "xy")
 
@@ -485,7 +485,12 @@ def snapshot(path, frame=None):
     if path.endswith(".gsd"):
         from ffs.particles.run import trajectory
 
-        f, log = trajectory.read_frame(path, -1 if frame is None else frame)
+        if not os.path.isfile(path):
+            raise ValueError(f"{path!r}: not a file")
+        try:
+            f, log = trajectory.read_frame(path, -1 if frame is None else frame)
+        except (OSError, RuntimeError) as err:
+            raise ValueError(f"{path!r} is not a readable GSD trajectory ({err})") from None
         pos = log.get("particles/ffs/position")
         if pos is None:   # another program's file: HOOMD's box-centred float32 positions
             pos = np.asarray(f.particles.position, dtype=float) + np.asarray(f.configuration.box[:3]) / 2.0
@@ -501,10 +506,11 @@ def snapshot(path, frame=None):
     res = _read_result(path)
     if res is None:
         raise ValueError(f"{path}: an ensemble mean file holds no particles; give a member's file")
-    return _snapshot_of(res, f"{os.path.basename(path)}, final state")
+    return snapshot_of(res, f"{os.path.basename(path)}, final state")
 
 
-def _snapshot_of(res, source):
+def snapshot_of(res, source):
+    """The :class:`Snapshot` of a SimulationResult's final state; ``source`` says whose."""
     c, s = res.config, res.final_state
     return Snapshot(np.asarray(s.pos), np.asarray(s.vel), (c.lx, c.ly, c.lz), c.diameter, c.y_boundary,
                     int(s.step), source)

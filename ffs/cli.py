@@ -152,6 +152,26 @@ def _reproduce(args):
     _emit(args, {"report": out})
 
 
+def _snapshot(args):
+    from .figures import snapshot_figure
+
+    out = snapshot_figure(args.source, args.out, frame=args.frame, slab=args.slab)
+    _echo(args)(f"wrote {out}")
+    _emit(args, {"figure": out})
+
+
+def _add_snapshot(sub):
+    p = sub.add_parser("snapshot", help="draw the particles of a z slab in the x-y plane, coloured by v_x (PNG)")
+    p.add_argument("source", help="a result file (.nc: its final state) or a GSD trajectory (.gsd)")
+    p.add_argument("--frame", type=int, default=None, help="frame of a trajectory (default: the last; "
+                                                           "negative counts from the end)")
+    p.add_argument("--slab", type=float, default=None, help="slab width about z = lz/2 in wall units "
+                                                            "(default: 2 d or more, about 600 particles)")
+    p.add_argument("--out", required=True, help="PNG file to write")
+    _add_common(p)
+    p.set_defaults(func=_snapshot)
+
+
 def _compile(args):
     from ffs.particles.run.warm import compile_kernels
 
@@ -250,7 +270,7 @@ def build_parser():
     parser.add_argument("--version", action="version", version=f"ffs {__version__}")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_theory, _add_run, _add_sweep, _add_report, _add_reproduce, _add_compile):
+    for add in (_add_theory, _add_run, _add_sweep, _add_report, _add_reproduce, _add_compile, _add_snapshot):
         add(sub)
     return parser
 

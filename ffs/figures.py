@@ -15,7 +15,7 @@ from . import analysis
 from .cases import REGIMES
 
 __all__ = ["LABEL", "REGIME_TEXT", "COLUMN", "PAGE", "STYLE", "use_style", "fig_profiles", "fig_core", "fig_distributions", "fig_f", "fig21", "fig22",
-           "fig23", "fig24", "fig_snapshot"]
+           "fig23", "fig24", "fig_snapshot", "snapshot_figure"]
 
 #: Figure widths (inches): one journal column, one page.
 COLUMN, PAGE = 3.4, 7.0
@@ -337,7 +337,31 @@ def fig_snapshot(plt, snap, path, made=None, slab=None):
                  if snap.y_boundary == "walls" else f"{snap.source}, step {snap.step}\n{int(mask.sum())} of "
                  f"{len(snap.pos)} particles, slab $|z - {z0:.4g}| \\leq {width / 2:.3g}$ ({width / d:.3g} $d$); "
                  f"{snap.y_boundary} in y")
-    fig.savefig(path)
+    fig.savefig(path, format="png")
     if made is not None:
         made.append(path)
     return path
+
+
+def snapshot_figure(source, out, frame=None, slab=None):
+    """``ffs snapshot``: :func:`fig_snapshot` of a result file's final state or a trajectory's
+    frame (:func:`ffs.analysis.snapshot`) in the package style, written atomically to ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ffs.particles.files import atomic_write
+
+    out = os.fspath(out)
+    if not out.lower().endswith(".png"):
+        raise ValueError(f"--out: a PNG file name (.png), got {out!r}")
+    if not os.path.isdir(os.path.dirname(os.path.abspath(out))):
+        raise ValueError(f"--out: the folder of {out!r} does not exist")
+    snap = analysis.snapshot(source, frame)
+    with plt.style.context(STYLE):
+        try:
+            atomic_write(out, lambda tmp: fig_snapshot(plt, snap, tmp, slab=slab))
+        finally:
+            plt.close("all")
+    return out

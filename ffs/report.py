@@ -394,6 +394,7 @@ def write_report(paths, report, figures=None, title="ffs report", note=None):
     md = _intro(title, note, cases, modified, bad) + _figure_sections(drawn, link, turb, F, dxx0, s5)
     md += _table_sections(cases, turb, F, dxx0, s5, nc, nc_names)
     md += _collisionless(cases, figures, link)
+    md += _snapshots(cases, figures, link)
     n_files = sum(len(c.results) for c in cases.values())
     md.append(f"\n_Report written in {time.perf_counter() - t0:.1f} s from {n_files} result file(s)._\n")
     return _write_text(report, "\n".join(md))
@@ -409,6 +410,30 @@ def _collisionless(cases, figures, link):
 
     text, path = collisionless_section(runs, figures)
     return ["\n" + text.replace(f"![collisionless profiles]({os.path.basename(path)})", link(path, "collisionless profiles"))]
+
+
+def _snapshots(cases, figures, link):
+    """Per case, the final state of its first member: a z slab in the x-y plane coloured by v_x."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .cases import case_stem
+
+    md = ["\n## Snapshots of the final states\n",
+          "Per case, the final state of member 0: the spheres whose centres lie in a slab about z = lz/2, "
+          "in the x-y plane at their diameter, coloured by v_x (`ffs snapshot` draws any result file or "
+          "trajectory frame).\n"]
+    with plt.style.context(figs.STYLE):
+        for name, c in cases.items():
+            path = os.path.join(figures, f"snapshot_{case_stem(name)}.png")
+            try:
+                figs.fig_snapshot(plt, analysis.snapshot_of(c.results[0], f"{name}, member 0, final state"), path)
+            finally:
+                plt.close("all")
+            md.append(link(path, f"snapshot {name}"))
+    return md
 
 
 def _write_text(path, text):

@@ -270,6 +270,9 @@ class TrajectoryWriter:
             raise RuntimeError(f"trajectory: {self.written} of {self.steps.size} frames written")
         self.sync()
         self.close()
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(self.part, 0o666 & ~umask)   # the mode of the other files (gsd makes it owner-only)
         os.replace(self.part, self.path)
         _sync(self.path)
         return self.path
