@@ -285,11 +285,11 @@ def one_line_warnings(command, debug=False):
     """Warnings shown as one line each, ``ffs COMMAND: warning: MESSAGE`` (the runner leads a
     run's warnings with its case and member), without source lines; ``debug`` keeps Python's form."""
     with warnings.catch_warnings():
-        if not debug:
-            def show(message, category, filename, lineno, file=None, line=None):
-                text = " ".join(str(message).split())
-                print(f"ffs {command}: warning: {text}", file=sys.stderr if file is None else file)
-            warnings.showwarning = show
+        def show(message, category, filename, lineno, file=None, line=None):
+            text = (warnings.formatwarning(message, category, filename, lineno, line) if debug
+                    else f"ffs {command}: warning: {' '.join(str(message).split())}\n")
+            (sys.stderr if file is None else file).write(text)
+        warnings.showwarning = show
         yield
 
 

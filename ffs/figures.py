@@ -175,7 +175,8 @@ def fig_distributions(plt, turb, figures, made):
 
 def fig_f(plt, F, turb, figures, made):
     """F of eq. (4.1) against tau_v / tau_f, regimes a and c (figs. 19-20): points labelled by
-    run (not joined), on [0, 1], beside the bands of F that section 4 quotes."""
+    run (not joined), on [0, 1] widened to hold every point (:func:`_f_limits`), beside the bands
+    of F that section 4 quotes."""
     if not F:
         return None
     tau_f = analysis.tau_f()
@@ -189,13 +190,24 @@ def fig_f(plt, F, turb, figures, made):
         for i, (comp, m) in enumerate(zip("xyz", ("o", "D", "s"))):
             a.plot(x, [F[r][i] for r in runs], m, ls="none", label=f"$F_{comp}$")
         for r, xv in zip(runs, x):
-            a.annotate(f"run {r}", (xv, min(max(F[r]), 1.0)), fontsize=5, xytext=(3, -7), textcoords="offset points")
-        a.set_ylim(0.0, 1.0)
+            top = np.nanmax(np.asarray(F[r], dtype=float)) if np.any(np.isfinite(F[r])) else 0.0
+            a.annotate(f"run {r}", (xv, top), fontsize=5, xytext=(3, -7), textcoords="offset points")
+        a.set_ylim(*_f_limits([F[r] for r in runs]))
         a.set_xlabel(TAU_RATIO)
         a.set_ylabel("$F$ (eq. 4.1)")
         a.set_title(f"regime {reg} (fig. {19 if reg == 'a' else 20})")
         a.legend()
     return _save(fig, figures, "f_factor.png", made)
+
+
+def _f_limits(values):
+    """[0, 1] (F of eq. 4.1 lies there when turbulence only adds to the moments), widened by 5 %
+    of the span to hold every finite value: no point is left off the axis."""
+    v = np.asarray([x for row in values for x in row], dtype=float)
+    v = v[np.isfinite(v)]
+    lo, hi = min(0.0, float(v.min())) if v.size else 0.0, max(1.0, float(v.max())) if v.size else 1.0
+    pad = 0.05 * (hi - lo)
+    return (lo - pad if lo < 0.0 else 0.0), (hi + pad if hi > 1.0 else 1.0)
 
 
 def fig21(plt, dxx0, figures, made):

@@ -83,6 +83,35 @@ def _runs_table(cases, bad):
 _SET_NAME = {"n_particles": "n"}   # the --set key of a configuration attribute
 
 
+_RUN_TIMES = {"warmup": "warm-up", "sample": "sampling"}
+
+
+def _shared_run_times(cases, modified):
+    """(a sentence, the modified fields left per case): run times (warm-up, sampling) changed the
+    same way, in units of tau_v, in two or more cases are stated once; the sentence is "" when
+    no change is shared."""
+    groups = {}
+    for name, diff in modified.items():
+        tau = cases[name].config.tau_v
+        tau_ref = next((b for k, _, b, _ in diff if k == "tau_v"), tau)
+        sig = tuple((k, round(a / tau, 9), round(b / tau_ref, 9)) for k, a, b, _ in diff if k in _RUN_TIMES)
+        if sig:
+            groups.setdefault(sig, []).append(name)
+    shared = {sig: names for sig, names in groups.items() if len(names) > 1}
+    if not shared:
+        return "", modified
+    texts = []
+    for sig, names in shared.items():
+        who = "every case" if len(names) == len(cases) else f"{len(names)} cases ({', '.join(names)})"
+        ours = " and ".join(f"{_RUN_TIMES[k]} {a:g} tau_v" for k, a, _ in sig)
+        paper = " and ".join(f"{b:g}" for _, _, b in sig)
+        texts.append(f"{ours} in {who} (Table-1 defaults after section 4: {paper} tau_v)")
+    collapsed = {n for names in shared.values() for n in names}
+    left = {name: [d for d in diff if not (name in collapsed and d[0] in _RUN_TIMES)] for name, diff in modified.items()}
+    return ("**Run times:** " + "; ".join(texts) + ": comparable with the paper, with other statistics "
+            "(the physics of each run is unchanged).\n"), {n: d for n, d in left.items() if d}
+
+
 def _flag_lines(modified, bad):
     """One line per modified case and per run that failed the equilibration test."""
     out = []
@@ -295,6 +324,9 @@ def _intro(title, note, cases, modified, bad):
     md.append("Fluctuating-force simulations (particles/) in the embedded Couette flow, compared with the numbers "
               "printed in Goswami & Kumaran (2010, Part 2). Wall units. Cells `a / b (c)` read *printed / "
               "ours (relative difference)*. Core = y/delta in [0.8, 1.2].\n")
+    run_times, modified = _shared_run_times(cases, modified)
+    if run_times:
+        md.append(run_times)
     md.append("## Runs\n")
     md.append("`wall s`: the whole of each run, numba compilation included; `particle-steps/s`: the step "
               "loop alone, of the first member (summary key `step_seconds`).\n")

@@ -97,7 +97,9 @@ def test_paper_points_bands_and_run_labels(drawn):
     ys = band.get_path().transformed(band.get_patch_transform()).vertices[:, 1] if hasattr(band, "get_patch_transform") \
         else band.get_xy()[:, 1]
     assert min(ys) == pytest.approx(lo) and max(ys) == pytest.approx(hi)
-    assert f_ax.get_ylim() == (0.0, 1.0)
+    lo_f, hi_f = f_ax.get_ylim()
+    values = [v for r in F if r <= 5 for v in F[r] if np.isfinite(v)]
+    assert lo_f <= min([0.0] + values) and hi_f >= max([1.0] + values)    # [0, 1], widened to every point
     assert all(ln.get_linestyle() == "None" for ln in f_ax.get_lines())   # points, not a trend line
     assert {t.get_text() for t in f_ax.texts} == {f"run {r}" for r in F if r <= 5}
     law_ax = figures["fig22"][0].axes[0]
@@ -120,3 +122,33 @@ def test_fig24_uses_the_scaled_radial_velocity(drawn):
     assert 2 * np.pi * np.trapezoid((u * g)[ok], u[ok]) == pytest.approx(
         2 * np.pi * np.trapezoid((np.asarray(v) * np.asarray(f))[ok], np.asarray(v)[ok]), rel=1e-12)
     assert ax.get_legend()._loc == 1                          # upper right, away from small v_r
+
+
+def test_no_figure_leaves_a_point_off_its_axes(drawn):
+    """Every data point (a marker, or a solid data line) of every figure lies inside its axes'
+    limits; theory curves (dashed, dotted) may leave a log axis."""
+    for name, fs in drawn[0].items():
+        for fig in fs:
+            for ax in fig.axes:
+                (x0, x1), (y0, y1) = sorted(ax.get_xlim()), sorted(ax.get_ylim())
+                for ln in ax.get_lines():
+                    if ln.get_marker() in ("None", "", None) and ln.get_linestyle() != "-":
+                        continue
+                    x, y = (np.asarray(a, dtype=float) for a in ln.get_data())
+                    ok = np.isfinite(x) & np.isfinite(y)
+                    assert np.all((x[ok] >= x0) & (x[ok] <= x1) & (y[ok] >= y0) & (y[ok] <= y1)), (name, ln.get_label())
+
+
+def test_f_factor_axis_holds_a_point_above_one(drawn, tmp_path):
+    """F_x = 1.85 (as run 5 gave) and a negative F_z are drawn inside a widened axis."""
+    turb = drawn[1]
+    F = {1: (1.85, 0.5, -0.1)}
+    with plt.style.context([figs.STYLE, {"savefig.dpi": 50}]):
+        figs.fig_f(plt, F, turb, str(tmp_path), [])
+        ax = plt.gcf().axes[0]
+        lo, hi = ax.get_ylim()
+        assert lo < -0.1 and hi > 1.85 and hi < 2.0
+        pts = [y for ln in ax.get_lines() for y in ln.get_ydata()]
+        assert sorted(pts) == [-0.1, 0.5, 1.85]
+        assert [t.xy[1] for t in ax.texts] == [1.85]                   # the label at the point itself
+        plt.close(plt.gcf())
