@@ -47,6 +47,8 @@ def _report(outcome, echo):
     elif outcome.status == "ran":
         echo(f"wrote {t.path}")
         echo(f"wrote {t.summary_path}")
+        if t.trajectory_path is not None:
+            echo(f"wrote {t.trajectory_path}")
 
 
 def run_config(config, out_dir, ensembles=1, workers=0, seed=None, force=False, progress=None, echo=print,

@@ -18,6 +18,9 @@ trajectory is bit for bit that of one longer run.
 after a chunk, and goes on from the one it finds (:mod:`ffs.particles.run.checkpoint`): the
 result is that of a run never stopped, bit for bit.
 
+``trajectory=PATH`` writes a GSD frame every ``trajectory_every`` steps of sampling
+(:mod:`ffs.particles.run.trajectory`), the chunks cut at the frames.
+
 Definitions of every output are in docs/configuration.md. Wall units throughout.
 """
 from __future__ import annotations
