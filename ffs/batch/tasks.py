@@ -299,7 +299,7 @@ def named_warnings(task):
 
         def show(message, category, filename, lineno, file=None, line=None):
             text = getattr(message, "text", None) or str(message)
-            shown(category(f"{task.name}: {text}"), category, filename, lineno, file, line)
+            shown(f"{task.name}: {text}", category, filename, lineno, file, line)
         warnings.showwarning = show
         yield
 
@@ -333,8 +333,7 @@ def run_on_worker(task, resume=None):
     result. The file is
     written with netCDF4 (:mod:`._ncgroup`), so no lock of the cluster's scheduler guards it
     (xarray's writer asked the scheduler for one per variable)."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+    with warnings.catch_warnings(record=True) as caught:   # the worker's filters
         res = run_task(task, resume=resume)
     return WorkerReply(res if task.path is None else None,
                        [(w.category, str(w.message)) for w in caught if issubclass(w.category, Warning)])
@@ -354,7 +353,10 @@ def _from_worker(finish):
         if err is None:
             for category, text in reply.warnings:
                 if not issubclass(category, trajectory_io.TrajectorySizeWarning):   # stated before the run
-                    warnings.warn(category(text), stacklevel=2)
+                    try:
+                        warnings.warn(text, category, stacklevel=2)
+                    except TypeError:   # a category that is not made from its message alone
+                        warnings.warn(text, UserWarning, stacklevel=2)
         finish(i, None if err is not None else reply.result, err)
     return done
 
