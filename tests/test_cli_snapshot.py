@@ -118,3 +118,20 @@ def test_report_states_shared_run_times_once_and_draws_snapshots(tmp_path):
     for stem in ("table1_1", "table1_7"):
         assert f"](figures/snapshot_{stem}.png)" in text
         assert (tmp_path / "rep" / "figures" / f"snapshot_{stem}.png").is_file()
+
+
+def test_warnings_of_dask_members_come_back_one_line_each(cold, capsys):
+    """Two members on a Dask worker: each flagged member's warning reaches this terminal as
+    one line naming its case and member."""
+    out = cold / "dask"
+    assert main(["run", str(cold / "cold.toml"), "--out", str(out), "--no-progress", "--ensembles", "2",
+                 "--workers", "1"]) == 0
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if "warning" in ln]
+    expected = set()
+    for k in (0, 1):
+        eq = SimulationResult.from_netcdf(str(out / f"cold_member{k}.nc")).summary()["equilibration"]
+        if not eq["equilibrated"]:
+            expected.add(f"ffs run: warning: cold member {k}: not in the steady state (|z| = {eq['max_abs_z']:.1f} "
+                         f"in {eq['worst']}); lengthen the warm-up")
+    assert expected and sorted(lines) == sorted(expected), lines
+    assert (out / "cold_member1.gsd").is_file()
