@@ -18,9 +18,11 @@ import json
 import os
 import signal
 import sys
+import contextlib
 import time
 import tomllib
 import traceback
+import warnings
 
 from . import __version__
 from .batch.outputs import summary_path
@@ -155,6 +157,26 @@ def _reproduce(args):
     _emit(args, {"report": out})
 
 
+def _snapshot(args):
+    from .figures import snapshot_figure
+
+    out = snapshot_figure(args.source, args.out, frame=args.frame, slab=args.slab)
+    _echo(args)(f"wrote {out}")
+    _emit(args, {"figure": out})
+
+
+def _add_snapshot(sub):
+    p = sub.add_parser("snapshot", help="draw the particles of a z slab in the x-y plane, coloured by v_x (PNG)")
+    p.add_argument("source", help="a result file (.nc: its final state) or a GSD trajectory (.gsd)")
+    p.add_argument("--frame", type=int, default=None, help="frame of a trajectory (default: the last; "
+                                                           "negative counts from the end)")
+    p.add_argument("--slab", type=float, default=None, help="slab width about z = lz/2 in wall units "
+                                                            "(default: 2 d or more, about 600 particles)")
+    p.add_argument("--out", required=True, help="PNG file to write")
+    _add_common(p)
+    p.set_defaults(func=_snapshot)
+
+
 def _compile(args):
     from ffs.particles.run.warm import compile_kernels
 
@@ -256,7 +278,7 @@ def build_parser():
     parser.add_argument("--version", action="version", version=f"ffs {__version__}")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_theory, _add_run, _add_sweep, _add_report, _add_reproduce, _add_compile):
+    for add in (_add_theory, _add_run, _add_sweep, _add_report, _add_reproduce, _add_compile, _add_snapshot):
         add(sub)
     return parser
 
@@ -276,7 +298,8 @@ def _on_signal(signum, frame):
     """Raise Stopped at the first SIGINT or SIGTERM; later ones are ignored (the command is
     stopping already). A run in progress replaces this handler with one that only records."""
     run = sys.modules.get("ffs.particles.run.interrupt")
-    if _SIGNALLED or (run is not None and run.pending() is not None):
+    pending = getattr(run, "pending", None)      # None while that module is still being imported
+    if _SIGNALLED or (pending is not None and pending() is not None):
         return
     _SIGNALLED.append(signum)
     raise Stopped(signum)
@@ -320,6 +343,19 @@ def _one_line(err):
     return text if isinstance(err, (ValueError, RuntimeError)) else f"{type(err).__name__}: {text}"
 
 
+@contextlib.contextmanager
+def one_line_warnings(command, debug=False):
+    """Warnings shown as one line each, ``ffs COMMAND: warning: MESSAGE`` (the runner leads a
+    run's warnings with its case and member), without source lines; ``debug`` keeps Python's form."""
+    with warnings.catch_warnings():
+        def show(message, category, filename, lineno, file=None, line=None):
+            text = (warnings.formatwarning(message, category, filename, lineno, line) if debug
+                    else f"ffs {command}: warning: {' '.join(str(message).split())}\n")
+            (sys.stderr if file is None else file).write(text)
+        warnings.showwarning = show
+        yield
+
+
 def main(argv=None):
     """Run the command line; returns the exit code (0, 1, 3, 128 + a signal; argparse exits with 2)."""
     _catch_signals()
@@ -328,7 +364,8 @@ def main(argv=None):
         os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "critical")
     line = None
     try:
-        args.func(args)
+        with one_line_warnings(args.command, args.debug):
+            args.func(args)
     except KeyboardInterrupt as err:
         (code, line), trace = _interrupted(args, err), traceback.format_exc()
     except OSError as err:  # output that cannot be written (OutputError is a ValueError too)

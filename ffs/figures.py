@@ -15,7 +15,7 @@ from . import analysis
 from .cases import REGIMES
 
 __all__ = ["LABEL", "REGIME_TEXT", "COLUMN", "PAGE", "STYLE", "use_style", "fig_profiles", "fig_core", "fig_distributions", "fig_f", "fig21", "fig22",
-           "fig23", "fig24"]
+           "fig23", "fig24", "fig_snapshot", "snapshot_figure"]
 
 #: Figure widths (inches): one journal column, one page.
 COLUMN, PAGE = 3.4, 7.0
@@ -175,7 +175,8 @@ def fig_distributions(plt, turb, figures, made):
 
 def fig_f(plt, F, turb, figures, made):
     """F of eq. (4.1) against tau_v / tau_f, regimes a and c (figs. 19-20): points labelled by
-    run (not joined), on [0, 1], beside the bands of F that section 4 quotes."""
+    run (not joined), on [0, 1] widened to hold every point (:func:`_f_limits`), beside the bands
+    of F that section 4 quotes."""
     if not F:
         return None
     tau_f = analysis.tau_f()
@@ -189,13 +190,24 @@ def fig_f(plt, F, turb, figures, made):
         for i, (comp, m) in enumerate(zip("xyz", ("o", "D", "s"))):
             a.plot(x, [F[r][i] for r in runs], m, ls="none", label=f"$F_{comp}$")
         for r, xv in zip(runs, x):
-            a.annotate(f"run {r}", (xv, min(max(F[r]), 1.0)), fontsize=5, xytext=(3, -7), textcoords="offset points")
-        a.set_ylim(0.0, 1.0)
+            top = np.nanmax(np.asarray(F[r], dtype=float)) if np.any(np.isfinite(F[r])) else 0.0
+            a.annotate(f"run {r}", (xv, top), fontsize=5, xytext=(3, -7), textcoords="offset points")
+        a.set_ylim(*_f_limits([F[r] for r in runs]))
         a.set_xlabel(TAU_RATIO)
         a.set_ylabel("$F$ (eq. 4.1)")
         a.set_title(f"regime {reg} (fig. {19 if reg == 'a' else 20})")
         a.legend()
     return _save(fig, figures, "f_factor.png", made)
+
+
+def _f_limits(values):
+    """[0, 1] (F of eq. 4.1 lies there when turbulence only adds to the moments), widened by 5 %
+    of the span to hold every finite value: no point is left off the axis."""
+    v = np.asarray([x for row in values for x in row], dtype=float)
+    v = v[np.isfinite(v)]
+    lo, hi = min(0.0, float(v.min())) if v.size else 0.0, max(1.0, float(v.max())) if v.size else 1.0
+    pad = 0.05 * (hi - lo)
+    return (lo - pad if lo < 0.0 else 0.0), (hi + pad if hi > 1.0 else 1.0)
 
 
 def fig21(plt, dxx0, figures, made):
@@ -287,3 +299,81 @@ def fig24(plt, turb, s5, figures, made):
     a.set_ylabel(r"$T_{xx} f(v_r)$  ($2\pi\int v_r f\,dv_r = 1$)")
     a.legend(loc="upper right")
     return _save(fig, figures, "fig24_radial_pdf.png", made)
+
+
+#: A snapshot is cut along x into strips (at most SNAPSHOT_STRIPS) of about this length / ly.
+SNAPSHOT_ASPECT, SNAPSHOT_STRIPS = 5.0, 6
+LENGTH = r"($\nu/u_*$)"
+
+
+def fig_snapshot(plt, snap, path, made=None, slab=None):
+    """The particles of a thin slab about z = lz/2 (:meth:`ffs.analysis.Snapshot.slab`) in the
+    x-y plane, drawn at their diameter and coloured by v_x on a scale symmetric about 0 that
+    holds every particle's v_x; a long box is cut along x into strips of equal aspect; the
+    walls drawn when there are walls. Writes ``path`` (PNG) and returns it."""
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.collections import EllipseCollection
+    from matplotlib.colors import Normalize
+
+    mask, z0, width = snap.slab(slab)
+    lx, ly, _ = snap.box
+    d = snap.diameter
+    strips = int(min(SNAPSHOT_STRIPS, max(1, np.ceil(lx / (SNAPSHOT_ASPECT * ly)))))
+    seg = lx / strips
+    w = PAGE if seg > 2.0 * ly else COLUMN
+    # equal aspect: each strip as high as its width (less labels and colour bar) times ly / seg
+    fig, axes = plt.subplots(strips, 1, figsize=(w, strips * (w - 0.9) * ly / seg + 0.1 * strips + 0.8),
+                             squeeze=False)
+    x, y, vx = snap.pos[mask, 0], snap.pos[mask, 1], snap.vel[mask, 0]
+    top = float(np.max(np.abs(vx))) if vx.size else 0.0
+    norm, cmap = Normalize(-(top or 1.0), top or 1.0), plt.get_cmap("RdBu_r")
+    for k, ax in enumerate(axes[:, 0]):
+        lo, hi = k * seg, (k + 1) * seg
+        sel = (x >= lo - d) & (x <= hi + d)   # a sphere across a strip's edge shows in both
+        circles = EllipseCollection(d, d, 0.0, units="xy", offsets=np.column_stack([x[sel], y[sel]]),
+                                    offset_transform=ax.transData, cmap=cmap, norm=norm, lw=0.2, edgecolor="0.2")
+        circles.set_array(vx[sel])
+        ax.add_collection(circles)
+        ax.set_xlim(lo, hi)
+        ax.set_ylim(0.0, ly)
+        ax.set_aspect("equal")
+        if snap.y_boundary == "walls":
+            for yw in (0.0, ly):
+                ax.axhline(yw, color="k", lw=1.5)
+        ax.set_ylabel(f"$y$ {LENGTH}")
+    axes[-1, 0].set_xlabel(f"$x$ {LENGTH}")
+    fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=axes[:, 0], label="$v_x$ ($u_*$)",
+                 fraction=0.05 if strips > 1 else 0.08, pad=0.01)
+    fig.suptitle(f"{snap.source}, step {snap.step}\n{int(mask.sum())} of {len(snap.pos)} particles, slab "
+                 f"$|z - {z0:.4g}| \\leq {width / 2:.3g}$ ({width / d:.3g} $d$); walls: black lines"
+                 if snap.y_boundary == "walls" else f"{snap.source}, step {snap.step}\n{int(mask.sum())} of "
+                 f"{len(snap.pos)} particles, slab $|z - {z0:.4g}| \\leq {width / 2:.3g}$ ({width / d:.3g} $d$); "
+                 f"{snap.y_boundary} in y")
+    fig.savefig(path, format="png")
+    if made is not None:
+        made.append(path)
+    return path
+
+
+def snapshot_figure(source, out, frame=None, slab=None):
+    """``ffs snapshot``: :func:`fig_snapshot` of a result file's final state or a trajectory's
+    frame (:func:`ffs.analysis.snapshot`) in the package style, written atomically to ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ffs.particles.files import atomic_write
+
+    out = os.fspath(out)
+    if not out.lower().endswith(".png"):
+        raise ValueError(f"--out: a PNG file name (.png), got {out!r}")
+    if not os.path.isdir(os.path.dirname(os.path.abspath(out))):
+        raise ValueError(f"--out: the folder of {out!r} does not exist")
+    snap = analysis.snapshot(source, frame)
+    with plt.style.context(STYLE):
+        try:
+            atomic_write(out, lambda tmp: fig_snapshot(plt, snap, tmp, slab=slab))
+        finally:
+            plt.close("all")
+    return out

@@ -83,6 +83,35 @@ def _runs_table(cases, bad):
 _SET_NAME = {"n_particles": "n"}   # the --set key of a configuration attribute
 
 
+_RUN_TIMES = {"warmup": "warm-up", "sample": "sampling"}
+
+
+def _shared_run_times(cases, modified):
+    """(a sentence, the modified fields left per case): run times (warm-up, sampling) changed the
+    same way, in units of tau_v, in two or more cases are stated once; the sentence is "" when
+    no change is shared."""
+    groups = {}
+    for name, diff in modified.items():
+        tau = cases[name].config.tau_v
+        tau_ref = next((b for k, _, b, _ in diff if k == "tau_v"), tau)
+        sig = tuple((k, round(a / tau, 9), round(b / tau_ref, 9)) for k, a, b, _ in diff if k in _RUN_TIMES)
+        if sig:
+            groups.setdefault(sig, []).append(name)
+    shared = {sig: names for sig, names in groups.items() if len(names) > 1}
+    if not shared:
+        return "", modified
+    texts = []
+    for sig, names in shared.items():
+        who = "every case" if len(names) == len(cases) else f"{len(names)} cases ({', '.join(names)})"
+        ours = " and ".join(f"{_RUN_TIMES[k]} {a:g} tau_v" for k, a, _ in sig)
+        paper = " and ".join(f"{b:g}" for _, _, b in sig)
+        texts.append(f"{ours} in {who} (Table-1 defaults after section 4: {paper} tau_v)")
+    collapsed = {n for names in shared.values() for n in names}
+    left = {name: [d for d in diff if not (name in collapsed and d[0] in _RUN_TIMES)] for name, diff in modified.items()}
+    return ("**Run times:** " + "; ".join(texts) + ": comparable with the paper, with other statistics "
+            "(the physics of each run is unchanged).\n"), {n: d for n, d in left.items() if d}
+
+
 def _flag_lines(modified, bad):
     """One line per modified case and per run that failed the equilibration test."""
     out = []
@@ -295,6 +324,9 @@ def _intro(title, note, cases, modified, bad):
     md.append("Fluctuating-force simulations (particles/) in the embedded Couette flow, compared with the numbers "
               "printed in Goswami & Kumaran (2010, Part 2). Wall units. Cells `a / b (c)` read *printed / "
               "ours (relative difference)*. Core = y/delta in [0.8, 1.2].\n")
+    run_times, modified = _shared_run_times(cases, modified)
+    if run_times:
+        md.append(run_times)
     md.append("## Runs\n")
     md.append("`wall s`: the whole of each run, numba compilation included; `particle-steps/s`: the step "
               "loop alone, of the first member (summary key `step_seconds`).\n")
@@ -397,6 +429,7 @@ def write_report(paths, report, figures=None, title="ffs report", note=None, all
     md = _intro(title, note, cases, modified, bad) + _figure_sections(drawn, link, turb, F, dxx0, s5)
     md += _table_sections(cases, turb, F, dxx0, s5, nc, nc_names)
     md += _collisionless(cases, figures, link)
+    md += _snapshots(cases, figures, link)
     n_files = sum(len(c.results) for c in cases.values())
     md.append(f"\n_Report written in {time.perf_counter() - t0:.1f} s from {n_files} result file(s)._\n")
     return _write_text(report, "\n".join(md))
@@ -412,6 +445,30 @@ def _collisionless(cases, figures, link):
 
     text, path = collisionless_section(runs, figures)
     return ["\n" + text.replace(f"![collisionless profiles]({os.path.basename(path)})", link(path, "collisionless profiles"))]
+
+
+def _snapshots(cases, figures, link):
+    """Per case, the final state of its first member: a z slab in the x-y plane coloured by v_x."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .cases import case_stem
+
+    md = ["\n## Snapshots of the final states\n",
+          "Per case, the final state of member 0: the spheres whose centres lie in a slab about z = lz/2, "
+          "in the x-y plane at their diameter, coloured by v_x (`ffs snapshot` draws any result file or "
+          "trajectory frame).\n"]
+    with plt.style.context(figs.STYLE):
+        for name, c in cases.items():
+            path = os.path.join(figures, f"snapshot_{case_stem(name)}.png")
+            try:
+                figs.fig_snapshot(plt, analysis.snapshot_of(c.results[0], f"{name}, member 0, final state"), path)
+            finally:
+                plt.close("all")
+            md.append(link(path, f"snapshot {name}"))
+    return md
 
 
 def _write_text(path, text):

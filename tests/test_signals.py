@@ -79,22 +79,24 @@ def no_temporaries(out):
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
-    """The configuration and the result file of its run never stopped."""
+    """The configuration, the result file of its run never stopped, and how long that run took
+    (the signals fall within it, however fast the host is at the time)."""
     folder = tmp_path_factory.mktemp("signals")
     cfg = folder / "sig.toml"
     cfg.write_text(CONFIG)
+    t0 = time.monotonic()
     proc = start(cfg, folder / "ref")
     assert proc.wait(timeout=600) == 0, proc.stderr.read().decode()
-    return cfg, folder / "ref" / "sig_member0.nc"
+    return cfg, folder / "ref" / "sig_member0.nc", time.monotonic() - t0
 
 
 def test_signals_at_random_moments_stop_a_run_in_process(reference, tmp_path):
-    cfg, ref = reference
+    cfg, ref, duration = reference
     rnd = random.Random(SEED)
     resumed = 0
     for i in range(14):
         sig = (signal.SIGINT, signal.SIGTERM)[i % 2]
-        delay = rnd.uniform(0.2, 5.0)
+        delay = rnd.uniform(0.2, 0.85 * duration)
         what = f"seed {SEED}, signal {i} ({signal.Signals(sig).name} at {delay:.2f} s)"
         out = tmp_path / f"out{i}"
         rc, err, took = interrupt(start(cfg, out), sig, delay)
@@ -110,11 +112,11 @@ def test_signals_at_random_moments_stop_a_run_in_process(reference, tmp_path):
 
 
 def test_signals_at_random_moments_stop_an_ensemble_on_dask(reference, tmp_path):
-    cfg, ref = reference
+    cfg, ref, duration = reference
     rnd = random.Random(SEED + 1)
     for i in range(6):
         sig = (signal.SIGINT, signal.SIGTERM)[i % 2]
-        delay = rnd.uniform(0.2, 8.0)
+        delay = rnd.uniform(0.2, duration)      # the cluster's start comes on top
         what = f"seed {SEED + 1}, signal {i} ({signal.Signals(sig).name} at {delay:.2f} s, Dask)"
         out = tmp_path / f"out{i}"
         rc, err, took = interrupt(start(cfg, out, "--ensembles", 2, "--workers", 2), sig, delay, group=False)
