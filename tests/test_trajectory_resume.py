@@ -97,8 +97,7 @@ def stopped_before_the_result(tmp_path, monkeypatch):
     path = tmp_path / "small.toml"
     path.write_text(small_run(4.0, "checkpoint_every = 20") + "trajectory_every = 9\n")
     monkeypatch.setattr(SimulationResult, "to_netcdf", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt))
-    with pytest.raises(KeyboardInterrupt):
-        main(["run", str(path), "--out", str(tmp_path / "out"), "--no-progress"])
+    assert main(["run", str(path), "--out", str(tmp_path / "out"), "--no-progress"]) == 130   # a Ctrl-C's code
     monkeypatch.undo()
     out = tmp_path / "out"
     assert (out / "small_member0.gsd").is_file() and (out / "small_member0.checkpoint.npz").is_file()
