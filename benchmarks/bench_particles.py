@@ -128,9 +128,10 @@ def main():
         time_whole_run(a, kick_rate)
 
 
-def time_runs(a):
+def time_runs(a, record=None):
     """The engine and the bare kick loop on each run and thread count; returns the bare loop's
-    particle-steps per second by (run, threads)."""
+    particle-steps per second by (run, threads). With ``record`` (a list), appends a dict per
+    (run, threads, state)."""
     kick_rate = {}
     for name in RUNS:
         p1, tables, s0, source = setup(name, 1)
@@ -160,6 +161,9 @@ def time_runs(a):
                 t_eng = best_time(run, a.repeat)
                 s1, c, k = out["r"]
                 per_core = f" ({ps / t_eng / th:.3e} per core)" if th > 1 else ""
+                if record is not None:
+                    record.append(dict(run=name, n=n, threads=th, state=label, rate=ps / t_eng,
+                                       kick_rate=ps / t_kick, ratio=t_kick / t_eng, window=int(k)))
                 print(f"    {label:26s} engine {ps / t_eng:.3e} particle-steps/s{per_core} ({t_eng:.3f} s for "
                       f"{a.steps} steps; ratio {t_kick / t_eng:.2f} of the kicks; window {k}; "
                       f"collisions pp={c[0]} wall={c[1]}; min gap/d={min_gap_over_d(s1, p):.4f})")
@@ -182,8 +186,9 @@ def time_scaling(a):
               f"ratio {t_kick / t:.2f})")
 
 
-def time_whole_run(a, kick_rate):
-    """The whole of run 13 (8 tau_v) on each thread count, against the bare loop of the same run."""
+def time_whole_run(a, kick_rate, record=None):
+    """The whole of run 13 (8 tau_v) on each thread count, against the bare loop of the same run;
+    with ``record`` (a list), appends a dict per (threads, calls)."""
     p1, tables, s0, source = setup("run13", 1)
     nsteps = int(round(8 * p1.tau_v / p1.dt))
     for th in a.threads:
@@ -200,6 +205,10 @@ def time_whole_run(a, kick_rate):
             per_core = f", {rate / th:.3e} per core" if th > 1 else ""
             ratio = f", ratio {rate / kick_rate['run13', th]:.2f} of the kicks" \
                 if ("run13", th) in kick_rate else ""
+            if record is not None:
+                record.append(dict(threads=th, calls=how, steps=nsteps, n=s0.n, seconds=t, rate=rate,
+                                   ratio=rate / kick_rate["run13", th] if ("run13", th) in kick_rate else None,
+                                   pp=int(c[0]), wall=int(c[1]), min_gap=min_gap_over_d(s, p)))
             print(f"run13 whole (8 tau_v = {nsteps} steps, N={s0.n}, {th} thread(s), {how}): {t:.2f} s "
                   f"({rate:.3e} particle-steps/s{per_core}{ratio}); collisions pp={c[0]} wall={c[1]}; "
                   f"min gap/d={min_gap_over_d(s, p):.4f}; window at the end {k}")

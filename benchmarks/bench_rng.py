@@ -87,17 +87,24 @@ def ns_per_call(kernel, n, steps, repeat):
     return best / (n * steps) * 1e9, total
 
 
+def measure(particles=8000, steps=300, repeat=5):
+    """ns per call (or row) of each kernel, best of ``repeat``: a dict, and the sums of each."""
+    bm, sbm = ns_per_call(_sum_normals3, particles, steps, repeat)
+    zg, szg = ns_per_call(_sum_gauss3, particles, steps, repeat)
+    ph, _ = ns_per_call(_sum_philox2, particles, steps, repeat)
+    rows, srows = ns_per_call(_sum_gauss3_rows, particles, steps, repeat)
+    assert srows == szg, "_gauss3_rows must give the bits of _gauss3"
+    return dict(box_muller=bm, ziggurat=zg, philox2=ph, rows=rows), (sbm, szg)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--particles", type=int, default=8000)
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--repeat", type=int, default=5)
     a = ap.parse_args(argv)
-    bm, sbm = ns_per_call(_sum_normals3, a.particles, a.steps, a.repeat)
-    zg, szg = ns_per_call(_sum_gauss3, a.particles, a.steps, a.repeat)
-    ph, _ = ns_per_call(_sum_philox2, a.particles, a.steps, a.repeat)
-    rows, srows = ns_per_call(_sum_gauss3_rows, a.particles, a.steps, a.repeat)
-    assert srows == szg, "_gauss3_rows must give the bits of _gauss3"
+    ns, (sbm, szg) = measure(a.particles, a.steps, a.repeat)
+    bm, zg, ph, rows = ns["box_muller"], ns["ziggurat"], ns["philox2"], ns["rows"]
     m = 3 * a.particles * a.steps
     print(f"{a.particles} particles x {a.steps} steps, 3 normals per call, best of {a.repeat}")
     print(f"_normals3 (Box-Muller): {bm:6.2f} ns/call   (mean of the sums / m: {sbm / m:+.1e})")

@@ -117,7 +117,16 @@ def _projection(args, rows, efficiency, overhead):
             "wall_s": core_s / (cores * efficiency) + 320 * (overhead or 0.0) / cores, "cores": cores}
 
 
-def main():
+def main(argv=None):
+    args = parser().parse_args(argv)
+    results, identical, proj = measure(args, echo=print)
+    print(f"files identical on {min(args.workers)} and {max(args.workers)} workers: {identical}")
+    print(f"Table 1 x 20 members x 8 tau_v: {proj['particle_steps']:.3g} particle-steps, "
+          f"{proj['core_seconds']:.0f} core-seconds at the measured rates {proj['rates']}; "
+          f"projected wall time on {proj['cores']} workers {proj['wall_s']:.0f} s ({proj['wall_s'] / 60:.1f} min)")
+
+
+def parser():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--cases", nargs="+", default=["table1:1", "table1:6", "table1:13"])
     p.add_argument("--ensembles", type=int, default=4)
@@ -125,20 +134,22 @@ def main():
     p.add_argument("--sample-tau", type=float, default=4.0)
     p.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     p.add_argument("--overhead-tasks", type=int, default=8)
-    args = p.parse_args()
+    return p
+
+
+def measure(args, echo=print):
+    """(one dict per worker count, whether the member files are identical, the projection)."""
     results, folders = [], {}
     with tempfile.TemporaryDirectory() as tmp:
         for w in args.workers:
             folders[w] = os.path.join(tmp, f"w{w}")
             results.append(_sweep_on(w, args, folders[w]))
-            print(json.dumps(results[-1]), flush=True)
+            echo(json.dumps(results[-1]))
         ws = sorted(folders)
-        print(f"files identical on {ws[0]} and {ws[-1]} workers: {_same_files(folders[ws[0]], folders[ws[-1]])}")
+        identical = _same_files(folders[ws[0]], folders[ws[-1]])
         overhead = next((r["overhead_per_task_s"]["per_task_s"] for r in results if r["overhead_per_task_s"]), None)
         proj = _projection(args, _summaries(folders[ws[0]]), results[-1]["efficiency"], overhead)
-    print(f"Table 1 x 20 members x 8 tau_v: {proj['particle_steps']:.3g} particle-steps, "
-          f"{proj['core_seconds']:.0f} core-seconds at the measured rates {proj['rates']}; "
-          f"projected wall time on {proj['cores']} workers {proj['wall_s']:.0f} s ({proj['wall_s'] / 60:.1f} min)")
+    return results, identical, proj
 
 
 if __name__ == "__main__":

@@ -28,23 +28,32 @@ def main(argv=None):
     ap.add_argument("--calls", type=int, default=5)
     ap.add_argument("--steps", type=int, default=7, help="steps per call")
     a = ap.parse_args(argv)
-    p, tables, state, _ = setup("run13", 1, n=a.n)
+    groups(a.n, a.warmup, a.calls, a.steps, echo=print)
+
+
+def groups(n=None, warmup=1800, calls=5, steps=7, echo=print):
+    """A dict per call: window, pairs per particle, share alone, mean and largest other group."""
+    p, tables, state, _ = setup("run13", 1, n=n)
     stepper = Stepper(p, tables)
-    state, _ = stepper.advance(state, a.warmup)
+    state, _ = stepper.advance(state, warmup)
     n = state.n
-    print(f"run 13, N = {n}, after {a.warmup} steps; per call of {a.steps} steps:")
-    for _ in range(a.calls):
-        state, counts = stepper.advance(state, a.steps)
+    echo(f"run 13, N = {n}, after {warmup} steps; per call of {steps} steps:")
+    rows = []
+    for _ in range(calls):
+        state, counts = stepper.advance(state, steps)
         ws = stepper._ws[2]                       # the work arrays of the last call
         npairs = int(ws.window[0])
         pairs = ws.pairs[:npairs, :2].astype(np.int64)
         graph = coo_matrix((np.ones(npairs), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
         _, label = connected_components(graph, directed=False)
         size = np.bincount(label)
-        print(f"  window of {stepper.tuner.best} steps: {npairs / n:.4f} pairs per particle; "
+        rows.append(dict(n=n, window=int(stepper.tuner.best), pairs=npairs / n, alone=float(np.mean(size[label] == 1)),
+                         mean=float(size[size > 1].mean()), largest=int(size.max())))
+        echo(f"  window of {stepper.tuner.best} steps: {npairs / n:.4f} pairs per particle; "
               f"{np.mean(size[label] == 1):.4f} of the particles alone; the other groups "
               f"{size[size > 1].mean():.2f} on average, at most {size.max()}; "
               f"collisions pp={counts[0]} wall={counts[1]}")
+    return rows
 
 
 if __name__ == "__main__":

@@ -88,15 +88,9 @@ def kernel_name(symbol):
     return ".".join(names).replace("_3clocals_3e.", "")
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--n", type=int, default=1_000_000)
-    ap.add_argument("--warmup", type=int, default=30)
-    ap.add_argument("--steps", type=int, default=40)
-    ap.add_argument("--threads", type=int, default=1)
-    a = ap.parse_args(argv)
-    if a.n < 2 or a.steps < 1 or a.warmup < 0 or a.threads < 1:
-        ap.error("--n must be >= 2, --steps >= 1, --warmup >= 0 and --threads >= 1")
+def profile(n=1_000_000, warmup=30, steps=40, threads=1):
+    """(timed, shares): the child's {"ns", "k", "pid"} and each kernel's share of the samples
+    (percent, summed over the threads)."""
     if shutil.which("perf") is None:
         sys.exit("kernel_profile.py needs Linux perf on the PATH")
     bench = os.path.dirname(os.path.abspath(__file__))
@@ -106,8 +100,8 @@ def main(argv=None):
         env = {**os.environ, "NUMBA_CACHE_DIR": os.path.join(tmp, "cache")}
         # perf starts with its events off and the child switches them on for the timed steps
         out = subprocess.run(["perf", "record", "-q", "-F", "999", "-o", data, "--delay=-1", "--control",
-                              f"fifo:{ctl}", "--", sys.executable, "-c", CHILD, bench, ctl, str(a.n), str(a.warmup),
-                              str(a.steps), str(a.threads)], env=env, capture_output=True, text=True)
+                              f"fifo:{ctl}", "--", sys.executable, "-c", CHILD, bench, ctl, str(n), str(warmup),
+                              str(steps), str(threads)], env=env, capture_output=True, text=True)
         if out.returncode != 0:
             sys.exit(f"perf record failed (exit {out.returncode}):\n{out.stderr[-3000:]}")
         timed = json.loads(out.stdout.strip().splitlines()[-1])
@@ -122,6 +116,19 @@ def main(argv=None):
         share, dso, sym = float(fields[0].strip()[:-1]), fields[1].strip(), fields[2].split("] ", 1)[-1].strip()
         shares[kernel_name(sym) or ("(threads waiting: the OpenMP runtime)" if "omp" in dso else
                                     "(the OS kernel)" if "kernel" in dso else "(other: Python, numpy, libc)")] += share
+    return timed, shares
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=1_000_000)
+    ap.add_argument("--warmup", type=int, default=30)
+    ap.add_argument("--steps", type=int, default=40)
+    ap.add_argument("--threads", type=int, default=1)
+    a = ap.parse_args(argv)
+    if a.n < 2 or a.steps < 1 or a.warmup < 0 or a.threads < 1:
+        ap.error("--n must be >= 2, --steps >= 1, --warmup >= 0 and --threads >= 1")
+    timed, shares = profile(a.n, a.warmup, a.steps, a.threads)
     total = sum(shares.values())
     print(f"run 13's phi, N = {a.n}, {a.threads} thread(s), steps {a.warmup + 1}-{a.warmup + a.steps}: "
           f"{timed['ns']:.1f} ns per particle-step (window of {timed['k']} steps)")
