@@ -47,7 +47,7 @@ BOUNDS = {
     "length": 1e9,            # knots and channel widths <= 1e9
     "magnitude": 1e100,       # |D_ij|, |U| (and a simulation's shear_rate ly/2, D_scale factors): products
                               # of three components (the minors of D) stay finite
-    "profile_rows": 20_000,   # rows of a profile file: its PSD check takes ~3 s at the bound
+    "profile_rows": 20_000,   # rows of a profile file: its PSD check takes seconds at the bound
 }
 
 

@@ -9,8 +9,8 @@ __all__ = ["atomic_write", "package_version", "write_json"]
 
 def package_version(package):
     """``__version__`` of an importable package ("ffs", "numpy", "numba"; "unknown" when it
-    has none). ``importlib.metadata`` would give the same for these and costs a run 0.1 s to
-    import."""
+    has none). ``importlib.metadata`` would give the same for these and costs a run its import
+    (the warm overhead of benchmarks/cold_start.py)."""
     try:
         return str(importlib.import_module(package).__version__)
     except (ImportError, AttributeError):

@@ -12,7 +12,8 @@ give the same payload checksum (:mod:`._integrity`).
 
 Why not xarray: its first Variable imports ``dask.array`` (with scipy.fft and scipy.special)
 to test whether the data are dask's, and its ``to_netcdf`` imports ``dask.distributed`` to
-look for a dask scheduler; with xarray and pandas themselves, about 1.5 s of every run.
+look for a dask scheduler; with xarray and pandas themselves, a large part of a short run's
+warm overhead (measured by benchmarks/cold_start.py; docs/performance.md, "Cold start").
 """
 from __future__ import annotations
 

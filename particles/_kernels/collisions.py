@@ -51,7 +51,7 @@ def _finish_xyz(x, y, z, vx, box, offset_end):
     (periodic and LE maps).
 
     Works on values, not array rows: the array form kept numba from holding them in
-    registers and cost 6x as much."""
+    registers and cost several times as much."""
     ly = box.ly
     if box.ybc == WALLS:
         # round-off only: the flight never crosses a wall

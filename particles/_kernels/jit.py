@@ -14,7 +14,7 @@ takes most of a cold compile, and an ``inline="always"`` helper is inlined into 
 IR, typed and lowered again at every call site. A helper that is large or called from
 many places is therefore compiled once, as a kernel of its own that LLVM inlines wherever
 it is called (:func:`llvm_inlined`); the small ones stay ``inline="always"``, and so does
-Philox, whose bare kick loop took 1-2 % longer that way. The kick is one kernel, out of
+Philox, whose bare kick loop was slower that way (benchmarks/ab_steady.py). The kick is one kernel, out of
 line, called per block of rows (_kicks._kick_rows). Each level of kernels costs LLVM
 another optimisation of all it calls: a helper with one caller is inlined. A
 kernel that must stay out of line (the ziggurat's slow path) says ``forceinline=False``:
@@ -50,8 +50,8 @@ def no_refcount(fn, parallel=False):
     """njit without reference counting, for kernels that allocate nothing and only use the
     arrays they are given (numba's ``_nrt`` option, which numba uses itself for such
     kernels). Otherwise every array argument costs a reference-count increment and
-    decrement per call, inlined helpers included: about 200 ns for a look-up that takes
-    30 arrays, against 40 ns for its work (docs/performance.md). Cached, the parallel
+    decrement per call, inlined helpers included: for a look-up that takes about 30 arrays,
+    several times the cost of its work (docs/performance.md). Cached, the parallel
     kernels too (under the name of :func:`threaded_copy`)."""
     if parallel:
         return njit(cache=True, parallel=True, _nrt=False)(threaded_copy(fn))

@@ -59,7 +59,7 @@ STREAM_POSITION = 2
 def _philox4x32(c0, c1, c2, c3, k0, k1):
     """Philox4x32 with 10 rounds; all arguments uint64 holding 32-bit values. Inlined into
     numba's IR: compiled once and inlined by LLVM (_jit.llvm_inlined), the bare kick loop
-    took 1-2 % longer."""
+    was slower (benchmarks/ab_steady.py)."""
     c0 = np.uint64(c0); c1 = np.uint64(c1); c2 = np.uint64(c2); c3 = np.uint64(c3)
     k0 = np.uint64(k0); k1 = np.uint64(k1)
     for r in range(10):
@@ -269,7 +269,7 @@ def _zig_redo(seed, index, step, stream, p0, p1, p2, p3, z0, z1, z2, z3, n):
     """Replace those of the first ``n`` normals z_k whose primary word p_k failed the fast
     test by the rest of the ziggurat (:func:`_zig_rejected`); out of the hot path. One call
     site in a loop, not one per normal: LLVM inlines the callee at each call site, and four
-    copies took four times its compile time."""
+    copies cost four compiles (benchmarks/cold_start.py)."""
     for k in range(n):
         p = p0 if k == 0 else (p1 if k == 1 else (p2 if k == 2 else p3))
         if _zig_candidate(p)[1]:

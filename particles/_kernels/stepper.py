@@ -12,7 +12,7 @@ first and equal event times are ordered by index, so the results do not depend o
 row order (restarts stay bit-exact). The loop takes rows in State order or, between the
 chunks of one Stepper.advance, in the order of the last sort; ``ids`` keeps that order
 from call to call, so that a call starts from the last sort's order (a gather) instead
-of sorting rows in State order again, which costs about 4 times as much
+of sorting rows in State order again, which costs several times as much
 (docs/performance.md, "Row order between calls").
 
 Status codes returned: 0 ok, 1 too many events in a step (inelastic collapse?),
@@ -84,7 +84,7 @@ def _permute_rows(ids, pos, vel, rows, to_state_order):
     (``to_state_order``), or back; ``ids`` keeps the order it gives; ``rows`` (n, 6) is
     scratch (the window's boxes, as in _sort_in_space). One kernel for both: each costs a
     compile. Copies are loops: numba's array assignment compiles a shape check with its
-    error message, 5 s of a cold start (docs/performance.md, "Cold start")."""
+    error message, seconds of a cold start (benchmarks/cold_start.py)."""
     for i in range(pos.shape[0]):
         for c in range(3):
             rows[i, c] = pos[i, c]
@@ -116,7 +116,7 @@ def new_workspace(n, collisions, lx, ly, lz, sort_every, threaded=False):
     then (a window starts after them), so these have n rows whenever rows are sorted.
 
     They are kept between calls (engine.Stepper): fresh memory costs page faults on every
-    call, 2 ms for 8000 particles, as much as 2-3 time steps. Between calls they satisfy
+    call, as much as a few time steps at run 13's size. Between calls they satisfy
     what the flight expects on entry (tref 0, ``head`` -1 except the cells in ``touched``,
     no overflow state), ``ids`` is a permutation of 0..n-1 (the rows' order after the last
     sort once ``sorted_once[0]`` is 1) and ``window`` holds (pairs listed, steps left) of
@@ -166,8 +166,8 @@ def workspace_nbytes(ws):
 @njit(cache=True, inline="always")
 def _records_of(pos, vel, ws):
     """The Rows (pos, vel and the rows of ``ws``), Window, Flags, Lattice, Overflow and
-    Events of the Workspace ``ws`` (inlined: as a kernel of its own, LLVM took a second
-    over the 40 fields of the Workspace)."""
+    Events of the Workspace ``ws`` (inlined: as a kernel of its own, LLVM spent long
+    over the 40 fields of the Workspace; benchmarks/cold_start.py)."""
     return (Rows(ws.ids, pos, vel, ws.tref, ws.cnt), Window(ws.wbox, ws.nw, ws.outside),
             Flags(ws.escaped, ws.wflag, ws.esc, ws.wcand), Lattice(ws.cstart, ws.ent, ws.ek, ws.grid),
             Overflow(ws.head, ws.nodes, ws.orng, ws.touched, ws.touched_count, ws.ovf_flag, ws.ovf_list,

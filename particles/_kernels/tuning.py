@@ -20,7 +20,7 @@ K_MIN = 1
 K_MAX = 8
 MIN_GAP = 2       # measurements at the best k before the first probe after a move
 MAX_GAP = 32      # ... and at most after failed probes
-MARGIN = 0.03     # a probe must be this much cheaper (timing noise is about +-3 %)
+MARGIN = 0.03     # a probe must be this much cheaper (about the timing noise of a chunk)
 
 
 class WindowTuner:

@@ -272,7 +272,7 @@ def _scan_entry(q, need, mz, kx, ip, pbox, ids, ent, ek, boxes, by_entry, pairs,
     sz = mz * lz
     hit = (((ek[q, 3] & (need | OUTSIDE_BIT)) == need) & (xa <= boxes[bq, 1] + sx) & (boxes[bq, 0] + sx <= xb)
            & (ya <= boxes[bq, 3]) & (boxes[bq, 2] <= yb) & (za <= boxes[bq, 5] + sz) & (boxes[bq, 4] + sz <= zb))
-    swap = ids[ip] > ids[iq]        # _canonical written with selects: its branches cost 2.5 ns per build
+    swap = ids[ip] > ids[iq]        # _canonical written with selects: its branches cost more
     pairs[r, 0] = iq if swap else ip
     pairs[r, 1] = ip if swap else iq
     pairs[r, 2] = -mx if swap else mx
@@ -367,8 +367,8 @@ def _boxes_by_particle(n, ent, wbox, ebox):
 def _copy_entry_boxes_src(n, ent, wbox, ebox):
     """The window boxes in the lattice's entry order, for the parallel scan (returns True):
     each of its chunks then reads rows of its own instead of rows all over ``wbox``, which
-    the box pass wrote on all threads: on the 2-core machine of docs/performance.md a row
-    written on one core costs about 20 ns to read on the other at random."""
+    the box pass wrote on all threads: a row written on one core is slow to read on
+    another at random (docs/performance.md, "Threads")."""
     for p in prange(n):
         i = ent[p]
         for c in range(6):

@@ -164,7 +164,7 @@ class EngineParams:
         prange threads for the kicks, the end-of-step pass, the containment flags of
         the flight and the window build's box pass and pair scan (results do not depend
         on it; the first call with more than one thread compiles the parallel kernels,
-        about 25 s).
+        benchmarks/cold_start.py --threads 2).
 
     Raises
     ------

@@ -123,10 +123,10 @@ class Stepper:
     """:func:`advance` for many calls with the same parameters, keeping what can be kept.
 
     It validates the parameters and tables once, keeps the work arrays of the collision
-    engine (about 267 B per particle, 292 with threads: :attr:`work_nbytes`) between calls, so that fresh
-    memory is not paged in on every call (2 ms for 8000 particles, 2-3 time steps of run
-    13), and times the steps to choose the length of the collision window
-    (``_tuning.WindowTuner``). The results are those of :func:`advance`, bit for bit:
+    engine (at most 300 B per particle, tested; :attr:`work_nbytes`, measured by
+    benchmarks/report.py) between calls, so that fresh memory is not paged in on every call
+    (as much as a few time steps of run 13), and times the steps to choose the length of the
+    collision window (``_tuning.WindowTuner``). The results are those of :func:`advance`, bit for bit:
     none of this changes a number. Calls from
     several threads wait for one another (the work arrays are shared): for parallel runs
     use one Stepper per run.
@@ -154,7 +154,7 @@ class Stepper:
     """
 
     CHUNK_PARTICLE_STEPS = 200_000   # per timed call of the step loop (a measurement of the
-    CHUNK_MIN_STEPS = 10             # tuner): ~20 ms, the call itself costs ~20 us
+    CHUNK_MIN_STEPS = 10             # tuner), long against the call's own cost
 
     def __init__(self, params, flow, max_events_per_step=None):
         if not isinstance(params, EngineParams):
