@@ -90,7 +90,7 @@ def _contained(x, y, z, vx, vy, vz, xa, xb, ya_, yb_, za, zb, h, box):
     the walls when box.smax == 0) inside the box [xa, xb] x [ya_, yb_] x [za, zb]?
 
     On values: the same test on array rows, or in a helper taking arrays (numba counts a
-    reference per array and call), cost 3-5 times as much in the flight's loops."""
+    reference per array and call), cost several times as much in the flight's loops."""
     infl = box.infl
     ya = min(y, y + vy * h)
     yb = max(y, y + vy * h)

@@ -78,8 +78,8 @@ def _kick_rows(lo, hi, ids, pos, vel, knots, coef, lut, inv, c_decay, c_noise, s
 
     One kernel, called per block of rows by the kick and end-of-step passes and the bare
     loop and never inlined: its code is compiled once (docs/performance.md, "Cold start").
-    Computing the words of 64 rows first makes the kick about a quarter cheaper than
-    drawing each row's normals in turn (docs/performance.md, "Random numbers and the kick")."""
+    Computing the words of 64 rows first makes the kick cheaper than drawing each row's
+    normals in turn (benchmarks/bench_rng.py; docs/performance.md, "Random numbers and the kick")."""
     for c0 in range(lo, hi, KICK_ROWS):
         m = min(KICK_ROWS, hi - c0)
         for j in range(m):

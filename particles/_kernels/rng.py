@@ -333,8 +333,8 @@ def _gauss3_rows(seed, ids, step, stream, out):
 
     The Philox blocks of 64 rows at a time are computed first in a branch-free loop, which
     LLVM vectorises across rows (SIMD 32x32 -> 64-bit multiplies); the ziggurat then runs
-    row by row. About twice as fast per row as a loop of :func:`_gauss3` calls, whose cost
-    is dominated by the two scalar Philox blocks.
+    row by row. Faster per row than a loop of :func:`_gauss3` calls, whose cost is dominated
+    by the two scalar Philox blocks (measured by benchmarks/bench_rng.py).
     """
     words = np.empty((3, _ROWS_CHUNK), dtype=np.uint64)
     n = ids.shape[0]
