@@ -1,10 +1,12 @@
 """Two versions of the engine timed back to back: run 13 in the steady state and the bare kick loop.
 
-Run:  python benchmarks/ab_steady.py BASE_SRC [NEW_SRC] [--rounds 3] [--threads 1] [--repeat 9]
+Run:  python benchmarks/ab_steady.py BASE [NEW] [--rounds 3] [--threads 1] [--repeat 9]
       [--n N --warmup 30 --steps 20 [--shuffle]]
 
-BASE_SRC and NEW_SRC are ``src`` folders of two checkouts (NEW_SRC defaults to this one's;
-a second checkout: ``git worktree add /tmp/base REV``, then ``/tmp/base/src``). Each round
+BASE and NEW are the roots of two checkouts (NEW defaults to this one; a second checkout:
+``git worktree add /tmp/base REV``). A checkout with a ``src/ffs`` folder is imported from
+``src``; one with the root-folder layout through a folder of links that maps ``theory/``,
+``flow/``, ``kinetic/`` and ``particles/`` into ``ffs`` as pyproject.toml does. Each round
 runs one child process per version, alternating, each with its own warm numba cache (the
 version's __pycache__). A child sets up run 13 as bench_particles.py does, advances 1800
 steps (the window tuner settles), and times calls of 500 steps of the engine and of the bare
@@ -16,11 +18,13 @@ The host is shared and its speed drifts over minutes, so only the ratios of neig
 children mean much: the median ratio NEW / BASE is printed.
 """
 import argparse
+import hashlib
 import json
 import os
 import statistics
 import subprocess
 import sys
+import tempfile
 
 CHILD = r"""
 import json, math, sys, time
@@ -50,8 +54,29 @@ print(json.dumps({"engine": engine, "kicks": kicks, "window": int(stepper.tuner.
 """
 
 
+def importable(checkout):
+    """The folder to put on PYTHONPATH so that ``import ffs`` imports ``checkout``."""
+    root = os.path.abspath(checkout)
+    if os.path.isdir(os.path.join(root, "src", "ffs")):
+        return os.path.join(root, "src")
+    if os.path.isdir(os.path.join(root, "ffs")) and os.path.isfile(os.path.join(root, "ffs", "__init__.py")):
+        if os.path.basename(root) == "src":
+            return root
+        links = os.path.join(tempfile.gettempdir(), "ffs-ab-" + hashlib.sha1(root.encode()).hexdigest()[:12])
+        pkg = os.path.join(links, "ffs")
+        os.makedirs(pkg, exist_ok=True)
+        targets = {name: os.path.join(root, "ffs", name) for name in os.listdir(os.path.join(root, "ffs"))
+                   if name != "__pycache__"}
+        targets.update({sub: os.path.join(root, sub) for sub in ("theory", "flow", "kinetic", "particles")})
+        for name, target in targets.items():
+            if not os.path.lexists(os.path.join(pkg, name)):
+                os.symlink(target, os.path.join(pkg, name))
+        return links
+    sys.exit(f"ab_steady.py: {checkout} is not the root of an ffs checkout")
+
+
 def child(src, threads, repeat, run):
-    env = {**os.environ, "PYTHONPATH": os.path.abspath(src)}
+    env = {**os.environ, "PYTHONPATH": importable(src)}
     bench = os.path.dirname(os.path.abspath(__file__))
     out = subprocess.run([sys.executable, "-c", CHILD, bench, str(threads), str(repeat), json.dumps(run)], env=env,
                          check=True, capture_output=True, text=True).stdout
@@ -59,7 +84,7 @@ def child(src, threads, repeat, run):
 
 
 def main(argv=None):
-    here = os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "src")
+    here = os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir)
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("base")
     ap.add_argument("new", nargs="?", default=here)

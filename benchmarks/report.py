@@ -100,11 +100,10 @@ def whole_run(q, res):
     rec = []
     bp.time_whole_run(a, res.get("kick_rate", {}), rec)
     res["whole_run"] = rec
-    rows = [[r["threads"], r["calls"], f"{r['seconds']:.2f}", e(r["rate"]),
-             "" if r["ratio"] is None else f"{r['ratio']:.2f}", f"{r['pp']} / {r['wall']}", f"{r['min_gap']:.4f}"]
-            for r in rec]
-    body = md(["threads", "calls", "seconds", "particle-steps per second", "ratio to the bare kick loop",
-               "pair / wall collisions", "smallest gap / d"], rows)
+    rows = [[r["threads"], r["calls"], f"{r['seconds']:.2f}", e(r["rate"]), f"{r['pp']} / {r['wall']}",
+             f"{r['min_gap']:.4f}"] for r in rec]
+    body = md(["threads", "calls", "seconds", "particle-steps per second", "pair / wall collisions",
+               "smallest gap / d"], rows)
     return body, f"run 13, 8 tau_v = {rec[0]['steps']} steps of N = {rec[0]['n']} from the initial state"
 
 
@@ -184,8 +183,8 @@ def compile_kernels(q, res):
         cold_start(q, res)
     cold = res["cold_start"][1][0]
     top = sorted(cold["kernels"].items(), key=lambda kv: -kv[1][1])
-    rows = [[f"`{k.removeprefix('ffs.particles.')}`", f"{v[1]:.1f}", f"{v[4]:.1f}"] for k, v in top[:12]]
-    rest = top[12:]
+    rows = [[f"`{k.removeprefix('ffs.particles.')}`", f"{v[1]:.1f}", f"{v[4]:.1f}"] for k, v in top[:8]]
+    rest = top[8:]
     rows.append([f"the other {len(rest)}", f"{sum(v[1] for _, v in rest):.1f}", f"{sum(v[4] for _, v in rest):.1f}"])
     return md(["kernel", "own CPU s", "of it LLVM"], rows), "the one-thread cold start of the table above"
 
