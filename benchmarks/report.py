@@ -77,7 +77,7 @@ def e(x, digits=3):
 # ---------------------------------------------------------------- the measurements
 def engine(q, res):
     import bench_particles as bp
-    a = argparse.Namespace(steps=300 if q else 1000, repeat=2 if q else 3, threads=[1, 2],
+    a = argparse.Namespace(steps=500 if q else 1000, repeat=3, threads=[1, 2],
                            warmup_tau=1.0 if q else 3.0)
     rec = []
     res["kick_rate"] = bp.time_runs(a, rec)
