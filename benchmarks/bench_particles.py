@@ -14,7 +14,7 @@ rate at 8e6 on two threads with its projected wall time for 8 tau_v (the case ta
 Cases: run 13 (N = 8000, phi = 7e-4, d = 105.4/39.3, tau_v = 1018.5) and run 1 (phi = 9.44e-5,
 d = 105.4/76.6, tau_v = 223.2) of Table 1: walls, collisions, dt = 1, box 10 pi delta x
 2 delta x 4 pi delta, delta = 52.7. The flow is the embedded Couette model
-(particles.couette + particles.flow) when importable, else a uniform stand-in with the right
+(ffs.flow.couette + ffs.flow.profiles) when importable, else a uniform stand-in with the right
 magnitudes (U = 0.27 (y - ly/2), tau_v^2 D = (190, 27, 33, -47)). For each case and thread
 count, in the same process: the engine end to end (a Stepper, as particles.simulate drives it)
 from the initial state and in the statistically steady state (after --warmup-tau tau_v, the
@@ -52,7 +52,7 @@ def flow_tables(tau_v, ly):
         from ffs.flow.couette import couette_profile
         p = couette_profile(tau_v)
         cols = {k: p[k] for k in ("y", "U", "D_xx", "D_yy", "D_zz", "D_xy", "D_xz", "D_yz")}
-        return Flow.from_arrays(**cols, ly=ly), "couette model (particles.couette)"
+        return Flow.from_arrays(**cols, ly=ly), "couette model (ffs.flow.couette)"
     except Exception as exc:  # noqa: BLE001 - fall back to the stand-in
         D = np.array([[190.0, -47.0, 0.0], [-47.0, 27.0, 0.0], [0.0, 0.0, 33.0]]) / tau_v ** 2
         return Flow.uniform(ly, 0.27, D), f"uniform stand-in ({type(exc).__name__})"
