@@ -49,10 +49,11 @@ class Page:
         self.host = (f"{cpu_model()}, {os.cpu_count()} logical CPUs, numba {numba.__version__}, "
                      f"{datetime.date.today().isoformat()}")
 
-    def write(self, name, body, note=""):
+    def write(self, name, body, note="", load=None):
         with open(self.path) as f:
             text = f.read()
-        head = f"*{self.host}; `{self.command}`{'; ' + note if note else ''}.*"
+        busy = f", load average {min(load):.1f}-{max(load):.1f}" if load else ""
+        head = f"*{self.host}{busy}; `{self.command}`{'; ' + note if note else ''}.*"
         pattern = re.compile(rf"(<!-- table:{name} -->\n).*?(<!-- /table:{name} -->)", re.S)
         if not pattern.search(text):
             print(f"report.py: no table '{name}' in {self.path}; not written", file=sys.stderr)
@@ -293,20 +294,22 @@ def main(argv=None):
     ap.add_argument("--only", nargs="+", choices=TABLES, help="measure only these tables")
     ap.add_argument("--page", default=PAGE)
     a = ap.parse_args(argv)
-    command = "python benchmarks/report.py" + (" --quick" if a.quick else "")
+    command = "report.py" + (" --quick" if a.quick else "")
     page = Page(a.page, command + (" --only " + " ".join(a.only) if a.only else ""))
     res = {}
     t0 = time.perf_counter()
     for name in a.only or TABLES:
-        t = time.perf_counter()
+        t, load = time.perf_counter(), os.getloadavg()[0]
         print(f"== {name}", flush=True)
         body, note = globals()[name](a.quick, res)
         if body is not None:
-            page.write(name, body, note)
+            page.write(name, body, note, (load, os.getloadavg()[0]) if name != "targets" else None)
         print(f"== {name}: {time.perf_counter() - t:.0f} s", flush=True)
     minutes = (time.perf_counter() - t0) / 60
     if not a.only:
-        page.write("report", f"All tables below were made by `{command}` in {minutes:.0f} min on this host.")
+        page.write("report", f"All tables below were made by `python benchmarks/{command}` in {minutes:.0f} min. The "
+                             "load average (1 minute, at the start and the end of each table) counts the "
+                             "benchmark and the host's other work.")
     print(f"report.py: {minutes:.1f} min")
 
 
