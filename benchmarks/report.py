@@ -135,7 +135,8 @@ def kernels(q, res):
         cols.append((n, warmup, steps, timed, ns))
         for k, v in ns.items():
             names[k] = max(names.get(k, 0.0), v)
-    big = [k for k, v in sorted(names.items(), key=lambda kv: -kv[1]) if v >= 2.0]
+    share = {k: max(c[4].get(k, 0.0) / c[3]["ns"] for c in cols) for k in names}
+    big = [k for k in sorted(names, key=lambda k: -names[k]) if share[k] >= 0.03][:10]
     rows = [[f"`{k}`" if "." in k and not k.startswith("(") else k] + [f"{c[4].get(k, 0.0):.1f}" for c in cols]
             for k in big]
     rows.append(["the rest"] + [f"{sum(v for k, v in c[4].items() if k not in big):.1f}" for c in cols])
@@ -285,7 +286,11 @@ def targets(q, res):
     if big:
         row("8 tau_v of `table1:13:x1000` in <= 1 h on 2 cores", big[0]["projected_h"] <= 1,
             f"projected {big[0]['projected_h']:.1f} h from steps 31-50 (a lower bound)")
-    return md(["target", "status", "this run"], rows), "from the tables of this run"
+    note = "from the tables of this run"
+    if res.get("max_load", 0) > os.cpu_count():
+        note += (f"; the host was busier than its CPUs (load average up to {res['max_load']:.1f} on "
+                 f"{os.cpu_count()}), so a status may reflect the contention rather than the code")
+    return md(["target", "status", "this run"], rows), note
 
 
 def main(argv=None):
@@ -300,8 +305,10 @@ def main(argv=None):
     t0 = time.perf_counter()
     for name in a.only or TABLES:
         t, load = time.perf_counter(), os.getloadavg()[0]
+        res["max_load"] = max(res.get("max_load", 0.0), load)
         print(f"== {name}", flush=True)
         body, note = globals()[name](a.quick, res)
+        res["max_load"] = max(res["max_load"], os.getloadavg()[0])
         if body is not None:
             page.write(name, body, note, (load, os.getloadavg()[0]) if name != "targets" else None)
         print(f"== {name}: {time.perf_counter() - t:.0f} s", flush=True)
