@@ -3,8 +3,10 @@
 Run:  python benchmarks/ab_steady.py BASE [NEW] [--rounds 3] [--threads 1] [--repeat 9]
       [--n N --warmup 30 --steps 20 [--shuffle]]
 
-BASE and NEW are two checkouts (NEW defaults to this one; a second checkout:
-``git worktree add /tmp/base REV``), each imported from its own folders (:func:`import_path`). Each round
+BASE and NEW are the roots of two checkouts (NEW defaults to this one; a second checkout:
+``git worktree add /tmp/base REV``). A checkout with a ``src/ffs`` folder is imported from
+``src``; one with the root-folder layout through a folder of links that maps ``theory/``,
+``flow/``, ``kinetic/`` and ``particles/`` into ``ffs`` as pyproject.toml does. Each round
 runs one child process per version, alternating, each with its own warm numba cache (the
 version's __pycache__). A child sets up run 13 as bench_particles.py does, advances 1800
 steps (the window tuner settles), and times calls of 500 steps of the engine and of the bare
@@ -16,6 +18,7 @@ The host is shared and its speed drifts over minutes, so only the ratios of neig
 children mean much: the median ratio NEW / BASE is printed.
 """
 import argparse
+import hashlib
 import json
 import os
 import statistics
@@ -51,24 +54,29 @@ print(json.dumps({"engine": engine, "kicks": kicks, "window": int(stepper.tuner.
 """
 
 
-def import_path(checkout):
-    """A folder from which ``import ffs`` gives the checkout's code: its ``src`` where it has one,
-    else a staging folder whose ``ffs`` links the checkout's application files and its layer
-    folders (theory/, flow/, kinetic/, particles/), as pyproject's package-dir maps them."""
-    checkout = os.path.abspath(checkout)
-    if os.path.isdir(os.path.join(checkout, "src")):
-        return os.path.join(checkout, "src")
-    stage = os.path.join(tempfile.mkdtemp(prefix="ffs-ab-"), "ffs")
-    os.makedirs(stage)
-    for name in os.listdir(os.path.join(checkout, "ffs")):
-        os.symlink(os.path.join(checkout, "ffs", name), os.path.join(stage, name))
-    for layer in ("theory", "flow", "kinetic", "particles"):
-        os.symlink(os.path.join(checkout, layer), os.path.join(stage, layer))
-    return os.path.dirname(stage)
+def importable(checkout):
+    """The folder to put on PYTHONPATH so that ``import ffs`` imports ``checkout``."""
+    root = os.path.abspath(checkout)
+    if os.path.isdir(os.path.join(root, "src", "ffs")):
+        return os.path.join(root, "src")
+    if os.path.isdir(os.path.join(root, "ffs")) and os.path.isfile(os.path.join(root, "ffs", "__init__.py")):
+        if os.path.basename(root) == "src":
+            return root
+        links = os.path.join(tempfile.gettempdir(), "ffs-ab-" + hashlib.sha1(root.encode()).hexdigest()[:12])
+        pkg = os.path.join(links, "ffs")
+        os.makedirs(pkg, exist_ok=True)
+        targets = {name: os.path.join(root, "ffs", name) for name in os.listdir(os.path.join(root, "ffs"))
+                   if name != "__pycache__"}
+        targets.update({sub: os.path.join(root, sub) for sub in ("theory", "flow", "kinetic", "particles")})
+        for name, target in targets.items():
+            if not os.path.lexists(os.path.join(pkg, name)):
+                os.symlink(target, os.path.join(pkg, name))
+        return links
+    sys.exit(f"ab_steady.py: {checkout} is not the root of an ffs checkout")
 
 
 def child(src, threads, repeat, run):
-    env = {**os.environ, "PYTHONPATH": src}
+    env = {**os.environ, "PYTHONPATH": importable(src)}
     bench = os.path.dirname(os.path.abspath(__file__))
     out = subprocess.run([sys.executable, "-c", CHILD, bench, str(threads), str(repeat), json.dumps(run)], env=env,
                          check=True, capture_output=True, text=True).stdout
@@ -93,7 +101,6 @@ def main(argv=None):
     if (a.n is not None and a.n < 2) or warmup < 0 or steps < 1 or a.rounds < 1 or a.repeat < 1:
         ap.error("--n must be >= 2, --warmup >= 0, and --steps, --rounds and --repeat >= 1")
     run = [a.n, warmup, steps, a.shuffle]
-    a.base, a.new = import_path(a.base), import_path(a.new)
     for src in (a.base, a.new):         # compile or load each version's kernels once
         child(src, a.threads, 1, [a.n, 0, 1, False])
     ratios = {"engine": [], "kicks": []}
