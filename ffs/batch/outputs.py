@@ -52,7 +52,7 @@ class LeaseLost(RuntimeError):
 
 class OutputError(OSError, ValueError):
     """An output path that cannot be written (exit code 1 of the command line); a ValueError too,
-    as it was before it had a type of its own."""
+    so that callers catching bad input catch it."""
 
 
 def _shown(path):
