@@ -143,7 +143,7 @@ def _report(args):
     from .report import write_report
 
     out = write_report(args.results, os.path.join(args.out, args.name), figures=args.figures, title=args.title,
-                       allow_mixed=args.allow_mixed)
+                       allow_mixed=args.allow_mixed, kinetic=args.kinetic or ())
     _echo(args)(f"wrote {out}")
     _emit(args, {"report": out})
 
@@ -253,6 +253,9 @@ def _add_report(sub):
     p.add_argument("--allow-mixed", action="store_true",
                    help="report the members of a case run differently (configuration, ffs or metadata version) "
                         "as separate cases instead of refusing them")
+    p.add_argument("--kinetic", action="append", metavar="CASE",
+                   help="also solve this case (run with collisions) with the kinetic collision model and draw it "
+                        "beside the simulation; repeatable, 'all' for every such case (tens of seconds each)")
     _add_common(p)
     p.set_defaults(func=_report)
 

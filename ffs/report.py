@@ -388,7 +388,7 @@ def _table_sections(cases, turb, F, dxx0, s5, nc=frozenset(), nc_names=frozenset
     return md
 
 
-def write_report(paths, report, figures=None, title="ffs report", note=None, allow_mixed=False):
+def write_report(paths, report, figures=None, title="ffs report", note=None, allow_mixed=False, kinetic=()):
     """Write the markdown report (and its PNG figures) for the results in ``paths``.
 
     Parameters
@@ -404,6 +404,11 @@ def write_report(paths, report, figures=None, title="ffs report", note=None, all
     allow_mixed : bool
         Members of a case run differently are reported as separate cases instead of refused
         (:func:`ffs.analysis.load_cases`).
+    kinetic : sequence of str
+        Cases run with collisions to solve with the kinetic collision model too and draw beside
+        the simulation (:func:`ffs.channel_report.collisional_section`; tens of seconds each);
+        ``("all",)`` for every such case. Cases without collisions always get their kinetic
+        solution.
 
     Returns
     -------
@@ -429,6 +434,7 @@ def write_report(paths, report, figures=None, title="ffs report", note=None, all
     md = _intro(title, note, cases, modified, bad) + _figure_sections(drawn, link, turb, F, dxx0, s5)
     md += _table_sections(cases, turb, F, dxx0, s5, nc, nc_names)
     md += _collisionless(cases, figures, link)
+    md += _collisional(cases, figures, link, kinetic)
     md += _snapshots(cases, figures, link)
     n_files = sum(len(c.results) for c in cases.values())
     md.append(f"\n_Report written in {time.perf_counter() - t0:.1f} s from {n_files} result file(s)._\n")
@@ -445,6 +451,23 @@ def _collisionless(cases, figures, link):
 
     text, path = collisionless_section(runs, figures)
     return ["\n" + text.replace(f"![collisionless profiles]({os.path.basename(path)})", link(path, "collisionless profiles"))]
+
+
+def _collisional(cases, figures, link, chosen):
+    """The kinetic solution with collisions beside the chosen runs with collisions."""
+    chosen = set(chosen)
+    unknown = sorted(chosen - set(cases) - {"all"})
+    if unknown:
+        raise ValueError(f"--kinetic: no results of {', '.join(unknown)} (cases: {', '.join(sorted(cases))})")
+    runs = {name: c.results[0] if len(c.results) == 1 else particles.EnsembleResult(c.results)
+            for name, c in cases.items() if c.config.collisions and ("all" in chosen or name in chosen)}
+    if not runs:
+        return []
+    from .channel_report import collisional_section
+
+    text, path = collisional_section(runs, figures)
+    return ["\n" + text.replace(f"![profiles with collisions]({os.path.basename(path)})",
+                                 link(path, "profiles with collisions"))]
 
 
 def _snapshots(cases, figures, link):
