@@ -62,8 +62,12 @@ def _draw(panels, path):
         ax.set_xlabel("y (wall units)")
         ax.set_ylabel(label)
     axes[0, 0].legend(fontsize=6)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    from ffs.particles.files import atomic_write
+
+    try:
+        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    finally:
+        plt.close(fig)
     return path
 
 

@@ -317,7 +317,9 @@ def _interrupted(args, err):
 
 def _one_line(err):
     text = str(err).strip() or type(err).__name__
-    return text if isinstance(err, (ValueError, RuntimeError)) else f"{type(err).__name__}: {text}"
+    io = sys.modules.get("ffs.particles._files.io")    # loaded where a WriteError was raised
+    named = (ValueError, RuntimeError) + ((io.WriteError,) if io is not None else ())
+    return text if isinstance(err, named) else f"{type(err).__name__}: {text}"
 
 
 def main(argv=None):

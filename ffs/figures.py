@@ -11,6 +11,8 @@ import os
 
 import numpy as np
 
+from ffs.particles.files import atomic_write
+
 from . import analysis
 from .cases import REGIMES
 
@@ -50,7 +52,8 @@ def _fig(plt, nrows, ncols, width=None, aspect=0.75):
 def _save(fig, figures, name, made):
     """Save as PNG; the figure stays open (for inspection) until the caller closes it."""
     path = os.path.join(figures, name)
-    fig.savefig(path)   # laid out by the style's constrained layout
+    # laid out by the style's constrained layout; atomically, a full disk named with the file
+    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png"))
     made.append(path)
     return path
 

@@ -52,11 +52,28 @@ def _compare(name, fun, inputs_names, derived, phi, phi_half):
     return rows
 
 
+def _atomic(path, write):
+    """``write(tmp)``, then the rename: :func:`ffs.particles.files.atomic_write` (a full disk is
+    an error naming the file; nothing half-written)."""
+    from ffs.particles.files import atomic_write   # numba with it: only when a report is written
+
+    return atomic_write(path, write)
+
+
+def _write_text(path, text):
+    def write(tmp):
+        with open(tmp, "w") as fh:
+            fh.write(text)
+    _atomic(path, write)
+
+
 def _write_csv(path, rows):
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    def write(tmp):
+        with open(tmp, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+    _atomic(path, write)
 
 
 def _markdown(rows, title, derived):
@@ -106,7 +123,7 @@ def _figure(path, curves):
     ax.set_title("Cross-stream velocity distribution from collisions (section 5.1)", fontsize=9)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    _atomic(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
     plt.close(fig)
 
 
@@ -166,7 +183,7 @@ def write_theory_report(out_dir, echo=True):
                   f"{r['radial_mean_square_printed_5_18']:.4f} | {r['T_xx_fig22_law']:.3f} | {r['T_xx_collisionless_Dxy0']:.3f} |")
     md.append("")
     text = "\n".join(md)
-    (out / "report.md").write_text(text)
+    _write_text(out / "report.md", text)
     files = sorted(p.name for p in out.iterdir() if p.name != "metadata.json") + ["metadata.json"]
     meta = {
         "ffs_version": __version__, "python": platform.python_version(), "numpy": np.__version__,
@@ -179,7 +196,7 @@ def write_theory_report(out_dir, echo=True):
         "files": files,
     }
     meta["wall_seconds"] = time.perf_counter() - t0
-    (out / "metadata.json").write_text(json.dumps(meta, indent=2))
+    _write_text(out / "metadata.json", json.dumps(meta, indent=2))
     if echo:
         print(text)
     return out

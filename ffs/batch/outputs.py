@@ -133,9 +133,14 @@ def output_lock(paths):
 def _take_lease(folder):
     token = uuid.uuid4().hex
     tmp = os.path.join(folder, f".{LEASE_NAME}.{token[:8]}.tmp")
-    with open(tmp, "w") as fh:
-        fh.write(token)
-    os.replace(tmp, os.path.join(folder, LEASE_NAME))
+    try:
+        with open(tmp, "w") as fh:
+            fh.write(token)
+        os.replace(tmp, os.path.join(folder, LEASE_NAME))
+    except OSError as err:   # a full disk: before any work, naming the folder
+        with contextlib.suppress(OSError):
+            os.remove(tmp)
+        raise OutputError(f"output folder {folder!r} cannot be written: {(err.strerror or str(err)).lower()}") from err
     _LEASES[folder] = token
 
 
