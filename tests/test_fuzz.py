@@ -9,11 +9,16 @@ result must hold the same numbers as the intact one (the damage fell where nothi
 The small configurations of ``test_tiny_configurations_run`` are also run by the engine.
 
 The default run takes about 30 s (25 s of CPU); ``-m slow`` runs the same tests with 10 times more cases.
+The round-trip tests use the hypothesis profile "ffs-fuzz": 150 configurations through TOML
+(``test_accepted_configurations_round_trip_through_toml``) and 6 runs through their files
+(``test_tiny_results_round_trip_through_their_files``, about 1.5 s a case, most of it reading
+the file) by default, derandomized; ``FFS_FUZZ_EXAMPLES=1500`` gives 1500 and 150, random.
 """
 import json
 import math
 import os
 import re
+import string
 
 import numpy as np
 import pytest
@@ -24,6 +29,7 @@ from ffs import particles
 from ffs.particles import ConfigError, SimulationConfig, SimulationResult
 from ffs.batch import tasks as runner
 from ffs.particles.errors import SECTIONS
+from ffs.flow.tensor import KEYS as D_KEYS
 
 SCALES = [1, pytest.param(10, marks=pytest.mark.slow)]
 NAMED = re.compile(r"^\[(box|particles|fluid|run|output)\]( \w+)?: ")
@@ -36,6 +42,18 @@ VALID = SimulationConfig(lx=15.0, ly=LY, lz=15.0, n=20, diameter=1.0, tau_v=2.0,
 def fuzz_settings(n, scale):
     return settings(max_examples=n * scale, deadline=None, derandomize=scale == 1,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+
+
+# The round-trip tests: derandomized by default; FFS_FUZZ_EXAMPLES cases (random) where it is set.
+EXAMPLES = int(os.environ.get("FFS_FUZZ_EXAMPLES", "0") or 0)
+settings.register_profile("ffs-fuzz", deadline=None, derandomize=not EXAMPLES, print_blob=True, database=None,
+                          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
+                                                 HealthCheck.filter_too_much])
+
+
+def round_trip_settings(n, share=1):
+    """n cases, or ``share`` of FFS_FUZZ_EXAMPLES where it is set."""
+    return settings(settings.get_profile("ffs-fuzz"), max_examples=max(n, int(EXAMPLES * share)) if EXAMPLES else n)
 
 
 # ---------------------------------------------------------------- values
@@ -261,3 +279,130 @@ def test_result_files_with_bytes_flipped_or_cut(scale, result_file, tmp_path_fac
         np.testing.assert_array_equal(back.final_state.pos, intact.final_state.pos)
     case()
     assert not any(n.endswith(".tmp") for n in os.listdir(folder))
+
+
+# ---------------------------------------------------------------- round trips
+INT_TYPES = [int, np.int8, np.int16, np.int32, np.int64, np.uint8, np.uint16, np.uint32, np.uint64]
+
+
+def integers(lo, hi):
+    """Integers in [lo, hi] as int or as a NumPy integer of a type that holds them."""
+    def typed(t, x):
+        info = np.iinfo(t) if t is not int else None
+        return t(x) if info is None or info.min <= x <= info.max else x
+    return st.builds(typed, st.sampled_from(INT_TYPES), st.integers(lo, hi))
+
+
+def reals(lo, hi):
+    """Floats in [lo, hi] as float, np.float64, np.float32 or an int where one lies there."""
+    x = st.floats(lo, hi, allow_subnormal=False)
+    return st.one_of(x, x.map(np.float64), x.map(np.float32).filter(lambda v: lo <= float(v) <= hi),
+                     st.integers(math.ceil(lo), math.floor(hi)) if math.ceil(lo) <= math.floor(hi) else x)
+
+
+flags = st.one_of(st.booleans(), st.booleans().map(np.bool_))
+components = st.dictionaries(st.sampled_from(list(D_KEYS)), reals(-0.05, 0.5), max_size=6)
+# file names: any text a file name may be on Linux, now and then bytes that are not UTF-8
+names = st.one_of(st.text(st.characters(exclude_characters="/\0"), min_size=1, max_size=12),
+                  st.text(string.ascii_letters, min_size=1, max_size=4).map(lambda t: t + "\udcff"))
+FIELD_VALUES = {
+    "lx": reals(2.5, 80.0), "ly": reals(2.5, 80.0), "lz": reals(2.5, 80.0),
+    "y_boundary": st.sampled_from(["walls", "periodic", "lees-edwards"]),
+    "n": integers(1, 40), "volume_fraction": reals(1e-4, 0.05), "diameter": reals(0.05, 1.0),
+    "collisions": flags, "restitution": reals(0.0, 1.0), "wall_restitution": reals(0.0, 1.0),
+    "tau_v": reals(1e-6, 1e9), "shear_rate": reals(-5.0, 5.0), "D": components, "turbulence": flags,
+    "D_scale": st.dictionaries(st.sampled_from(list(D_KEYS)), reals(0.0, 3.0), max_size=6),
+    "dt": reals(1e-3, 1.0), "warmup": reals(0.0, 50.0), "sample": reals(0.01, 50.0),
+    "seed": integers(0, 2 ** 63 - 1), "scheme": st.sampled_from(["exact", "euler"]), "threads": integers(1, 64),
+    "sample_every": integers(1, 1000), "bins": integers(1, 500), "core_bins": integers(2, 500),
+    "hist_bins": integers(2, 500), "hist_width": reals(0.1, 50.0),
+    "checkpoint_every": st.one_of(st.none(), integers(1, 10 ** 12), st.builds(
+        lambda x, unit, pad: f"{pad}{x:g}{pad}{unit}{pad}", st.floats(1e-3, 1e6), st.sampled_from(["s", "min", "h"]),
+        st.sampled_from(["", " ", "\t", "\u3000"]))),
+}
+INTEGER_FIELDS = ("n", "seed", "threads", "sample_every", "bins", "core_bins", "hist_bins")
+
+
+def _profile_csv(path, ly):
+    y = [float(v) for v in np.linspace(0.0, ly, 5)]
+    rows = "".join(f"{v!r},{0.01 * v!r},0.2,0.1,0.1,0.0\n" for v in y)
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write("y,U,D_xx,D_yy,D_zz,D_xy\n" + rows)
+
+
+def _plain(cfg):
+    """Every integer field an int, every real a float, every flag a bool: plain types only."""
+    for k, v in cfg.to_dict().items():
+        if v is None or isinstance(v, str):
+            continue
+        if k in INTEGER_FIELDS or k == "checkpoint_every":
+            assert type(v) is int, (k, v, type(v))
+        elif isinstance(v, dict):
+            assert all(type(x) is float for x in v.values()), (k, v)
+        elif isinstance(v, (np.generic, np.ndarray)):
+            raise AssertionError(f"{k} = {v!r} is a NumPy {type(v).__name__}")
+
+
+def test_accepted_configurations_round_trip_through_toml(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("round trip")
+
+    @round_trip_settings(150)
+    @given(st.fixed_dictionaries({}, optional=FIELD_VALUES), st.sampled_from([None, "couette", "file"]), names)
+    def case(changes, profile, name):
+        fields = {**VALID.to_dict(), **changes}
+        if "volume_fraction" in changes:
+            fields.pop("n")
+        if profile is not None:     # the uniform form's fields give way to a profile
+            fields.update(D=None, shear_rate=0.0, profile=profile)
+            if profile == "file":
+                try:
+                    _profile_csv(os.fsencode(folder / name), float(fields["ly"]))
+                except OSError:     # a name the file system refuses
+                    assume(False)
+                fields["profile"] = name     # relative to the configuration's folder
+        try:
+            cfg = SimulationConfig(**fields, base_dir=folder)
+        except ConfigError as err:
+            assert_named(err)
+            return
+        _plain(cfg)
+        text = cfg.to_toml()
+        toml = folder / "config.toml"
+        toml.write_text(text, encoding="utf-8")
+        back = SimulationConfig.from_toml(toml)
+        assert back == cfg
+        _plain(back)
+        assert back.to_toml() == text and back.profile_path == cfg.profile_path
+        assert SimulationConfig.from_toml_text(text, flow=cfg.flow) == cfg
+    case()
+
+
+def test_tiny_results_round_trip_through_their_files(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("results")
+
+    @round_trip_settings(6, share=0.1)
+    @given(st.fixed_dictionaries({
+        "y_boundary": st.sampled_from(["walls", "periodic", "lees-edwards"]), "n": integers(1, 4),
+        "lx": reals(2.2, 3.2), "ly": reals(2.2, 4.0), "tau_v": reals(0.05, 50.0), "dt": reals(0.01, 0.3),
+        "shear_rate": reals(-0.5, 0.5), "collisions": flags, "scheme": st.sampled_from(["exact", "euler"]),
+        "D": st.fixed_dictionaries({"xx": reals(0.0, 0.2), "yy": reals(0.0, 0.2), "zz": reals(0.0, 0.2)}),
+        "seed": integers(0, 2 ** 63 - 1), "sample_every": integers(1, 3), "bins": integers(1, 6),
+        "core_bins": integers(2, 6), "hist_bins": integers(2, 8)}))
+    def case(kw):
+        if kw["y_boundary"] == "periodic":
+            kw["shear_rate"] = 0.0
+        speed = abs(float(kw["shear_rate"])) * float(kw["ly"]) + 6.0 * math.sqrt(
+            float(kw["tau_v"]) * max(map(float, kw["D"].values())))
+        kw["dt"] = min(float(kw["dt"]), 0.2 / max(speed, 1e-300))   # a step carries no sphere half a period
+        try:
+            cfg = SimulationConfig(**kw, diameter=1.0, lz=kw["lx"], warmup=kw["dt"], sample=6 * kw["dt"])
+        except ConfigError as err:
+            assert_named(err)
+            return
+        res = particles.simulate(cfg, progress=False)
+        path = res.to_netcdf(folder / "r.nc")
+        back = SimulationResult.from_netcdf(path)
+        assert back.config == cfg and back.summary() == res.summary()
+        _plain(back.config)
+    case()
+    assert sorted(os.listdir(folder)) == ["r.nc"]

@@ -13,7 +13,6 @@ Wall units throughout (length nu/u*, time nu/u*^2, velocity u*).
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import os
 import re
@@ -317,6 +316,11 @@ class SimulationConfig:
             if not isinstance(self.profile, str) or not self.profile:
                 raise config_error("profile", "must be 'couette' or the path of a CSV/netCDF file, "
                                               f"got {self.profile!r}")
+            try:    # a path of bytes that are not UTF-8 (os.fsdecode's surrogates) has no TOML text
+                self.profile.encode("utf-8")
+            except UnicodeEncodeError:
+                raise config_error("profile", f"the path is not UTF-8 text: {ascii(self.profile)}; "
+                                              "rename the file") from None
             if self.profile != "couette":  # kept as given; read from the path it names from base_dir
                 self._set("_profile_path", os.path.normpath(os.path.join(self._base_dir, self.profile)))
             if self.D is not None:
@@ -545,6 +549,10 @@ def _parse_toml(text, where):
         raise ConfigError(f"invalid TOML in the {where}: nested too deeply") from None
 
 
+_TOML_ESCAPE = re.compile(r'["\\\x00-\x1f\x7f]')
+_TOML_ESCAPES = {'"': '\\"', "\\": "\\\\", "\t": "\\t", "\n": "\\n"}
+
+
 def _toml_value(v):
     if isinstance(v, bool):
         return "true" if v else "false"
@@ -552,8 +560,8 @@ def _toml_value(v):
         return str(v)
     if isinstance(v, float):
         return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)  # a JSON string is a valid TOML basic string
+    if isinstance(v, str):   # a TOML basic string: characters as they are, control ones escaped
+        return '"' + _TOML_ESCAPE.sub(lambda m: _TOML_ESCAPES.get(m[0], f"\\u{ord(m[0]):04x}"), v) + '"'
     if isinstance(v, dict):
         return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
     raise TypeError(f"cannot write {v!r} as TOML")
