@@ -50,6 +50,13 @@ for name, write in writers.items():
         write(path)
     except WriteError as err:
         failures[name] = [str(err), err.errno, err.filename]
+from ffs.particles.files import atomic_write
+def lost(path):
+    raise RuntimeError("lease lost")
+try:     # an error of the check before the rename is no write error, whatever the room left
+    atomic_write(os.path.join(out, "empty"), lambda p: None, before_rename=lost)
+except RuntimeError as err:
+    failures["before_rename"] = [type(err).__name__, str(err)]
 print(json.dumps(failures))
 """
 
@@ -79,6 +86,7 @@ def finished(tmp_path_factory):
 def _check_writers(proc, folder, cause, code):
     assert proc.returncode == 0, proc.stderr
     failures = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert failures.pop("before_rename") == ["RuntimeError", "lease lost"]
     assert set(failures) == {"result.nc", "state.nc", "summary.json", "member.checkpoint.npz", "ensemble.nc"}
     for name, (text, errno_, filename) in failures.items():
         path = os.path.join(folder, name)

@@ -35,6 +35,7 @@ def package_version(package):
 
 def atomic_write(path, write, before_rename=None):
     """Call write(tmp_path), then rename tmp_path to path (nothing half-written under path).
+    A write that fails for lack of room raises :class:`WriteError` naming ``path`` and the cause.
 
     ``before_rename(path)``, when given, is called just before the rename: if it raises,
     the temporary file is removed and nothing is written under ``path``."""
@@ -43,19 +44,22 @@ def atomic_write(path, write, before_rename=None):
     fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".tmp", dir=folder)
     os.close(fd)
     try:
-        write(tmp)
+        try:
+            write(tmp)
+        except (OSError, RuntimeError) as err:   # netCDF's errors are RuntimeErrors
+            failure = _write_failure(err, tmp, folder, path)
+            if failure is None:
+                raise
+            raise failure from err
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes the file owner-only; give it the usual mode
         if before_rename is not None:
             before_rename(path)
         os.replace(tmp, path)
-    except BaseException as err:
-        failure = _write_failure(err, tmp, folder, path) if isinstance(err, Exception) else None
+    except BaseException:
         if os.path.exists(tmp):
             os.remove(tmp)
-        if failure is not None:
-            raise failure from err
         raise
     return path
 
@@ -70,8 +74,8 @@ def _write_failure(err, tmp, folder, path):
     the error's errno (ENOSPC, EDQUOT, EFBIG) or, for netCDF's "HDF error" that carries none, a
     temporary within :data:`FULL_DISK_BYTES` of the process's file size limit (RLIMIT_FSIZE; a
     write past it fails with EFBIG) or a folder with less than that free. None otherwise."""
-    if isinstance(err, WriteError) or not isinstance(err, (OSError, RuntimeError)):
-        return None    # a nested atomic write named its own file; a ValueError is about the data
+    if isinstance(err, WriteError):
+        return None    # a nested atomic write named its own file
     try:
         size = os.path.getsize(tmp)
     except OSError:
