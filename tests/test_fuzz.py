@@ -11,7 +11,7 @@ The small configurations of ``test_tiny_configurations_run`` are also run by the
 The default run takes about 30 s (25 s of CPU); ``-m slow`` runs the same tests with 10 times more cases.
 The round-trip tests use the hypothesis profile "ffs-fuzz": 150 configurations through TOML
 (``test_accepted_configurations_round_trip_through_toml``) and 6 runs through their files
-(``test_tiny_results_round_trip_through_their_files``, about 1.5 s a case, most of it reading
+(``test_tiny_results_round_trip_through_their_files``, about 0.5-1 s a case, most of it reading
 the file) by default, derandomized; ``FFS_FUZZ_EXAMPLES=1500`` gives 1500 and 150, random.
 """
 import json
