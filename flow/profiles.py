@@ -84,8 +84,8 @@ class Flow:
     rows : (K,) int array, optional
         Profile row number of each knot (1 = first data row), used in error messages.
 
-    Use the constructors :meth:`uniform`, :meth:`from_arrays`, :meth:`from_file` or
-    :meth:`from_config` rather than this one.
+    Use the constructors :meth:`uniform`, :meth:`from_arrays` or :meth:`from_file` (or a
+    configuration's ``cfg.flow``) rather than this one.
 
     Examples
     --------
