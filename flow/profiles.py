@@ -30,7 +30,6 @@ import numpy as np
 
 from .spline import spline_coefficients
 from .tensor import KEYS, from_matrix, to_matrix
-from .couette import couette_profile
 
 __all__ = ["Flow", "COMPONENTS", "as_flow"]
 

@@ -33,19 +33,21 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from . import compiling as _compiling
+from ffs.flow.profiles import Flow, as_flow  # Flow: the examples above
+from ffs.particles import convert
 from ffs.particles._kernels.cells import _min_dist_brute, _min_dist_cells, _place_random
 from ffs.particles._kernels.flowkernel import make_lut
-from ffs.particles._kernels.kicks import _initial_velocities, _kick_steps_parallel, _kick_steps_serial, kick_words, scheme_constants
+from ffs.particles._kernels.kicks import (_initial_velocities, _kick_steps_parallel, _kick_steps_serial, kick_words,
+                                          scheme_constants)
 from ffs.particles._kernels.records import LEES_EDWARDS, Kick, Stepping, Workspace, make_box
-from ffs.particles._kernels.stepper import (GROWN, SORT_EVERY, SORT_MIN, WINDOW_STEPS, _run_steps_parallel, _run_steps_serial,
-                       new_workspace, workspace_nbytes)
+from ffs.particles._kernels.stepper import (GROWN, SORT_EVERY, SORT_MIN, WINDOW_STEPS, _run_steps_parallel,
+                                            _run_steps_serial, new_workspace, workspace_nbytes)
 from ffs.particles._kernels.tuning import WindowTuner
-from ffs.particles import convert
-from ffs.particles.errors import EngineError, ParameterError
-from ffs.flow.profiles import Flow, as_flow
-from .params import SCHEMES, Y_BOUNDARIES, EngineParams, check_placement
-from .state import State, read_state_file
+from ffs.particles.errors import EngineError
+
+from . import compiling  # noqa: F401  (its listener says when the kernels compile)
+from .params import Y_BOUNDARIES, EngineParams, check_placement
+from .state import State
 
 __all__ = ["Stepper", "initial_state", "advance", "min_gap_over_d", "kick_steps"]
 
