@@ -110,7 +110,7 @@ def test_ensemble_file(result, tmp_path):
         a, b = result.profiles.moment_xx.values, other.profiles.moment_xx.values
         np.testing.assert_allclose(sem.moment_xx.values, np.abs(a - b) / 2, rtol=1e-12)  # std/sqrt(2) of two
     assert s["n_ensembles"] == 2 and s["seeds"] == [9, 10]
-    version = importlib.metadata.version("ffs")  # the source of ffs.__version__ and of the metadata
+    version = importlib.metadata.version("ffs-suspensions")  # the distribution of ffs: its version is ffs.__version__
     assert meta["ffs_version"] == version and meta["member_ffs_versions"] == [version, version]
     assert meta["seeds"] == [9, 10]
 

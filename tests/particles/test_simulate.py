@@ -133,7 +133,7 @@ def test_summary_keys_and_json(couette_walls):
         assert s["collision_times"]["particle_particle"] == pytest.approx(cfg.n_particles * T / (2 * n_pp), rel=1e-12)
     assert couette_walls.metadata["seed"] == 3
     # ffs.__version__, which the installed distribution reads (pyproject.toml)
-    assert couette_walls.metadata["ffs_version"] == importlib.metadata.version("ffs")
+    assert couette_walls.metadata["ffs_version"] == importlib.metadata.version("ffs-suspensions")
 
 
 def test_same_seed_same_result_other_seed_differs():

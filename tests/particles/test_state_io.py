@@ -49,7 +49,7 @@ def test_file_holds_params_tables_and_version(tmp_path):
     assert params == p and isinstance(flow, Flow) and flow.same_tables(tab)
     assert all(np.array_equal(a, b) for a, b in zip(flow.tables(), tab.tables()))
     with xr.open_dataset(tmp_path / "s.nc", engine="h5netcdf") as ds:
-        assert ds.attrs["ffs_version"] == importlib.metadata.version("ffs")
+        assert ds.attrs["ffs_version"] == importlib.metadata.version("ffs-suspensions")
         assert ds.pos.dtype == ds.vel.dtype == np.float64
     # only the state: no params, no tables
     s0.save(tmp_path / "bare.nc")
