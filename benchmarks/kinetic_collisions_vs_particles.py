@@ -10,7 +10,7 @@ start, docs/kinetic.md), warms up, then samples.
 Sizes (environment): FFS_CC_CASES (comma-separated run numbers, default 1,7,10,13), FFS_CC_K
 members, FFS_CC_WARMUP and FFS_CC_SAMPLE (in tau_v), FFS_CC_BINS, FFS_CC_YCELLS, FFS_CC_VCELLS (the
 kinetic grid), FFS_CC_OUT (a JSON file for the per-bin table). Run on one thread:
-``NUMBA_NUM_THREADS=1 python docs/examples/channel_collisions_vs_particles.py``.
+``NUMBA_NUM_THREADS=1 python benchmarks/kinetic_collisions_vs_particles.py``.
 """
 import json
 import os
