@@ -37,6 +37,7 @@ import numpy as np
 from . import checkpoint as checkpoint_io
 from . import interrupt
 from . import trajectory as trajectory_io
+from . import warm
 from ffs.particles.engine import stepping as engine
 from ffs.particles._files.io import package_version
 from .progress import progress_bar
@@ -310,6 +311,7 @@ def simulate(cfg: SimulationConfig, progress=None, initial_state=None, checkpoin
 def _simulate(cfg, progress, initial_state, checkpoint, trajectory):
     t0 = time.perf_counter()
     interrupt.check()
+    warm.warm_if_cold(cfg.threads, check=interrupt.check)     # a cold cache: compiled in parallel
     params = cfg.engine_params
     n = cfg.n_particles
     _check_trajectory(cfg, trajectory)
