@@ -15,4 +15,4 @@ class WarmKernels(WorkerPlugin):
     def setup(self, worker):
         from ffs.particles.run.warm import compile_kernels
 
-        compile_kernels(threads=(1,))
+        compile_kernels(threads=(1,), workers=1)    # workers start together: one process each

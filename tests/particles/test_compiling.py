@@ -96,3 +96,74 @@ def test_ffs_compile_leaves_the_cache_a_fresh_run_uses(tmp_path):
     again = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0, again.stderr
     assert json.loads(again.stdout.splitlines()[-1])["compiled"] == 0
+
+
+def test_parallel_compile_units_give_the_types_a_run_uses():
+    """Each unit of the parallel compile asks for the argument types a run gives its kernels:
+    after a run has loaded them, the units compile nothing but the two inlined helpers they
+    compile on their own (the window build and the flight of a window)."""
+    from ffs.particles.run import warm
+
+    from ffs.particles.run.simulate import simulate
+    simulate(warm._tiny_config(1), progress=False)
+    seen = []
+
+    class Seen(event.Listener):
+        def on_start(self, ev):
+            fn = ev.data["dispatcher"].py_func
+            if fn.__module__.startswith("ffs.particles"):
+                seen.append(fn.__qualname__)
+
+        def on_end(self, ev):
+            pass
+
+    with event.install_listener("numba:compile", Seen()):
+        compiled, failed = warm._run_units([(name, 1) for name in warm.COST[False]])
+    assert failed == []
+    assert set(seen) <= {"make_build_window.<locals>.build_window", "_flight_window"}, seen
+
+
+def test_parallel_compile_shares_units_by_cost():
+    from ffs.particles.run import warm
+
+    units = [(name, 1) for name in warm.COST[False] if name not in warm.LATE]
+    groups = warm._share(units, 2)
+    assert sorted(u for g in groups for u in g) == sorted(units)
+    load = [sum(warm.COST[False][n] for n, _ in g) for g in groups]
+    assert max(load) - min(load) <= max(warm.COST[False][n] for n, _ in units)
+    assert warm._share(units, 1) == [sorted(units, key=lambda u: -warm.COST[False][u[0]])]
+
+
+def test_a_warm_cache_starts_no_parallel_compile(monkeypatch):
+    from ffs.particles.run import warm
+    from ffs.particles.run.simulate import simulate
+
+    simulate(warm._tiny_config(1), progress=False)
+    assert warm._loop_cached(False)
+    monkeypatch.setattr(warm, "compile_in_parallel", lambda *a, **k: pytest.fail("parallel compile on a warm cache"))
+    assert warm.warm_if_cold(1) is None
+
+
+@pytest.mark.slow  # compiles every kernel of a serial run into an empty cache: a minute or so
+def test_a_cold_run_compiles_in_parallel_the_cache_a_fresh_run_uses(tmp_path):
+    """A run into an empty NUMBA_CACHE_DIR compiles its kernels in two processes; a fresh process
+    then runs with no compile event of ffs.particles."""
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), FFS_COMPILE_WORKERS="2")
+    code = ("import json\nfrom numba.core import event\nfrom ffs.particles.run import warm\n"
+            "from ffs.particles.run.simulate import simulate\n"
+            "done = []\nwarm.compile_in_parallel, run = (lambda *a, **k: done.append(run(*a, **k)) or done[-1]), "
+            "warm.compile_in_parallel\n"
+            "count = warm._Count()\n"
+            "with event.install_listener('numba:compile', count):\n"
+            "    simulate(warm._tiny_config(1).replace(n=200), progress=False)\n"
+            "print(json.dumps([done, count.compiled]))\n")
+    first = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=1800)
+    assert first.returncode == 0, first.stderr
+    done, _ = json.loads(first.stdout.splitlines()[-1])
+    assert len(done) == 1 and done[0]["workers"] == 2 and done[0]["failed"] == [] and done[0]["compiled"] > 0
+    again = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+    assert json.loads(again.stdout.splitlines()[-1]) == [[], 0]
