@@ -10,11 +10,19 @@ numba's ``numba:compile`` events give each kernel's compile time in CPU seconds,
 events the part of its own time spent in LLVM (optimising its module with every callee
 linked in, and emitting machine code). A second child with the same, now warm,
 cache times the warm overhead: the import and the same run, loaded from the cache, and the
-writing of its result file, and lists which of the heavier libraries they imported.
+writing of its result file, and lists which of the heavier libraries they imported. These
+children compile in-process (FFS_COMPILE_WORKERS=1), kernel by kernel.
+
+Then the whole command: ``ffs run table1:13`` with 200 particles, 40 steps, from an empty
+cache, compiled in-process (FFS_COMPILE_WORKERS=1) and with the parallel compile (default:
+one process per CPU), each followed by the same command on its now warm cache; CPU seconds
+are those of the command's processes, the compile's share being cold less warm. Last, the
+first task of a fresh one-worker Dask LocalCluster (its start-up plugin loads the cache).
 """
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -71,7 +79,7 @@ print(json.dumps(dict(import_s=t_import, import_cpu_s=c_import, run_s=t_run, run
 
 
 def run_child(cache_dir, threads):
-    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir, FFS_COMPILE_WORKERS="1")
     out = subprocess.run([sys.executable, "-c", CHILD, str(threads), os.path.join(cache_dir, "result.nc")],
                          env=env, check=True, capture_output=True, text=True).stdout
     return json.loads(out.strip().splitlines()[-1])
@@ -89,6 +97,70 @@ def cold_start(threads=1):
         warm = run_child(cache, threads)
         warm["wall_s"] = time.perf_counter() - t
     return cold, warm
+
+
+RUN = ["-m", "ffs.cli", "run", "table1:13", "--set", "n=200", "--set", "warmup=20", "--set", "sample=20",
+       "--no-progress", "--force"]
+
+
+def ffs_run(cache_dir, workers=None):
+    """(wall s, CPU s of its processes) of the tiny ``ffs run`` with NUMBA_CACHE_DIR=cache_dir."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    env.pop("FFS_COMPILE_WORKERS", None)
+    if workers is not None:
+        env["FFS_COMPILE_WORKERS"] = str(workers)
+    r0, t = resource.getrusage(resource.RUSAGE_CHILDREN), time.perf_counter()
+    subprocess.run([sys.executable, *RUN, "--out", os.path.join(cache_dir, "out")], env=env, check=True,
+                   capture_output=True, text=True)
+    wall, r1 = time.perf_counter() - t, resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (r1.ru_utime + r1.ru_stime) - (r0.ru_utime + r0.ru_stime)
+
+
+DASK_CHILD = r"""
+import json, sys, time
+from ffs.batch.cluster import dask_client
+from ffs.particles import SimulationConfig, simulate
+cfg = SimulationConfig(n=200, diameter=105.4 / 39.3, tau_v=1018.5, profile="couette", warmup=20.0, sample=20.0,
+                       seed=13)
+t = time.perf_counter()
+with dask_client(workers=1, echo=lambda s: None) as client:
+    start = time.perf_counter() - t
+    t = time.perf_counter()
+    client.submit(simulate, cfg, progress=False, pure=False).result()
+    first = time.perf_counter() - t
+print(json.dumps(dict(cluster_start_s=start, first_task_s=first)))
+"""
+
+
+def dask_first_task(cache_dir):
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    out = subprocess.run([sys.executable, "-c", DASK_CHILD], env=env, check=True, capture_output=True,
+                         text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def whole_runs():
+    """{"in-process" | "parallel": {cold_s, cold_cpu_s, warm_s, warm_cpu_s}, "dask": first task}."""
+    out = {}
+    for mode, workers in (("in-process", 1), ("parallel", None)):
+        with tempfile.TemporaryDirectory(prefix="ffs-numba-") as cache:
+            cold, cold_cpu = ffs_run(cache, workers)
+            warm, warm_cpu = ffs_run(cache, workers)
+            out[mode] = dict(cold_s=cold, cold_cpu_s=cold_cpu, warm_s=warm, warm_cpu_s=warm_cpu)
+            if mode == "parallel":
+                out["dask"] = dask_first_task(cache)
+    return out
+
+
+def print_whole(w):
+    for mode in ("in-process", "parallel"):
+        r = w[mode]
+        print(f"ffs run, compiled {mode}: cold {r['cold_s']:.1f} s ({r['cold_cpu_s']:.1f} CPU s, compiling "
+              f"{r['cold_cpu_s'] - r['warm_cpu_s']:.1f}); warm {r['warm_s']:.2f} s ({r['warm_cpu_s']:.2f} CPU s)")
+    a, b = w["in-process"]["cold_s"], w["parallel"]["cold_s"]
+    print(f"cold ffs run, in-process / parallel: {a / b:.2f}")
+    print(f"Dask, one fresh worker on that cache: start {w['dask']['cluster_start_s']:.1f} s, "
+          f"first task {w['dask']['first_task_s']:.2f} s")
 
 
 def print_table(cold, warm, top):
@@ -119,12 +191,16 @@ def main():
     ap.add_argument("--top", type=int, default=25, help="kernels to list, the costliest first")
     ap.add_argument("--threads", type=int, default=1, help="threads of the run (2: the threaded binding)")
     ap.add_argument("--json", help="also write the measurements (with each compile's argument types) here")
+    ap.add_argument("--no-whole", action="store_true", help="only the kernels (no whole ffs run, no Dask)")
     a = ap.parse_args()
     cold, warm = cold_start(a.threads)
     print_table(cold, warm, a.top)
+    whole = None if a.no_whole else whole_runs()
+    if whole:
+        print_whole(whole)
     if a.json:
         with open(a.json, "w") as f:
-            json.dump(dict(cold=cold, warm=warm), f, indent=1)
+            json.dump(dict(cold=cold, warm=warm, whole=whole), f, indent=1)
 
 
 if __name__ == "__main__":

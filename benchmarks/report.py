@@ -176,8 +176,18 @@ def cold_start(q, res):
     res["cold_start"] = data
     body = md(["threads", "compiling, CPU s (LLVM)", "kernels", "first run, wall s", "warm: import s",
                "first run s", "its file s", "in all s", "compiled again", "heavy libraries imported"], rows)
+    whole = cs.whole_runs()
+    res["cold_start_whole"] = whole
+    body += "\n\n" + md(["`ffs run`, compiled", "cold wall s", "cold CPU s", "of it compiling", "warm wall s",
+                          "warm CPU s"],
+                         [[mode, f"{r['cold_s']:.1f}", f"{r['cold_cpu_s']:.1f}", f"{r['cold_cpu_s'] - r['warm_cpu_s']:.1f}",
+                           f"{r['warm_s']:.2f}", f"{r['warm_cpu_s']:.2f}"]
+                          for mode, r in ((m, whole[m]) for m in ("in-process", "parallel"))])
+    body += (f"\n\nFirst task of a fresh one-worker Dask LocalCluster on that cache: "
+             f"{whole['dask']['first_task_s']:.2f} s (cluster start {whole['dask']['cluster_start_s']:.1f} s).")
     return body, ("`benchmarks/cold_start.py`: `simulate` of run 13's set-up, 200 particles, 40 steps, from an "
-                  "empty numba cache, then from that cache")
+                  "empty numba cache compiled in-process, then from that cache; then the whole `ffs run` of it, "
+                  "compiled in-process and in parallel")
 
 
 def compile_kernels(q, res):

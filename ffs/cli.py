@@ -180,13 +180,15 @@ def _add_snapshot(sub):
 def _compile(args):
     from ffs.particles.run.warm import compile_kernels
 
-    done = compile_kernels()
+    done = compile_kernels(workers=args.workers)
     _echo(args)(f"kernels ready in {done['seconds']:.1f} s ({done['compiled']} compiled, the rest from numba's cache)")
     _emit(args, done)
 
 
 def _add_compile(sub):
     p = sub.add_parser("compile", help="fill numba's cache with the simulator's kernels (for images, clusters and CI)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="processes that compile a cold cache (default: FFS_COMPILE_WORKERS, else one per CPU)")
     _add_common(p)
     p.set_defaults(func=_compile)
 
