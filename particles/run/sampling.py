@@ -26,11 +26,29 @@ import numpy as np
 
 from ffs.particles._files import cf as _cf
 from ffs.particles._files.ncgroup import Group
-from ffs.particles._kernels.sampling import _bin_moments, _core_histograms
+from ffs.particles._kernels.sampling import _bin_moments
 from ffs.flow.tensor import KEYS as MOMENT_KEYS
 from ffs.flow.tensor import PAIRS as _PAIRS
 
 __all__ = ["BinnedMoments", "CoreHistograms", "TimeSeries", "MOMENT_KEYS", "linear_fit"]
+
+
+def _add_histograms(pos, vel, lo, hi, y_ref, ref_a, ref_b, h_lo, h_inv, hist, outside):
+    """_kernels.sampling._core_histograms in NumPy (the same counts; not hot, and one kernel
+    less to compile): of the particles with y in [lo, hi], w = v - (ref_a + ref_b (y - y_ref))
+    and |w_yz| into the rows of ``hist``; a value outside its bins (or not finite) into ``outside``."""
+    y = pos[:, 1]
+    keep = (y >= lo) & (y <= hi)
+    dy = y[keep] - y_ref
+    v = vel[keep]
+    w = [v[:, c] - (ref_a[c] + ref_b[c] * dy) for c in range(3)]
+    w.append(np.sqrt(w[1] * w[1] + w[2] * w[2]))
+    m = hist.shape[1]
+    for k in range(4):
+        x = (w[k] - h_lo[k]) * h_inv[k]
+        inside = (x >= 0.0) & (x < m)
+        hist[k] += np.bincount(x[inside].astype(np.int64), minlength=m)[:m]
+        outside[k] += x.size - np.count_nonzero(inside)
 
 
 def _snapshot(pos, vel):
@@ -292,8 +310,8 @@ class CoreHistograms:
     def add(self, pos, vel):
         pos, vel = _snapshot(pos, vel)
         before = self.hist[0].sum() + self.outside[0]
-        _core_histograms(pos, vel, self.lo, self.hi, self.y_ref, self.ref_a, self.ref_b, self.h_lo, self.h_inv,
-                         self.hist, self.outside)
+        _add_histograms(pos, vel, self.lo, self.hi, self.y_ref, self.ref_a, self.ref_b, self.h_lo, self.h_inv,
+                        self.hist, self.outside)
         self.samples += int(self.hist[0].sum() + self.outside[0] - before)
 
     def arrays(self, prefix=""):

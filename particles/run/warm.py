@@ -44,7 +44,7 @@ WORKERS_ENV = "FFS_COMPILE_WORKERS"
 
 #: Compile CPU seconds of each unit (with its callees), for the share-out; by threads > 1.
 COST = {False: {"flight": 17.0, "window": 8.0, "kick": 5.0, "passes": 4.0, "velocities": 2.5, "placement": 2.5,
-                "sampling": 0.6, "gap": 0.4, "loop": 8.0},
+                "sampling": 0.3, "gap": 0.4, "loop": 8.0},
         True: {"window": 8.0, "kick": 5.0, "passes": 4.0, "loop": 8.0}}
 #: The units compiled in the second round: the step loops, once their callees are in the cache,
 #: and beside them the kernels that only Python calls.
@@ -167,14 +167,20 @@ def _unit_velocities(r):
 def _unit_sampling(r):
     from ffs.particles._kernels.sampling import _bin_moments
 
-    _bin_moments.compile(_sig(r.pos, r.vel, r.f, r.f, r.pos, r.counts, np.zeros((2, 4)), np.zeros((2, 10))))
+    from .sampling import _snapshot
+
+    pos, vel = _snapshot(r.pos, r.vel)      # read-only, as the sampling gives them
+    _bin_moments.compile(_sig(pos, vel, r.f, r.f, r.pos, r.counts, np.zeros((2, 4)), np.zeros((2, 10))))
 
 
 def _unit_gap(r):
     from ffs.particles._kernels.cells import _min_dist_brute
 
+    from .sampling import _snapshot
+
     p = r.params
-    _min_dist_brute.compile(_sig(r.pos, p.lx, p.ly, p.lz, 0, r.f))
+    pos, _ = _snapshot(r.pos, r.vel)        # a State's positions are read-only
+    _min_dist_brute.compile(_sig(pos, p.lx, p.ly, p.lz, 0, r.f))
 
 
 def _unit_loop(r):

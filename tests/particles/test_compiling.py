@@ -98,13 +98,21 @@ def test_ffs_compile_leaves_the_cache_a_fresh_run_uses(tmp_path):
     assert json.loads(again.stdout.splitlines()[-1])["compiled"] == 0
 
 
-def test_parallel_compile_units_give_the_types_a_run_uses():
-    """Each unit of the parallel compile asks for the argument types a run gives its kernels:
-    after a run has loaded them, the units compile nothing but the two inlined helpers they
-    compile on their own (the window build and the flight of a window)."""
-    from ffs.particles.run import warm
+def _kernels():
+    import sys
 
+    from numba.core.dispatcher import Dispatcher
+    return {id(v): v for name, m in list(sys.modules.items()) if name.startswith("ffs.particles") and m
+            for v in vars(m).values() if isinstance(v, Dispatcher)}
+
+
+def test_parallel_compile_units_load_from_a_warm_cache():
+    """With the kernels of a run in the cache, the units of the parallel compile compile nothing
+    but the two inlined helpers they compile on their own (the window build, the flight of a
+    window)."""
+    from ffs.particles.run import warm
     from ffs.particles.run.simulate import simulate
+
     simulate(warm._tiny_config(1), progress=False)
     seen = []
 
@@ -121,6 +129,48 @@ def test_parallel_compile_units_give_the_types_a_run_uses():
         compiled, failed = warm._run_units([(name, 1) for name in warm.COST[False]])
     assert failed == []
     assert set(seen) <= {"make_build_window.<locals>.build_window", "_flight_window"}, seen
+
+
+_SIGNATURES = """
+import json, sys
+from numba.core.dispatcher import Dispatcher
+from ffs.particles.run import warm
+from ffs.particles.run.simulate import simulate
+if sys.argv[1] == "run":
+    simulate(warm._tiny_config(1).replace(n=200), progress=False)
+else:
+    assert warm._run_units([(name, 1) for name in warm.COST[False]])[1] == []
+out = {}
+for name, m in list(sys.modules.items()):
+    if name.startswith("ffs.particles") and m:
+        for v in vars(m).values():
+            if isinstance(v, Dispatcher) and getattr(v, "_cache", None) is not None:
+                keys = v._cache._cache_file._load_index()
+                out[v.py_func.__module__ + "." + v.py_func.__qualname__] = sorted(str(k[0]) for k in keys)
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.slow  # compiles every kernel of a serial run twice, into two empty caches: minutes
+def test_parallel_compile_units_give_the_types_a_run_uses(tmp_path):
+    """The signatures a run compiles in-process (FFS_COMPILE_WORKERS=1) into an empty cache are
+    those the units of the parallel compile leave in another empty cache (and the units add
+    none but the two inlined helpers they compile on their own)."""
+    import os
+    import subprocess
+    import sys
+    got = {}
+    for what in ("run", "units"):
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / what), FFS_COMPILE_WORKERS="1")
+        out = subprocess.run([sys.executable, "-c", _SIGNATURES, what], env=env, capture_output=True, text=True,
+                             timeout=1800)
+        assert out.returncode == 0, out.stderr
+        got[what] = {k: set(v) for k, v in json.loads(out.stdout.splitlines()[-1]).items() if v}
+    run, units = got["run"], got["units"]
+    missing = {k: v - units.get(k, set()) for k, v in run.items() if v - units.get(k, set())}
+    assert not missing, missing
+    extra = {k for k, v in units.items() if v - run.get(k, set())}
+    assert extra <= {"ffs.particles._kernels.flight._flight_window"}, extra
 
 
 def test_parallel_compile_shares_units_by_cost():
