@@ -144,7 +144,7 @@ out = {}
 for name, m in list(sys.modules.items()):
     if name.startswith("ffs.particles") and m:
         for v in vars(m).values():
-            if isinstance(v, Dispatcher) and getattr(v, "_cache", None) is not None:
+            if isinstance(v, Dispatcher) and hasattr(getattr(v, "_cache", None), "_cache_file"):
                 keys = v._cache._cache_file._load_index()
                 out[v.py_func.__module__ + "." + v.py_func.__qualname__] = sorted(str(k[0]) for k in keys)
 print(json.dumps(out))
