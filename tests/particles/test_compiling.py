@@ -96,3 +96,124 @@ def test_ffs_compile_leaves_the_cache_a_fresh_run_uses(tmp_path):
     again = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0, again.stderr
     assert json.loads(again.stdout.splitlines()[-1])["compiled"] == 0
+
+
+def _kernels():
+    import sys
+
+    from numba.core.dispatcher import Dispatcher
+    return {id(v): v for name, m in list(sys.modules.items()) if name.startswith("ffs.particles") and m
+            for v in vars(m).values() if isinstance(v, Dispatcher)}
+
+
+def test_parallel_compile_units_load_from_a_warm_cache():
+    """With the kernels of a run in the cache, the units of the parallel compile compile nothing
+    but the two inlined helpers they compile on their own (the window build, the flight of a
+    window)."""
+    from ffs.particles.run import warm
+    from ffs.particles.run.simulate import simulate
+
+    simulate(warm._tiny_config(1), progress=False)
+    seen = []
+
+    class Seen(event.Listener):
+        def on_start(self, ev):
+            fn = ev.data["dispatcher"].py_func
+            if fn.__module__.startswith("ffs.particles"):
+                seen.append(fn.__qualname__)
+
+        def on_end(self, ev):
+            pass
+
+    with event.install_listener("numba:compile", Seen()):
+        compiled, failed = warm._run_units([(name, 1) for name in warm.COST[False]])
+    assert failed == []
+    assert set(seen) <= {"make_build_window.<locals>.build_window", "_flight_window"}, seen
+
+
+_SIGNATURES = """
+import json, sys
+from numba.core.dispatcher import Dispatcher
+from ffs.particles.run import warm
+from ffs.particles.run.simulate import simulate
+if sys.argv[1] == "run":
+    simulate(warm._tiny_config(1).replace(n=200), progress=False)
+else:
+    assert warm._run_units([(name, 1) for name in warm.COST[False]])[1] == []
+out = {}
+for name, m in list(sys.modules.items()):
+    if name.startswith("ffs.particles") and m:
+        for v in vars(m).values():
+            if isinstance(v, Dispatcher) and hasattr(getattr(v, "_cache", None), "_cache_file"):
+                keys = v._cache._cache_file._load_index()
+                out[v.py_func.__module__ + "." + v.py_func.__qualname__] = sorted(str(k[0]) for k in keys)
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.slow  # compiles every kernel of a serial run twice, into two empty caches: minutes
+def test_parallel_compile_units_give_the_types_a_run_uses(tmp_path):
+    """The signatures a run compiles in-process (FFS_COMPILE_WORKERS=1) into an empty cache are
+    those the units of the parallel compile leave in another empty cache (and the units add
+    none but the two inlined helpers they compile on their own)."""
+    import os
+    import subprocess
+    import sys
+    got = {}
+    for what in ("run", "units"):
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / what), FFS_COMPILE_WORKERS="1")
+        out = subprocess.run([sys.executable, "-c", _SIGNATURES, what], env=env, capture_output=True, text=True,
+                             timeout=1800)
+        assert out.returncode == 0, out.stderr
+        got[what] = {k: set(v) for k, v in json.loads(out.stdout.splitlines()[-1]).items() if v}
+    run, units = got["run"], got["units"]
+    missing = {k: v - units.get(k, set()) for k, v in run.items() if v - units.get(k, set())}
+    assert not missing, missing
+    extra = {k for k, v in units.items() if v - run.get(k, set())}
+    assert extra <= {"ffs.particles._kernels.flight._flight_window"}, extra
+
+
+def test_parallel_compile_shares_units_by_cost():
+    from ffs.particles.run import warm
+
+    units = [(name, 1) for name in warm.COST[False] if name not in warm.LATE]
+    groups = warm._share(units, 2)
+    assert sorted(u for g in groups for u in g) == sorted(units)
+    load = [sum(warm.COST[False][n] for n, _ in g) for g in groups]
+    assert max(load) - min(load) <= max(warm.COST[False][n] for n, _ in units)
+    assert warm._share(units, 1) == [sorted(units, key=lambda u: -warm.COST[False][u[0]])]
+
+
+def test_a_warm_cache_starts_no_parallel_compile(monkeypatch):
+    from ffs.particles.run import warm
+    from ffs.particles.run.simulate import simulate
+
+    simulate(warm._tiny_config(1), progress=False)
+    assert warm._loop_cached(False)
+    monkeypatch.setattr(warm, "compile_in_parallel", lambda *a, **k: pytest.fail("parallel compile on a warm cache"))
+    assert warm.warm_if_cold(1) is None
+
+
+@pytest.mark.slow  # compiles every kernel of a serial run into an empty cache: a minute or so
+def test_a_cold_run_compiles_in_parallel_the_cache_a_fresh_run_uses(tmp_path):
+    """A run into an empty NUMBA_CACHE_DIR compiles its kernels in two processes; a fresh process
+    then runs with no compile event of ffs.particles."""
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), FFS_COMPILE_WORKERS="2")
+    code = ("import json\nfrom numba.core import event\nfrom ffs.particles.run import warm\n"
+            "from ffs.particles.run.simulate import simulate\n"
+            "done = []\nwarm.compile_in_parallel, run = (lambda *a, **k: done.append(run(*a, **k)) or done[-1]), "
+            "warm.compile_in_parallel\n"
+            "count = warm._Count()\n"
+            "with event.install_listener('numba:compile', count):\n"
+            "    simulate(warm._tiny_config(1).replace(n=200), progress=False)\n"
+            "print(json.dumps([done, count.compiled]))\n")
+    first = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=1800)
+    assert first.returncode == 0, first.stderr
+    done, _ = json.loads(first.stdout.splitlines()[-1])
+    assert len(done) == 1 and done[0]["workers"] == 2 and done[0]["failed"] == [] and done[0]["compiled"] > 0
+    again = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+    assert json.loads(again.stdout.splitlines()[-1]) == [[], 0]
