@@ -178,7 +178,7 @@ def _add_snapshot(sub):
 
 
 def _compile(args):
-    from ffs.particles.run.warm import compile_kernels
+    from ffs.particles.run.cache import compile_kernels
 
     done = compile_kernels(workers=args.workers)
     _echo(args)(f"kernels ready in {done['seconds']:.1f} s ({done['compiled']} compiled, the rest from numba's cache)")

@@ -4,6 +4,6 @@ the workers then load the simulator's kernels instead of each compiling them."""
 
 def pytest_configure(config):
     if getattr(config.option, "numprocesses", None) and not hasattr(config, "workerinput"):
-        from ffs.particles.run.warm import compile_kernels
+        from ffs.particles.run.cache import compile_kernels
 
         compile_kernels()

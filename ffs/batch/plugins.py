@@ -6,13 +6,13 @@ __all__ = ["WarmKernels"]
 
 class WarmKernels(WorkerPlugin):
     """A new worker fills (or loads) numba's cache of the simulator's serial kernels at start-up
-    (:func:`ffs.particles.run.warm.compile_kernels`), so that its first task does not pay the
+    (:func:`ffs.particles.run.cache.compile_kernels`), so that its first task does not pay the
     compile; with ``NUMBA_CACHE_DIR`` on a shared filesystem one compile serves every worker of
     a CPU model (docs/distributed.md)."""
 
     name = "ffs-warm-kernels"
 
     def setup(self, worker):
-        from ffs.particles.run.warm import compile_kernels
+        from ffs.particles.run.cache import compile_kernels
 
         compile_kernels(threads=(1,), workers=1)    # workers start together: one process each

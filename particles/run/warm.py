@@ -1,11 +1,9 @@
 """Fill numba's on-disk cache with the engine's kernels, so that the first run pays no compile,
 and compile a cold cache in parallel.
 
-:func:`compile_kernels` (``ffs compile``) compiles, in a pool of processes, the kernels that a
-run calls, then runs two tiny simulations, one on one thread (the serial binding) and one on
-two (the threaded binding), which load them from the cache (and compile whatever the pool
-left out). Run it once per machine image, CPU model or fresh ``NUMBA_CACHE_DIR``
-(docs/distributed.md: a shared cache folder serves a whole cluster).
+:func:`compile_in_parallel` compiles, in a pool of processes, the kernels that a run calls
+(:func:`ffs.particles.run.cache.compile_kernels`, ``ffs compile``, runs it and then two tiny
+simulations that load them).
 
 :func:`warm_if_cold`, called by every ``simulate``, does the same parallel compile when the
 step loop of the run's binding is not in the cache (one read of its cache index); with a warm
@@ -36,7 +34,7 @@ import numpy as np
 from numba import typeof
 from numba.core import event
 
-__all__ = ["compile_kernels", "warm_if_cold", "compile_in_parallel", "default_workers"]
+__all__ = ["warm_if_cold", "compile_in_parallel", "default_workers"]
 
 #: Processes of the parallel compile (the main one included); 0 or 1: none, the kernels are
 #: compiled where they are called.
@@ -315,20 +313,3 @@ def warm_if_cold(threads=1, check=None):
     if _loop_cached(threaded) or default_workers() <= 1 or multiprocessing.current_process().daemon:
         return None
     return compile_in_parallel((threads,), check=check)
-
-
-def compile_kernels(threads=(1, 2), workers=None):
-    """Compile (or load) the kernels of a run on each thread count of ``threads``, in parallel
-    when the cache is cold; returns {"compiled": kernels compiled now (0: the cache was warm),
-    "seconds": wall time}."""
-    from .simulate import simulate
-
-    count = _Count()
-    t0 = time.perf_counter()
-    compiled = 0
-    if not all(_loop_cached(int(k) > 1) for k in threads):
-        compiled = compile_in_parallel(threads, workers)["compiled"]
-    with event.install_listener("numba:compile", count):
-        for k in threads:
-            simulate(_tiny_config(k), progress=False)
-    return {"compiled": compiled + count.compiled, "seconds": time.perf_counter() - t0}

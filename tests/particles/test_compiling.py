@@ -91,7 +91,7 @@ def test_ffs_compile_leaves_the_cache_a_fresh_run_uses(tmp_path):
                            text=True, timeout=1800)
     assert first.returncode == 0, first.stderr
     assert json.loads(first.stdout)["compiled"] > 0
-    code = ("import json\nfrom ffs.particles.run.warm import compile_kernels\n"
+    code = ("import json\nfrom ffs.particles.run.cache import compile_kernels\n"
             "print(json.dumps(compile_kernels()))\n")
     again = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0, again.stderr
