@@ -10,7 +10,9 @@ start, docs/kinetic.md), warms up, then samples.
 Sizes (environment): FFS_CC_CASES (comma-separated run numbers, default 1,7,10,13), FFS_CC_K
 members, FFS_CC_WARMUP and FFS_CC_SAMPLE (in tau_v), FFS_CC_BINS, FFS_CC_YCELLS, FFS_CC_VCELLS (the
 kinetic grid), FFS_CC_OUT (a JSON file for the per-bin table). Run on one thread:
-``NUMBA_NUM_THREADS=1 python benchmarks/kinetic_collisions_vs_particles.py``.
+``NUMBA_NUM_THREADS=1 python benchmarks/kinetic_collisions_vs_particles.py``;
+``python benchmarks/kinetic_collisions_vs_particles.py --figure RESULTS.json FIG.png`` draws the
+profiles of such a JSON file (docs/figures/kinetic_collisions_vs_particles.png).
 """
 import json
 import os
@@ -98,7 +100,39 @@ def summary(r, core=slice(2, -2)):
     return rows
 
 
+def draw(results, path):
+    """Per profile, each run's simulated bins (with 3 standard errors) and kinetic solution, scaled by
+    the kinetic profile's largest value."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6.4), constrained_layout=True)
+    for ax, v in zip(axes.ravel(), VARIABLES):
+        for r in results:
+            y = np.asarray(r["y"])
+            y = y / (y[0] + y[-1])      # the bin centres are symmetric about ly / 2
+            k, s, e = (np.asarray(r[v][key]) for key in ("kinetic", "simulated", "sem"))
+            scale = np.max(np.abs(k))
+            line, = ax.plot(y, k / scale, "-", lw=1.2, label=f"run {r['run']} kinetic (ES-BGK)")
+            ax.errorbar(y, s / scale, yerr=3 * e / scale, fmt=".", ms=4, color=line.get_color(),
+                        label=f"run {r['run']} simulated (3 s.e.)")
+        ax.set_xlabel("y / ly")
+        ax.set_ylabel(f"{v} / max |kinetic|")
+    axes[0, 0].legend(fontsize=6)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 if __name__ == "__main__":
+    import sys
+
+    if "--figure" in sys.argv:
+        source, target = sys.argv[sys.argv.index("--figure") + 1:][:2]
+        with open(source) as fh:
+            print(draw(json.load(fh), target))
+        sys.exit()
     results = []
     for run in RUNS:
         r = compare(run)
