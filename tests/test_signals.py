@@ -49,11 +49,14 @@ def start(cfg, out, *extra):
 
 def interrupt(proc, sig, delay, group=True):
     """Send ``sig`` ``delay`` seconds after the start (SIGINT to the group with ``group``, as a
-    Ctrl-C, else to the process); (exit code, stderr, seconds from the signal to the exit)."""
+    Ctrl-C, else to the process); (exit code, stderr, seconds from the signal to the exit), the
+    last None when the run had ended before the signal (the host ran it faster than the reference)."""
     time.sleep(delay)
     sent = time.monotonic()
-    if proc.poll() is None:
-        (os.killpg if sig == signal.SIGINT and group else os.kill)(proc.pid, sig)
+    if proc.poll() is not None:
+        _, err = proc.communicate()
+        return proc.returncode, err.decode(errors="replace"), None
+    (os.killpg if sig == signal.SIGINT and group else os.kill)(proc.pid, sig)
     try:
         _, err = proc.communicate(timeout=60)
     finally:
@@ -93,13 +96,17 @@ def reference(tmp_path_factory):
 def test_signals_at_random_moments_stop_a_run_in_process(reference, tmp_path):
     cfg, ref, duration = reference
     rnd = random.Random(SEED)
-    resumed = 0
+    resumed = ended_first = 0
     for i in range(14):
         sig = (signal.SIGINT, signal.SIGTERM)[i % 2]
         delay = rnd.uniform(0.2, 0.85 * duration)
         what = f"seed {SEED}, signal {i} ({signal.Signals(sig).name} at {delay:.2f} s)"
         out = tmp_path / f"out{i}"
         rc, err, took = interrupt(start(cfg, out), sig, delay)
+        if took is None:                # ended before the signal: a whole run, no stop to check
+            assert rc == 0, f"{what}: exit {rc}, stderr:\n{err}"
+            ended_first += 1
+            continue
         named = check_stop(rc, err, took, sig, what)
         assert not no_temporaries(out), what
         if named and resumed < 2:       # two of them go on: the run never stopped, bit for bit
@@ -109,6 +116,7 @@ def test_signals_at_random_moments_stop_a_run_in_process(reference, tmp_path):
             assert_same_result(str(ref), str(out / "sig_member0.nc"))
             assert sorted(os.listdir(out)) == [".ffs.lock", "sig_member0.nc", "sig_member0.summary.json"]
     assert resumed, f"seed {SEED}: no stop fell where a checkpoint could be written"
+    assert ended_first <= 7, f"seed {SEED}: {ended_first} of 14 runs ended before their signal"
 
 
 def test_signals_at_random_moments_stop_an_ensemble_on_dask(reference, tmp_path):
@@ -122,5 +130,8 @@ def test_signals_at_random_moments_stop_an_ensemble_on_dask(reference, tmp_path)
         rc, err, took = interrupt(start(cfg, out, "--ensembles", 2, "--workers", 2), sig, delay, group=False)
         err = "\n".join(ln for ln in err.splitlines() if not ln.startswith("Dask LocalCluster "))
         assert "leaked" not in err, f"{what}: {err}"
+        if took is None:                # ended before the signal
+            assert rc == 0, f"{what}: exit {rc}, stderr:\n{err}"
+            continue
         check_stop(rc, err, took, sig, what, DASK_STOP_SECONDS)
         assert not no_temporaries(out), what
