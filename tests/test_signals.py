@@ -39,7 +39,8 @@ def _as_a_job():
 
 
 def start(cfg, out, *extra):
-    """``ffs run`` in a session of its own, as a shell starts a job: its process group gets Ctrl-C."""
+    """``ffs run`` in a process group of its own (``start_new_session``), as a shell starts a job:
+    the group gets Ctrl-C."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
     return subprocess.Popen([sys.executable, "-c", "import sys; from ffs.cli import main; sys.exit(main())",
                              "run", str(cfg), "--out", str(out), "--no-progress", *map(str, extra)],
