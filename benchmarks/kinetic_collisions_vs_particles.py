@@ -42,28 +42,18 @@ def spheres(cfg):
 
 
 def kinetic_start(sol, cfg, seed):
-    """A particles.State drawn from the kinetic solution: y and v_y from the (y, v_y) marginal, v_x
-    Gaussian about its conditional mean given v_y, v_z Gaussian; x and z uniform, redrawn for one
-    sphere of every overlapping pair until none overlap."""
+    """A particles.State drawn from the kinetic solution (``ChannelSolution.sample``), x and z
+    redrawn for one sphere of every overlapping pair until none overlap."""
     from scipy.spatial import cKDTree
     rng = np.random.default_rng([seed, 2025])
-    p = np.maximum(sol.widths[:, None] * sol.grid.weights[None, :] * sol.F, 0.0).ravel()
-    cell = rng.choice(p.size, size=cfg.n_particles, p=p / p.sum())
-    i, j = np.divmod(cell, sol.grid.size)
-    y = sol.edges[i] + rng.random(i.size) * sol.widths[i]
-    vy = sol.grid.faces[j] + rng.random(j.size) * sol.grid.weights[j]
-    _, mean, cov = sol.cell_moments()
-    slope = cov[i, 3] / cov[i, 1]
-    vx = mean[i, 0] + slope * vy + rng.standard_normal(i.size) * np.sqrt(np.maximum(cov[i, 0] - slope * cov[i, 3], 0.0))
-    vz = rng.standard_normal(i.size) * np.sqrt(cov[i, 2])
-    pos = np.column_stack([rng.random(i.size) * cfg.lx, y, rng.random(i.size) * cfg.lz])
+    pos, vel = sol.sample(cfg.n_particles, cfg.lx, cfg.lz, rng)
     for _ in range(100):
         pairs = cKDTree(pos, boxsize=[cfg.lx, 4 * cfg.ly, cfg.lz]).query_pairs(cfg.diameter * (1 + 1e-6), output_type="ndarray")
         if pairs.size == 0:
             break
         redo = np.unique(pairs[:, 1])
         pos[redo, 0], pos[redo, 2] = rng.random(redo.size) * cfg.lx, rng.random(redo.size) * cfg.lz
-    return particles.State(pos=pos, vel=np.column_stack([vx, vy, vz]))
+    return particles.State(pos=pos, vel=vel)
 
 
 def compare(run):

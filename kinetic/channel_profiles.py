@@ -103,6 +103,22 @@ class ChannelSolution:
         y, v = np.broadcast_arrays(np.asarray(y, dtype=float), np.asarray(v_y, dtype=float))
         return self._bilinear(y, v, self.F)
 
+    def sample(self, n, lx, lz, rng):
+        """``n`` particles drawn from the solution, as (pos, vel) arrays of shape (n, 3): y and v_y
+        from the (y, v_y) marginal, v_x Gaussian about its conditional mean given v_y (from U_p,
+        T_xx, T_xy), v_z Gaussian (T_zz), x and z uniform in [0, lx) and [0, lz)."""
+        p = np.maximum(self.widths[:, None] * self.grid.weights[None, :] * self.F, 0.0).ravel()  # tails: -1e-19
+        cell = rng.choice(p.size, size=n, p=p / p.sum())
+        i, j = np.divmod(cell, self.grid.size)
+        y = self.edges[i] + rng.random(n) * self.widths[i]
+        vy = self.grid.faces[j] + rng.random(n) * self.grid.weights[j]
+        _, mean, cov = self.cell_moments()
+        slope = cov[i, 3] / cov[i, 1]
+        vx = mean[i, 0] + slope * vy + rng.standard_normal(n) * np.sqrt(np.maximum(cov[i, 0] - slope * cov[i, 3], 0.0))
+        vz = rng.standard_normal(n) * np.sqrt(cov[i, 2])
+        pos = np.column_stack([rng.random(n) * lx, y, rng.random(n) * lz])
+        return pos, np.column_stack([vx, vy, vz])
+
     def pdf(self, y, v):
         """f at (y, v): with the v_x expansion (``pdf="full"``) v = (v_x, v_y) (shape (..., 2)) and f the
         (y, v_x, v_y) marginal (probability per unit y, v_x, v_y: the Hermite series of

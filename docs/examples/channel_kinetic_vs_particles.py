@@ -81,20 +81,9 @@ def config(case, seed):
 
 
 def kinetic_start(sol, cfg, seed):
-    """A particles.State drawn from the kinetic solution: y and v_y from the (y, v_y) marginal, v_x
-    Gaussian about its conditional mean given v_y (from U_p, T_xx, T_xy), v_z Gaussian (T_zz)."""
-    rng = np.random.default_rng([seed, 2024])
-    p = np.maximum(sol.widths[:, None] * sol.grid.weights[None, :] * sol.F, 0.0).ravel()   # tails: -1e-19 of the peak
-    cell = rng.choice(p.size, size=cfg.n_particles, p=p / p.sum())
-    i, j = np.divmod(cell, sol.grid.size)
-    y = sol.edges[i] + rng.random(i.size) * sol.widths[i]
-    vy = sol.grid.faces[j] + rng.random(j.size) * sol.grid.weights[j]
-    _, mean, cov = sol.cell_moments()
-    slope = cov[i, 3] / cov[i, 1]
-    vx = mean[i, 0] + slope * vy + rng.standard_normal(i.size) * np.sqrt(np.maximum(cov[i, 0] - slope * cov[i, 3], 0.0))
-    vz = rng.standard_normal(i.size) * np.sqrt(cov[i, 2])
-    pos = np.column_stack([rng.random(i.size) * cfg.lx, y, rng.random(i.size) * cfg.lz])
-    return particles.State(pos=pos, vel=np.column_stack([vx, vy, vz]))
+    """A particles.State drawn from the kinetic solution (``ChannelSolution.sample``)."""
+    pos, vel = sol.sample(cfg.n_particles, cfg.lx, cfg.lz, np.random.default_rng([seed, 2024]))
+    return particles.State(pos=pos, vel=vel)
 
 
 def compare(case):

@@ -62,6 +62,26 @@ def test_walls_without_mean_flow_are_uniform_and_gaussian():
     assert np.allclose(sol.pdf(3.0, v), sol.F[5], rtol=1e-9) and np.allclose(sol.marginal_pdf(3.0, v), sol.F[5], rtol=1e-9)
 
 
+def test_particles_drawn_from_the_solution_have_its_moments():
+    """ChannelSolution.sample on a sheared, inhomogeneous flow: the sample's mean y, <v_x>,
+    <v_x v_y> and <v_z^2> equal the solution's (its cell moments weighted by cell mass) within
+    4 standard errors of the sample mean (N = 200 000, the seed fixed)."""
+    flow = ProfileFlow(10.0, D_SHEAR, U0=2.0, amp=0.8)
+    sol = channel_solution(flow, 3.0, marginal="xyz", y_cells=40, v_cells=32)
+    n = 200_000
+    pos, vel = sol.sample(n, 5.0, 7.0, np.random.default_rng(3))
+    assert pos.shape == vel.shape == (n, 3)
+    assert 0 <= pos[:, 0].min() and pos[:, 0].max() < 5.0 and 0 <= pos[:, 2].min() and pos[:, 2].max() < 7.0
+    mass, mean, cov = sol.cell_moments()
+    w = mass * sol.widths / np.sum(mass * sol.widths)
+    yc = 0.5 * (sol.edges[1:] + sol.edges[:-1])
+    expected = {"y": np.sum(w * yc), "vx": np.sum(w * mean[:, 0]),
+                "vxvy": np.sum(w * (cov[:, 3] + mean[:, 0] * mean[:, 1])), "vzvz": np.sum(w * cov[:, 2])}
+    drawn = {"y": pos[:, 1], "vx": vel[:, 0], "vxvy": vel[:, 0] * vel[:, 1], "vzvz": vel[:, 2] ** 2}
+    for key, x in drawn.items():
+        assert abs(x.mean() - expected[key]) < 4 * x.std() / np.sqrt(n), key
+
+
 def test_mass_and_zero_wall_normal_flux_at_every_face():
     """Check 3: on a strongly inhomogeneous flow, total mass 1 and int v_y f dv = 0 at every face."""
     flow = ProfileFlow(10.0, D_SHEAR, U0=2.0, amp=0.8)
