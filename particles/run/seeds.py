@@ -19,6 +19,8 @@ from ffs.particles._files.io import package_version
 from ffs.particles.convert import count, integer
 from ffs.particles.engine.params import SEED_LIMIT
 
+from .config import SimulationConfig
+
 __all__ = ["SEED_SCHEME", "METADATA_VERSION", "config_hash", "case_key", "member_seed", "key_name",
            "ensemble_configs", "member_metadata"]
 
@@ -71,8 +73,6 @@ def ensemble_configs(cfg, n_ensembles, case=None):
     ``case`` names the case (``table1:13``, a TOML file's stem); None keys the members on the
     configuration's TOML text with the seed set to 0.
     """
-    from .config import SimulationConfig
-
     if not isinstance(cfg, SimulationConfig):
         raise TypeError(f"cfg must be a SimulationConfig, got {type(cfg).__name__}")
     n_ensembles = count("n_ensembles", n_ensembles)
