@@ -51,7 +51,6 @@ import os
 import warnings
 from dataclasses import dataclass, field
 
-
 from ffs.particles import SimulationConfig, SimulationResult, convert, simulate
 from ffs.particles import files
 from ffs.particles.files import is_intact, write_json
